@@ -1,0 +1,1 @@
+"""calibration: the angle-width law of hinges, calibration runs, fitting, and angles measured from photos."""

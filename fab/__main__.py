@@ -1,0 +1,5 @@
+import sys
+
+from fab.cli import main
+
+sys.exit(main())
