@@ -1,0 +1,69 @@
+"""Elastic flattening (paper section 3.1): local/global minimization of the rigidity energy from 3D to 2D.
+
+E = sum_k A_k |J_k - R_k|_F^2 with J_k the 2x2 Jacobian from face k's own plane to the pattern and R_k its
+nearest rotation: the area-weighted form of the paper's E_rgd (equation 3), whose accessory normal point makes the
+normal column exact so only the in-plane part remains.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from design.cholesky import SparseCholesky
+from design.frames import gradient_coefficients, jacobians, laplacian, local_frames, scatter_rhs
+from design.rotations import nearest_rotation_2x2
+
+
+@dataclass
+class Flattener:
+    """Prefactored flattening of one 3D shape; ``run`` may be called from several starts."""
+
+    V: np.ndarray
+    F: np.ndarray
+
+    def __post_init__(self):
+        n = len(self.V)
+        self.Q = local_frames(self.V, self.F)
+        self.D, self.A = gradient_coefficients(self.Q)
+        L = laplacian(self.F, self.D, self.A, n)
+        self.pin = int(self.F[0, 0])
+        self.free = np.setdiff1d(np.arange(n), [self.pin])
+        self.L_fp = L[self.free][:, [self.pin]]
+        self.solver = SparseCholesky(L[self.free][:, self.free])
+
+    def energy(self, P: np.ndarray) -> float:
+        J = jacobians(P, self.F, self.D)
+        R = nearest_rotation_2x2(J)
+        return float((self.A * ((J - R) ** 2).sum(axis=(1, 2))).sum())
+
+    def global_step(self, R: np.ndarray, pin_position: np.ndarray) -> np.ndarray:
+        n = len(self.V)
+        b = scatter_rhs(self.F, self.D, self.A, R, n)
+        P = np.empty((n, 2))
+        P[self.pin] = pin_position
+        P[self.free] = self.solver.solve(b[self.free] - self.L_fp @ pin_position[None, :])
+        return P
+
+    def run(self, P0: np.ndarray, iterations: int = 50, rel_tol: float = 1e-6) -> tuple[np.ndarray, int]:
+        """Local/global iterations from P0 until the energy's relative drop is below ``rel_tol``.
+
+        Returns the pattern (n, 2) and the number of iterations done.
+        """
+        P = np.asarray(P0, dtype=np.float64)[:, :2].copy()
+        prev = None
+        it = 0
+        for it in range(1, iterations + 1):
+            R = nearest_rotation_2x2(jacobians(P, self.F, self.D))
+            P = self.global_step(R, P[self.pin])
+            e = self.energy(P)
+            if prev is not None and prev - e <= rel_tol * max(prev, 1e-300):
+                break
+            prev = e
+        return P, it
+
+
+def flatten(V: np.ndarray, F: np.ndarray, P0: np.ndarray, iterations: int = 50) -> np.ndarray:
+    """Flatten the 3D shape (V, F) starting from the 2D positions P0; see :class:`Flattener`."""
+    return Flattener(V, F).run(P0, iterations)[0]

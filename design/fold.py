@@ -1,0 +1,63 @@
+"""Folding simulation (paper section 3.2): fold the 2D pattern toward the target shape.
+
+Minimizes E_apx + lambda E_rgd (equation 7) by local/global iterations, with
+E_apx = sum_i (m_i / mean m) |v_i - v'_i|^2 and E_rgd = sum_k A_k |J_k - R_k|^2, J_k the 3x2 Jacobian from the
+pattern triangle to the folded one and R_k its nearest orthonormal frame. Both terms are lengths squared, so lambda
+has no unit: the same part in millimetres or metres gives the same design (the paper's plain sums are not
+scale-free). With uniform faces this is the paper's form measured in units of sqrt(mean face area).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from design.cholesky import SparseCholesky
+from design.frames import gradient_coefficients, jacobians, laplacian, scatter_rhs, vertex_areas
+from design.rotations import nearest_frame_3x2
+
+
+@dataclass
+class Folder:
+    """Prefactored folding of one pattern P (n, 2) toward a target (n, 3)."""
+
+    P: np.ndarray
+    F: np.ndarray
+    target: np.ndarray
+    lam: float = 10.0
+
+    def __post_init__(self):
+        n = len(self.P)
+        Q = np.asarray(self.P, dtype=np.float64)[:, :2][self.F]
+        self.D, self.A = gradient_coefficients(Q)
+        self.A = np.abs(self.A)
+        m = vertex_areas(np.column_stack([self.P[:, :2], np.zeros(n)]), self.F)
+        self.w = m / m.mean()
+        L = laplacian(self.F, self.D, self.A, n)
+        self.solver = SparseCholesky(sp.diags(self.w) + self.lam * L)
+
+    def energies(self, X: np.ndarray) -> tuple[float, float]:
+        """(E_apx, E_rgd) of the folded shape X against the target and the pattern, in the weighted forms above."""
+        J = jacobians(X, self.F, self.D)
+        R = nearest_frame_3x2(J)
+        e_rgd = float((self.A * ((J - R) ** 2).sum(axis=(1, 2))).sum())
+        e_apx = float((self.w * ((X - self.target) ** 2).sum(axis=1)).sum())
+        return e_apx, e_rgd
+
+    def run(self, X0: np.ndarray, iterations: int = 50, rel_tol: float = 1e-6) -> tuple[np.ndarray, int]:
+        X = np.asarray(X0, dtype=np.float64).copy()
+        n = len(X)
+        base = self.w[:, None] * self.target
+        prev = None
+        it = 0
+        for it in range(1, iterations + 1):
+            R = nearest_frame_3x2(jacobians(X, self.F, self.D))
+            X = self.solver.solve(base + self.lam * scatter_rhs(self.F, self.D, self.A, R, n))
+            ea, er = self.energies(X)
+            e = ea + self.lam * er
+            if prev is not None and prev - e <= rel_tol * max(prev, 1e-300):
+                break
+            prev = e
+        return X, it

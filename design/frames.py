@@ -1,0 +1,70 @@
+"""Per-face local frames and gradient operators shared by LSCM, flattening and folding.
+
+For face k with rest corners q0, q1, q2 (2D), the map to target corners x_j has Jacobian
+J_k = X_k^T D_k, where X_k is the (3, d) matrix of target corners and D_k the (3, 2) matrix below.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+
+def local_frames(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(m, 3, 2) each 3D triangle laid isometrically in its own plane: q0 = 0, q1 on the +x axis, q2 above it."""
+    P = V[F]
+    e1 = P[:, 1] - P[:, 0]
+    e2 = P[:, 2] - P[:, 0]
+    l1 = np.linalg.norm(e1, axis=1)
+    u = e1 / l1[:, None]
+    x2 = (e2 * u).sum(axis=1)
+    y2 = np.linalg.norm(e2 - x2[:, None] * u, axis=1)
+    Q = np.zeros((len(F), 3, 2))
+    Q[:, 1, 0] = l1
+    Q[:, 2, 0] = x2
+    Q[:, 2, 1] = y2
+    return Q
+
+
+def gradient_coefficients(Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """D (m, 3, 2) with J = X^T D for rest corners Q (m, 3, 2); and the signed rest areas (m,)."""
+    E = np.stack([Q[:, 1] - Q[:, 0], Q[:, 2] - Q[:, 0]], axis=2)  # (m, 2, 2) columns are edges
+    det = E[:, 0, 0] * E[:, 1, 1] - E[:, 0, 1] * E[:, 1, 0]
+    inv = np.empty_like(E)
+    inv[:, 0, 0] = E[:, 1, 1] / det
+    inv[:, 0, 1] = -E[:, 0, 1] / det
+    inv[:, 1, 0] = -E[:, 1, 0] / det
+    inv[:, 1, 1] = E[:, 0, 0] / det
+    S = np.array([[-1.0, -1.0], [1.0, 0.0], [0.0, 1.0]])
+    D = S[None] @ inv
+    return D, 0.5 * det
+
+
+def jacobians(X: np.ndarray, F: np.ndarray, D: np.ndarray) -> np.ndarray:
+    """(m, d, 2) Jacobians X_k^T D_k of the per-face affine maps."""
+    return np.einsum("kjd,kje->kde", X[F], D)
+
+
+def laplacian(F: np.ndarray, D: np.ndarray, A: np.ndarray, n: int) -> sp.csr_matrix:
+    """Sum_k A_k D_k D_k^T assembled into (n, n): the cotangent Laplacian of the rest shape."""
+    K = A[:, None, None] * (D @ D.transpose(0, 2, 1))
+    rows = np.repeat(F, 3, axis=1).ravel()
+    cols = np.tile(F, (1, 3)).ravel()
+    return sp.csr_matrix((K.ravel(), (rows, cols)), shape=(n, n))
+
+
+def scatter_rhs(F: np.ndarray, D: np.ndarray, A: np.ndarray, R: np.ndarray, n: int) -> np.ndarray:
+    """Sum_k A_k D_k R_k^T assembled into (n, d): the right-hand side of a local/global global step."""
+    contrib = A[:, None, None] * (D @ R.transpose(0, 2, 1))  # (m, 3, d)
+    d = R.shape[1]
+    out = np.zeros((n, d))
+    for c in range(d):
+        out[:, c] = np.bincount(F.ravel(), weights=contrib[:, :, c].ravel(), minlength=n)
+    return out
+
+
+def vertex_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(n,) barycentric (lumped) vertex areas: a third of each incident face's area."""
+    P = V[F]
+    a = 0.5 * np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1)
+    return np.bincount(F.ravel(), weights=np.repeat(a / 3.0, 3), minlength=len(V))

@@ -1,0 +1,174 @@
+"""Mesh intake: read STL, OBJ, PLY or OFF through trimesh, keep vertex order, clean, and refuse what cannot be
+designed (closed, non-manifold, several pieces, non-finite) with a message that names the problem."""
+
+from __future__ import annotations
+
+import logging
+import pathlib
+from dataclasses import dataclass
+
+import numpy as np
+
+from design.errors import DesignError
+from design.mesh import Mesh
+from design.topology import boundary_loops, face_components, topology, vertex_fans
+
+log = logging.getLogger(__name__)
+
+FORMATS = (".stl", ".obj", ".ply", ".off")
+
+
+@dataclass(frozen=True)
+class IntakeReport:
+    """What intake changed: counts of merged vertices, dropped faces and unreferenced vertices removed."""
+
+    merged_vertices: int
+    dropped_degenerate_faces: int
+    removed_unreferenced_vertices: int
+    boundary_loops: int
+
+    def as_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+def _polygon_faces(path: pathlib.Path) -> int:
+    """Faces with more than three corners in an OBJ or OFF text file (trimesh would triangulate them silently)."""
+    suffix = path.suffix.lower()
+    n = 0
+    try:
+        with open(path, "r", errors="replace") as fh:
+            if suffix == ".obj":
+                for line in fh:
+                    if line.startswith("f ") and len(line.split()) > 4:
+                        n += 1
+            elif suffix == ".off":
+                lines = [ln for ln in (s.split("#")[0].strip() for s in fh) if ln]
+                if not lines:
+                    return 0
+                head = lines[0].split()
+                counts = (head[1:] if head[0].upper().endswith("OFF") and len(head) > 1 else lines[1].split())
+                start = 1 if len(head) > 1 else 2
+                nv, nf = int(counts[0]), int(counts[1])
+                for ln in lines[start + nv:start + nv + nf]:
+                    if int(ln.split()[0]) > 3:
+                        n += 1
+    except (OSError, ValueError, IndexError):
+        return 0
+    return n
+
+
+def _check_text_format(path: pathlib.Path) -> None:
+    """OBJ and OFF are text formats: refuse a binary file up front instead of letting a parser guess."""
+    if path.suffix.lower() not in (".obj", ".off"):
+        return
+    head = path.read_bytes()[:4096]
+    if any(ch < 9 or 13 < ch < 32 for ch in head):  # control characters never appear in a text mesh
+        kind = " (an Apple binary property list)" if head.startswith(b"bplist") else ""
+        raise DesignError(f"{path}: not an {path.suffix[1:].upper()} text file{kind}; "
+                          f"export the mesh again as {path.suffix[1:].upper()}")
+
+
+def read_mesh_arrays(path) -> tuple[np.ndarray, np.ndarray]:
+    """Read vertices and faces without any processing (vertex order as in the file)."""
+    import trimesh
+
+    path = pathlib.Path(path)
+    if path.suffix.lower() not in FORMATS:
+        raise DesignError(f"{path}: unsupported format {path.suffix!r}; expected one of {', '.join(FORMATS)}")
+    if not path.exists():
+        raise DesignError(f"{path}: no such file")
+    if path.stat().st_size == 0:
+        raise DesignError(f"{path}: the file is empty")
+    _check_text_format(path)
+    polys = _polygon_faces(path)
+    if polys:
+        raise DesignError(f"{path}: {polys} faces are not triangles; triangulate the mesh first")
+    try:
+        loaded = trimesh.load(str(path), process=False, force="mesh")
+    except Exception as exc:  # trimesh raises many types for unreadable files
+        raise DesignError(f"{path}: cannot read the mesh ({type(exc).__name__}: {exc})") from None
+    V = np.asarray(getattr(loaded, "vertices", np.zeros((0, 3))), dtype=np.float64)
+    F = np.asarray(getattr(loaded, "faces", np.zeros((0, 3))), dtype=np.int64)
+    if len(V) == 0 or len(F) == 0:
+        raise DesignError(f"{path}: the mesh has no triangles")
+    return V, F
+
+
+def clean(V: np.ndarray, F: np.ndarray, source: str = "mesh") -> tuple[Mesh, IntakeReport]:
+    """Merge exactly coincident vertices, drop degenerate faces and unreferenced vertices (first-occurrence order
+    is kept), then check that the result is one connected, consistently oriented two-manifold with boundary.
+
+    Raises
+    ------
+    DesignError
+        Naming ``source`` and what is wrong.
+    """
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    if V.ndim != 2 or V.shape[1] != 3:
+        raise DesignError(f"{source}: vertices must be 3D points, got shape {V.shape}")
+    bad = ~np.isfinite(V).all(axis=1)
+    if bad.any():
+        raise DesignError(f"{source}: {int(bad.sum())} vertices have non-finite coordinates (NaN or inf), "
+                          f"first at vertex {int(np.flatnonzero(bad)[0])}")
+    if F.min() < 0 or F.max() >= len(V):
+        raise DesignError(f"{source}: a face refers to a vertex that does not exist")
+    # merge exact duplicates, keeping the first occurrence's position in the order
+    _, first, inv = np.unique(V, axis=0, return_index=True, return_inverse=True)
+    rep = first[inv.ravel()]  # representative (first occurrence) of every vertex
+    merged = int(len(V) - len(first))
+    F = rep[F]
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    area2 = np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    scale = float(np.linalg.norm(V.max(0) - V.min(0))) or 1.0
+    degenerate = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0]) | (area2 <= 1e-14 * scale**2)
+    F = F[~degenerate]
+    if len(F) == 0:
+        raise DesignError(f"{source}: every face is degenerate")
+    used = np.zeros(len(V), dtype=bool)
+    used[F.ravel()] = True
+    keep = np.flatnonzero(used)
+    remap = -np.ones(len(V), dtype=np.int64)
+    remap[keep] = np.arange(len(keep))
+    removed = int(len(V) - len(keep) - merged)
+    V, F = V[keep], remap[F]
+    n = len(V)
+
+    topo = topology(F, n)
+    if topo.max_faces_per_edge > 2:
+        nm = np.flatnonzero(np.bincount(topo.FE.ravel(), minlength=len(topo.E)) > 2)
+        e = topo.E[nm[0]]
+        raise DesignError(f"{source}: {len(nm)} non-manifold edges (more than two faces on one edge), first between "
+                          f"vertices {int(e[0])} and {int(e[1])}")
+    fans = vertex_fans(F, n)
+    if (fans > 1).any():
+        v = int(np.flatnonzero(fans > 1)[0])
+        raise DesignError(f"{source}: {int((fans > 1).sum())} non-manifold vertices (faces meet only at a point), "
+                          f"first vertex {v}")
+    ncomp, _ = face_components(F, n)
+    if ncomp > 1:
+        raise DesignError(f"{source}: the mesh has {ncomp} separate components; keep one connected surface")
+    # consistent orientation: each interior edge is traversed once in each direction
+    inner = topo.EF[:, 1] >= 0
+    f1, s1 = topo.EF[inner, 0], topo.EF_side[inner, 0]
+    f2, s2 = topo.EF[inner, 1], topo.EF_side[inner, 1]
+    same = F[f1, s1] == F[f2, s2]
+    if same.any():
+        raise DesignError(f"{source}: inconsistent face orientation at {int(same.sum())} edges (first between faces "
+                          f"{int(f1[same][0])} and {int(f2[same][0])}); re-orient the faces consistently")
+    loops = boundary_loops(F, n)
+    if not loops:
+        raise DesignError(f"{source}: the surface is closed (no boundary); a flat sheet can only fold into an open "
+                          f"surface: cut it open first, e.g. remove the faces of one side or cut along a loop")
+    report = IntakeReport(merged, int(degenerate.sum()), max(removed, 0), len(loops))
+    return Mesh(V, F), report
+
+
+def load_mesh(path) -> tuple[Mesh, IntakeReport]:
+    """Read and clean a mesh file; see :func:`clean`."""
+    V, F = read_mesh_arrays(path)
+    mesh, report = clean(V, F, source=str(path))
+    if report.merged_vertices or report.dropped_degenerate_faces:
+        log.info("%s: merged %d duplicate vertices, dropped %d degenerate faces", path, report.merged_vertices,
+                 report.dropped_degenerate_faces)
+    return mesh, report

@@ -1,0 +1,173 @@
+"""Shape optimization (paper section 3): the iterated flatten/fold inner loop, made truly foldable.
+
+1. D0: LSCM, then elastic flattening of the input.
+2. The paper's inner loop: fold D toward the input (E_apx + lambda E_rgd), flatten the folded shape again, until
+   neither E_apx nor E_rgd drops (its stopping rule). This weak form leaves edge mismatches of several percent.
+3. Exactification: a continuation that raises lambda while flattening and folding in turn, with the targets
+   sliding to the closest points of the input surface (Hausdorff measures distance to the surface, so vertices may
+   slide along it), then the projection onto developable shapes (design.developable) and the exact layout
+   (design.layout). The pattern and the folded shape are then the same triangles.
+
+M^(1), "one flatten/fold step", is reported twice: as the weak form's fold of D0 (the paper's Table 2 reference,
+not foldable) and as that step made exact (the honest "before optimization": what the rigid panels of a plain
+flattening really fold into). The final result is the better (by Hausdorff mean) of the exactified M^(1) and
+the exactified optimum, so it is never worse than one step.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from design.closest_point import ClosestPoint
+from design.developable import project_developable
+from design.flatten import Flattener
+from design.fold import Folder
+from design.fold_angles import Hinges, fold_angles
+from design.hausdorff import hausdorff
+from design.layout import align_2d, layout
+from design.lscm import lscm
+from design.mesh import Mesh
+from design.metrics import e_apx, e_flt, e_iso, e_rgd, flipped_faces, isometry_error
+from design.overlap import pattern_overlaps
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class DesignParameters:
+    """Solver parameters (all dimensionless)."""
+
+    lam: float = 10.0                       # the paper's lambda (equation 7), in the scale-free form of design.fold
+    max_inner_iterations: int = 20          # flatten/fold rounds of the paper's inner loop at most
+    flatten_iterations: int = 100           # local/global iterations per flattening, at most
+    fold_iterations: int = 100              # local/global iterations per fold, at most
+    continuation_lams: tuple = (100.0, 1000.0, 10000.0)
+    projection_iterations: int = 80
+    projection_tol_rad: float = 1e-10
+    hausdorff_samples: int = 20000
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d["continuation_lams"] = list(self.continuation_lams)
+        return d
+
+
+@dataclass
+class Design:
+    """A design: the pattern P (n, 2) and folded shape X (n, 3) share faces F; vertex_source maps to the input."""
+
+    input: Mesh
+    P: np.ndarray
+    X: np.ndarray
+    F: np.ndarray
+    vertex_source: np.ndarray
+    hinges: Hinges
+    metrics: dict = field(default_factory=dict)
+    iterations: dict = field(default_factory=dict)
+    timings: dict = field(default_factory=dict)
+    parameters: DesignParameters = field(default_factory=DesignParameters)
+    cuts: list = field(default_factory=list)
+    stages: list = field(default_factory=list)
+
+
+def pair_metrics(P, X, F, mesh: Mesh, source, tree: ClosestPoint, samples: int, overlaps: bool = True) -> dict:
+    """Every figure of a (pattern, folded) pair against the input mesh."""
+    iso_mean, iso_max = isometry_error(X, P, F)
+    h = hausdorff(X, F, mesh.V, mesh.F, samples=samples, tree_b=tree)
+    out = dict(h.as_dict(), iso_rel_mean=iso_mean, iso_rel_max=iso_max, E_flt=e_flt(X, F), E_iso=e_iso(X, P, F),
+               E_rgd=e_rgd(P, X, F), E_apx=e_apx(X, mesh.V[source]), flipped_faces=int(len(flipped_faces(P, F))))
+    if overlaps:
+        ov = pattern_overlaps(P, F)
+        out.update(overlap_area=ov.area, overlap_ratio=ov.ratio, overlapping_face_pairs=ov.pairs.tolist())
+    return out
+
+
+def inner_loop(V0: np.ndarray, F: np.ndarray, target: np.ndarray, P0: np.ndarray, params: DesignParameters,
+               progress=None):
+    """The paper's iterated flatten/fold from pattern P0: returns (first fold, best fold, best pattern, rounds)."""
+    P = P0
+    fold = Folder(P, F, target, params.lam)
+    X, _ = fold.run(V0, params.fold_iterations)
+    first = X.copy()
+    best = (fold.energies(X), X, P)
+    rounds = 1
+    for rounds in range(2, params.max_inner_iterations + 1):
+        P, _ = Flattener(X, F).run(P, params.flatten_iterations)
+        fold = Folder(P, F, target, params.lam)
+        Xn, _ = fold.run(X, params.fold_iterations)
+        ea, er = fold.energies(Xn)
+        if progress:
+            progress("shape optimization", rounds / params.max_inner_iterations, f"round {rounds}: E_apx {ea:.4g} "
+                     f"E_rgd {er:.4g}")
+        (ba, br), _, _ = best
+        if not (ea < ba or er < br):  # the paper's rule: stop when neither drops
+            break
+        best = ((ea, er), Xn, P)
+        X = Xn
+    return first, best[1], best[2], rounds
+
+
+def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, params: DesignParameters,
+             virtual_faces=None, progress=None) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Make a near-isometric (pattern, folded) pair exactly isometric, staying near the input surface."""
+    t0 = time.perf_counter()
+    for lam in params.continuation_lams:
+        P, _ = Flattener(X, F).run(P, params.flatten_iterations)
+        target = tree.query(X)[1]
+        X, _ = Folder(P, F, target, lam).run(X, params.fold_iterations)
+        if progress:
+            progress("isometry", None, f"continuation lambda {lam:g}")
+    t1 = time.perf_counter()
+    proj = project_developable(X, F, virtual_faces=virtual_faces, tol_rad=params.projection_tol_rad,
+                               max_iterations=params.projection_iterations, progress=progress)
+    t2 = time.perf_counter()
+    Pn = align_2d(layout(proj.X, F), P)
+    info = dict(projection_iterations=proj.iterations, max_angle_defect_rad=proj.max_defect_rad,
+                initial_max_angle_defect_rad=proj.initial_max_defect_rad, continuation_s=t1 - t0,
+                projection_s=t2 - t1, layout_s=time.perf_counter() - t2)
+    return Pn, proj.X, info
+
+
+def design_surface(mesh: Mesh, params: DesignParameters = DesignParameters(), progress=None) -> Design:
+    """Optimize ``mesh`` into a truly foldable (pattern, folded shape) pair; see the module docstring."""
+    V, F = mesh.V, mesh.F
+    source = np.arange(len(V))
+    timings = {}
+    t = time.perf_counter()
+    tree = ClosestPoint(V, F)
+    if progress:
+        progress("flattening", 0.0, "LSCM")
+    P0 = lscm(V, F)
+    P0, flat_its = Flattener(V, F).run(P0, params.flatten_iterations)
+    timings["flatten_s"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    M1_weak, X_best, P_best, rounds = inner_loop(V, F, V, P0, params, progress)
+    timings["inner_loop_s"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    P1, X1, info1 = exactify(P0, M1_weak, F, tree, params, progress=progress)
+    timings["exact_M1_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    Pf, Xf, infof = exactify(P_best, X_best, F, tree, params, progress=progress)
+    timings["exact_final_s"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    if progress:
+        progress("measuring", None, "Hausdorff, isometry, overlap")
+    m1 = pair_metrics(P1, X1, F, mesh, source, tree, params.hausdorff_samples)
+    mf = pair_metrics(Pf, Xf, F, mesh, source, tree, params.hausdorff_samples)
+    weak = pair_metrics(P0, M1_weak, F, mesh, source, tree, params.hausdorff_samples, overlaps=False)
+    chose = "optimized"
+    if m1["hausdorff_mean"] < mf["hausdorff_mean"] and m1["iso_rel_max"] <= max(mf["iso_rel_max"], 1e-3):
+        Pf, Xf, mf, infof, chose = P1, X1, m1, info1, "one step"
+    timings["metrics_s"] = time.perf_counter() - t
+    metrics = {"M1": m1, "M1_weak": weak, "final": mf}
+    iterations = dict(flatten_initial=flat_its, inner_rounds=rounds, final_from=chose,
+                      exact_M1=info1, exact_final=infof)
+    return Design(input=mesh, P=Pf, X=Xf, F=F.copy(), vertex_source=source, hinges=fold_angles(Xf, F),
+                  metrics=metrics, iterations=iterations, timings=timings, parameters=params)

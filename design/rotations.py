@@ -1,0 +1,42 @@
+"""Closed-form nearest rotations for batched 2x2 and 3x2 matrices (the local steps of flattening and folding).
+
+Batched ``np.linalg.svd`` is 5-10 times slower than these on 100k faces.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def nearest_rotation_2x2(J: np.ndarray) -> np.ndarray:
+    """(m, 2, 2) proper rotations R maximizing tr(R^T J): R = rot(atan2(J10 - J01, J00 + J11))."""
+    t = np.arctan2(J[:, 1, 0] - J[:, 0, 1], J[:, 0, 0] + J[:, 1, 1])
+    c, s = np.cos(t), np.sin(t)
+    return np.stack([np.stack([c, -s], axis=1), np.stack([s, c], axis=1)], axis=1)
+
+
+def nearest_frame_3x2(J: np.ndarray) -> np.ndarray:
+    """(m, 3, 2) matrices with orthonormal columns nearest to J (polar factor J (J^T J)^(-1/2)).
+
+    Uses the closed-form square root of the 2x2 SPD matrix S = J^T J; faces where S is (nearly) singular fall back
+    to an SVD.
+    """
+    a = (J[:, :, 0] ** 2).sum(1)
+    b = (J[:, :, 0] * J[:, :, 1]).sum(1)
+    c = (J[:, :, 1] ** 2).sum(1)
+    det = np.maximum(a * c - b * b, 0.0)
+    s = np.sqrt(det)
+    t = np.sqrt(a + c + 2 * s)
+    ok = s > 1e-12 * np.maximum(a + c, 1e-300)
+    denom = np.where(ok, s * t, 1.0)
+    inv = np.empty((len(J), 2, 2))
+    inv[:, 0, 0] = (c + s) / denom
+    inv[:, 0, 1] = -b / denom
+    inv[:, 1, 0] = -b / denom
+    inv[:, 1, 1] = (a + s) / denom
+    R = J @ inv
+    bad = np.flatnonzero(~ok)
+    if len(bad):
+        U, _, Vt = np.linalg.svd(J[bad], full_matrices=False)
+        R[bad] = U @ Vt
+    return R

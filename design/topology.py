@@ -1,0 +1,129 @@
+"""Edge and boundary structure of a triangle mesh, computed once with array operations.
+
+Face ``k``'s edge ``j`` runs from ``F[k, j]`` to ``F[k, (j + 1) % 3]``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+
+@dataclass(frozen=True)
+class Topology:
+    """Edges and boundary of a mesh.
+
+    Attributes
+    ----------
+    E : (k, 2) int64, unique undirected edges, ``E[:, 0] < E[:, 1]``
+    FE : (m, 3) int64, index into E of face k's edge j
+    EF : (k, 2) int64, the faces on each edge (``EF[:, 1] == -1`` on the boundary)
+    EF_side : (k, 2) int64, which edge slot j of each face in EF holds the edge (-1 where no face)
+    boundary_edge : (k,) bool
+    boundary_vertex : (n,) bool
+    """
+
+    E: np.ndarray
+    FE: np.ndarray
+    EF: np.ndarray
+    EF_side: np.ndarray
+    boundary_edge: np.ndarray
+    boundary_vertex: np.ndarray
+    max_faces_per_edge: int
+    n_vertices: int
+
+    @property
+    def interior_edges(self) -> np.ndarray:
+        return np.flatnonzero(~self.boundary_edge)
+
+    @property
+    def interior_vertex(self) -> np.ndarray:
+        return ~self.boundary_vertex
+
+
+def half_edges(F: np.ndarray) -> np.ndarray:
+    """(3m, 2) directed edges, face k's edge j at row 3k + j."""
+    return np.stack([F, np.roll(F, -1, axis=1)], axis=2).reshape(-1, 2)
+
+
+def topology(F: np.ndarray, n_vertices: int) -> Topology:
+    """Build the edge structure of ``F``. Works on non-manifold input (see ``max_faces_per_edge``)."""
+    F = np.asarray(F, dtype=np.int64)
+    H = half_edges(F)
+    key = np.sort(H, axis=1)
+    E, inv, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    inv = inv.ravel()
+    FE = inv.reshape(-1, 3)
+    k = len(E)
+    order = np.argsort(inv, kind="stable")
+    start = np.zeros(k + 1, dtype=np.int64)
+    np.cumsum(counts, out=start[1:])
+    EF = -np.ones((k, 2), dtype=np.int64)
+    EF_side = -np.ones((k, 2), dtype=np.int64)
+    first = order[start[:-1]]
+    EF[:, 0], EF_side[:, 0] = first // 3, first % 3
+    two = counts >= 2
+    second = order[start[:-1][two] + 1]
+    EF[two, 1], EF_side[two, 1] = second // 3, second % 3
+    boundary_edge = counts == 1
+    boundary_vertex = np.zeros(n_vertices, dtype=bool)
+    boundary_vertex[E[boundary_edge].ravel()] = True
+    return Topology(E=E, FE=FE, EF=EF, EF_side=EF_side, boundary_edge=boundary_edge,
+                    boundary_vertex=boundary_vertex, max_faces_per_edge=int(counts.max()) if k else 0,
+                    n_vertices=n_vertices)
+
+
+def boundary_loops(F: np.ndarray, n_vertices: int) -> list[np.ndarray]:
+    """Boundary loops as vertex sequences, in the direction the faces traverse them. Assumes a manifold mesh."""
+    H = half_edges(np.asarray(F, dtype=np.int64))
+    key = np.sort(H, axis=1)
+    _, inv, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    bh = H[counts[inv.ravel()] == 1]
+    nxt = -np.ones(n_vertices, dtype=np.int64)
+    nxt[bh[:, 0]] = bh[:, 1]
+    loops, seen = [], np.zeros(n_vertices, dtype=bool)
+    for s in bh[:, 0]:
+        if seen[s]:
+            continue
+        loop = [s]
+        seen[s] = True
+        v = nxt[s]
+        while v != s and v >= 0 and not seen[v]:
+            loop.append(v)
+            seen[v] = True
+            v = nxt[v]
+        loops.append(np.array(loop, dtype=np.int64))
+    return loops
+
+
+def face_components(F: np.ndarray, n_vertices: int) -> tuple[int, np.ndarray]:
+    """Connected components of faces that share an edge: (count, label per face)."""
+    topo = topology(F, n_vertices)
+    inner = topo.EF[:, 1] >= 0
+    a, b = topo.EF[inner, 0], topo.EF[inner, 1]
+    m = len(F)
+    A = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(m, m))
+    return sp.csgraph.connected_components(A, directed=False)
+
+
+def vertex_fans(F: np.ndarray, n_vertices: int) -> np.ndarray:
+    """Number of edge-connected fans of faces around each vertex (1 on a manifold; 0 if unreferenced)."""
+    F = np.asarray(F, dtype=np.int64)
+    m = len(F)
+    topo = topology(F, n_vertices)
+    corner = lambda f, v: 3 * f + np.argmax(F[f] == v[:, None], axis=1)  # noqa: E731
+    inner = np.flatnonzero(topo.EF[:, 1] >= 0)
+    f1, f2 = topo.EF[inner, 0], topo.EF[inner, 1]
+    rows, cols = [], []
+    for end in (0, 1):
+        v = topo.E[inner, end]
+        rows.append(corner(f1, v))
+        cols.append(corner(f2, v))
+    rows, cols = np.concatenate(rows), np.concatenate(cols)
+    A = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(3 * m, 3 * m))
+    _, label = sp.csgraph.connected_components(A, directed=False)
+    vert = F.ravel()
+    pairs = np.unique(np.column_stack([vert, label]), axis=0)
+    return np.bincount(pairs[:, 0], minlength=n_vertices)

@@ -1,0 +1,90 @@
+"""`fab design MESH -o DIR`: optimize a surface into a truly foldable pattern and write the design bundle."""
+
+from __future__ import annotations
+
+import json
+import logging
+import platform
+import sys
+import time
+
+from fab import __version__
+from fab.progress import Progress
+
+log = logging.getLogger(__name__)
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("design", help="optimize a surface into a foldable pattern (the design bundle)",
+                       description="Optimize MESH (STL, OBJ, PLY, OFF) into a flattenable surface and write the "
+                                   "design bundle to DIR: pattern, folded shape, hinges, report, pictures.")
+    p.add_argument("mesh", metavar="MESH")
+    p.add_argument("-o", "--out", metavar="DIR", required=True, help="bundle directory (replaced atomically)")
+    p.add_argument("--unit-mm", type=float, default=1.0, metavar="MM",
+                   help="size of one model unit in millimetres (default 1)")
+    p.add_argument("--lambda", dest="lam", type=float, default=10.0, help="rigidity weight of the fold (paper: 10)")
+    p.add_argument("--max-rounds", type=int, default=20, help="flatten/fold rounds of the inner loop at most")
+    p.add_argument("--samples", type=int, default=20000, help="Hausdorff samples per surface")
+    p.add_argument("--json", action="store_true", help="print the final figures as JSON on stdout")
+    p.set_defaults(run=run)
+
+
+def build_report(design, intake, unit_mm: float, elapsed_s: float) -> dict:
+    return {
+        "software_version": __version__,
+        "python": platform.python_version(),
+        "units": {"model_unit_mm": unit_mm},
+        "input": {"vertices": int(len(design.input.V)), "faces": int(len(design.input.F)),
+                  "bbox_diagonal": design.input.bbox_diagonal, "intake": intake.as_dict()},
+        "vertex_source": design.vertex_source.tolist(),
+        "metrics": design.metrics,
+        "iterations": design.iterations,
+        "timings": dict(design.timings, solver_s=sum(design.timings.values()), total_s=elapsed_s),
+        "parameters": design.parameters.as_dict(),
+        "cuts": design.cuts,
+        "stages": design.stages,
+        "hinges": {"count": int(len(design.hinges.angle_rad)),
+                   "sign": "positive = valley seen from the front (+z of the pattern), negative = mountain"},
+    }
+
+
+def summary_lines(report: dict) -> list[str]:
+    m = report["metrics"]
+    out = []
+    for key, label in (("M1_weak", "M(1), paper's weak form (not foldable)"), ("M1", "M(1), one step, foldable"),
+                       ("final", "final")):
+        if key in m:
+            f = m[key]
+            out.append(f"{label:40s} Hausdorff mean {f['hausdorff_mean']:.4g} ({100 * f['hausdorff_mean_rel']:.3f} %)"
+                       f"  max {f['hausdorff_max']:.4g} ({100 * f['hausdorff_max_rel']:.3f} %)"
+                       f"  isometry max {f['iso_rel_max']:.1e}")
+    return out
+
+
+def run(args) -> int:
+    from design.bundle import write_bundle
+    from design.intake import load_mesh
+    from design.optimize import DesignParameters, design_surface
+    from design.errors import DesignError
+
+    if args.unit_mm <= 0:
+        raise DesignError(f"--unit-mm must be positive, got {args.unit_mm}")
+    t0 = time.perf_counter()
+    progress = Progress(enabled=not args.quiet)
+    mesh, intake = load_mesh(args.mesh)
+    progress("intake", None, f"{len(mesh.V)} vertices, {len(mesh.F)} faces; merged {intake.merged_vertices} "
+                             f"duplicate vertices, dropped {intake.dropped_degenerate_faces} degenerate faces")
+    params = DesignParameters(lam=args.lam, max_inner_iterations=args.max_rounds, hausdorff_samples=args.samples)
+    design = design_surface(mesh, params, progress=progress)
+    report = build_report(design, intake, args.unit_mm, time.perf_counter() - t0)
+    progress("writing", None, str(args.out))
+    write_bundle(args.out, design, report, unit_mm=args.unit_mm)
+    progress.done()
+    if args.json:
+        print(json.dumps({k: {kk: vv for kk, vv in v.items() if kk != "overlapping_face_pairs"}
+                          for k, v in report["metrics"].items()}))
+    else:
+        for line in summary_lines(report):
+            print(line)
+        print(f"bundle written to {args.out}")
+    return 0

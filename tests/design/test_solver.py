@@ -1,0 +1,92 @@
+"""The solver's building blocks checked against cases with known answers, and the pipeline's guarantees."""
+
+import numpy as np
+
+from design.developable import project_developable
+from design.flatten import Flattener
+from design.fold import Folder
+from design.intake import load_mesh
+from design.layout import layout
+from design.lscm import lscm
+from design.metrics import flipped_faces, isometry_error
+from design.optimize import DesignParameters, design_surface
+from design.overlap import pattern_overlaps
+from tests.conftest import DATA, grid_mesh
+
+
+def bent_sheet():
+    """A developable sheet: a grid rolled onto a cylinder of radius 1, its columns on rulings, so each grid quad
+    stays a planar rectangle whose width is the chord 2 sin(h / 2): exactly isometric to the flat grid below."""
+    V, F = grid_mesh(9, 7, size=2.0)
+    h = 2.0 / 8
+    u = V[:, 0] / h  # column index
+    X = np.column_stack([np.sin(u * h), V[:, 1], 1 - np.cos(u * h)])
+    V = np.column_stack([u * 2 * np.sin(h / 2), V[:, 1], np.zeros(len(V))])
+    return V, X, F
+
+
+def test_lscm_and_flattening_of_developable_sheet_are_isometric():
+    V, X, F = bent_sheet()
+    P = lscm(X, F)
+    P, _ = Flattener(X, F).run(P, 200, rel_tol=0)
+    assert isometry_error(X, P, F)[1] < 1e-6
+    assert len(flipped_faces(P, F)) == 0
+
+
+def test_layout_of_developable_sheet_is_exact():
+    V, X, F = bent_sheet()
+    P = layout(X, F)
+    assert isometry_error(X, P, F)[1] < 1e-12
+
+
+def test_fold_of_exact_pattern_returns_the_target():
+    V, X, F = bent_sheet()
+    Xf, _ = Folder(V[:, :2], F, X, lam=1.0).run(X + 0.01, 300, rel_tol=0)
+    np.testing.assert_allclose(Xf, X, atol=1e-6)
+
+
+def test_fold_is_unit_free():
+    mesh, _ = load_mesh(DATA / "cut_torus_inner_saddle.obj")
+    P = Flattener(mesh.V, mesh.F).run(lscm(mesh.V, mesh.F), 50)[0]
+    X1, _ = Folder(P, mesh.F, mesh.V).run(mesh.V, 20)
+    X2, _ = Folder(1000 * P, mesh.F, 1000 * mesh.V).run(1000 * mesh.V, 20)
+    np.testing.assert_allclose(X2 / 1000, X1, atol=1e-9 * np.abs(X1).max())
+
+
+def test_projection_makes_angle_sums_two_pi():
+    mesh, _ = load_mesh(DATA / "cut_sphere_cap.obj")
+    P = Flattener(mesh.V, mesh.F).run(lscm(mesh.V, mesh.F), 50)[0]
+    X = mesh.V
+    for lam in (10.0, 100.0, 1000.0, 10000.0):  # the continuation of design.optimize.exactify
+        P = Flattener(X, mesh.F).run(P, 50)[0]
+        X, _ = Folder(P, mesh.F, mesh.V, lam=lam).run(X, 100)
+    res = project_developable(X, mesh.F)
+    assert res.converged and res.max_defect_rad < 1e-9
+    Pl = layout(res.X, mesh.F)
+    assert isometry_error(res.X, Pl, mesh.F)[1] < 1e-8
+
+
+def test_overlap_found_and_absent():
+    V, F = grid_mesh(4, 4)
+    assert pattern_overlaps(V[:, :2], F).area == 0
+    # fold the right half back over the left: faces overlap
+    P = V[:, :2].copy()
+    right = P[:, 0] > 0.5 + 1e-9
+    P[right, 0] = 1.0 - P[right, 0]
+    F2 = F.copy()
+    ov = pattern_overlaps(P, F2)
+    assert ov.area > 0 and len(ov.pairs) > 0
+
+
+def test_pipeline_guarantees_on_small_meshes():
+    params = DesignParameters(hausdorff_samples=4000)
+    for name in ("cube_no_bottom.obj", "cut_torus_inner_saddle.obj"):
+        mesh, _ = load_mesh(DATA / name)
+        d = design_surface(mesh, params)
+        m = d.metrics
+        assert m["final"]["iso_rel_max"] <= 1e-3, name
+        assert m["final"]["flipped_faces"] == 0, name
+        assert m["final"]["hausdorff_mean"] <= m["M1"]["hausdorff_mean"] + 1e-12, name
+        assert isometry_error(d.X, d.P, d.F)[1] <= 1e-3
+        assert len(d.hinges.angle_rad) == int((np.bincount(
+            np.sort(np.concatenate([d.F[:, [0, 1]], d.F[:, [1, 2]], d.F[:, [2, 0]]]), 1) @ [len(d.X), 1]) == 2).sum())
