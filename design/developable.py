@@ -111,11 +111,16 @@ def project_developable(X0: np.ndarray, F: np.ndarray, virtual_faces: np.ndarray
     first = float(np.abs(c).max()) if len(c) else 0.0
     it = 0
     damping = 1e-8
+    history = []
     for it in range(1, max_iterations + 1):
         cmax = float(np.abs(c).max()) if len(c) else 0.0
         if cmax <= tol_rad:
             it -= 1
             break
+        history.append(cmax)
+        if len(history) > 6 and min(history[-6:]) > 0.9 * min(history[:-6]):
+            log.info("developable projection stagnates at max defect %.3g rad", cmax)
+            break  # a local minimum of the residual: design.isometric_fold finishes from here
         JW = J.multiply(winv[None, :]).tocsr()
         A = (JW @ J.T).tocsr()
         scale = float(A.diagonal().mean()) if A.shape[0] else 1.0

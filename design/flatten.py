@@ -49,19 +49,38 @@ class Flattener:
     def run(self, P0: np.ndarray, iterations: int = 50, rel_tol: float = 1e-6) -> tuple[np.ndarray, int]:
         """Local/global iterations from P0 until the energy's relative drop is below ``rel_tol``.
 
+        Flip-safe: a global step that would turn a counter-clockwise face clockwise is cut back along the segment
+        from the previous pattern (bisection) so the pattern never gains a flipped face; the plain ARAP global step
+        flips hundreds of faces on strongly curved inputs (a head, a hand) and the fold then builds on them.
         Returns the pattern (n, 2) and the number of iterations done.
         """
         P = np.asarray(P0, dtype=np.float64)[:, :2].copy()
+        ok0 = _ccw(P, self.F)
         prev = None
         it = 0
         for it in range(1, iterations + 1):
             R = nearest_rotation_2x2(jacobians(P, self.F, self.D))
-            P = self.global_step(R, P[self.pin])
+            Pn = self.global_step(R, P[self.pin])
+            t = 1.0
+            while t > 1e-4:
+                Pt = P + t * (Pn - P)
+                if not (ok0 & ~_ccw(Pt, self.F)).any():
+                    break
+                t *= 0.5
+            else:
+                break
+            P = Pt
             e = self.energy(P)
             if prev is not None and prev - e <= rel_tol * max(prev, 1e-300):
                 break
             prev = e
         return P, it
+
+
+def _ccw(P: np.ndarray, F: np.ndarray) -> np.ndarray:
+    a = P[F]
+    return ((a[:, 1, 0] - a[:, 0, 0]) * (a[:, 2, 1] - a[:, 0, 1])
+            - (a[:, 1, 1] - a[:, 0, 1]) * (a[:, 2, 0] - a[:, 0, 0])) > 0
 
 
 def flatten(V: np.ndarray, F: np.ndarray, P0: np.ndarray, iterations: int = 50) -> np.ndarray:

@@ -27,6 +27,7 @@ from design.developable import project_developable
 from design.flatten import Flattener
 from design.fold import Folder
 from design.fold_angles import Hinges, fold_angles
+from design.isometric_fold import isometric_fold
 from design.hausdorff import hausdorff
 from design.layout import align_2d, layout
 from design.lscm import lscm
@@ -46,8 +47,10 @@ class DesignParameters:
     flatten_iterations: int = 100           # local/global iterations per flattening, at most
     fold_iterations: int = 100              # local/global iterations per fold, at most
     continuation_lams: tuple = (100.0, 1000.0, 10000.0)
-    projection_iterations: int = 80
+    projection_iterations: int = 40
     projection_tol_rad: float = 1e-10
+    finish_iterations: int = 60             # edge-length fold steps at most
+    isometry_tol: float = 1e-9              # finish when the largest relative edge mismatch is below this
     hausdorff_samples: int = 20000
 
     def as_dict(self) -> dict:
@@ -113,7 +116,12 @@ def inner_loop(V0: np.ndarray, F: np.ndarray, target: np.ndarray, P0: np.ndarray
 
 def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, params: DesignParameters,
              virtual_faces=None, progress=None) -> tuple[np.ndarray, np.ndarray, dict]:
-    """Make a near-isometric (pattern, folded) pair exactly isometric, staying near the input surface."""
+    """Make a near-isometric (pattern, folded) pair exactly isometric, staying near the input surface.
+
+    Continuation (lambda raised, targets sliding on the input), then the angle-sum projection and exact layout;
+    the edge-length fold (design.isometric_fold) finishes from where the projection stops. If that still misses,
+    the continuation's own flip-free pattern is folded exactly instead. The better pair by isometry wins.
+    """
     t0 = time.perf_counter()
     for lam in params.continuation_lams:
         P, _ = Flattener(X, F).run(P, params.flatten_iterations)
@@ -126,10 +134,19 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
                                max_iterations=params.projection_iterations, progress=progress)
     t2 = time.perf_counter()
     Pn = align_2d(layout(proj.X, F), P)
-    info = dict(projection_iterations=proj.iterations, max_angle_defect_rad=proj.max_defect_rad,
+    t3 = time.perf_counter()
+    Xn, Pn, how = proj.X, Pn, "angle-sum projection"
+    if isometry_error(Xn, Pn, F)[1] > params.isometry_tol or len(flipped_faces(Pn, F)):
+        fin = isometric_fold(proj.X, Pn, F, max_iterations=params.finish_iterations, progress=progress)
+        Xn, how = fin.X, "projection, then fold to the layout"
+        if fin.max_rel_error > params.isometry_tol or len(flipped_faces(Pn, F)):
+            alt = isometric_fold(X, P, F, max_iterations=params.finish_iterations, progress=progress)
+            if alt.max_rel_error < fin.max_rel_error and not len(flipped_faces(P, F)):
+                Xn, Pn, how = alt.X, P, "fold to the continuation's pattern"
+    info = dict(method=how, projection_iterations=proj.iterations, max_angle_defect_rad=proj.max_defect_rad,
                 initial_max_angle_defect_rad=proj.initial_max_defect_rad, continuation_s=t1 - t0,
-                projection_s=t2 - t1, layout_s=time.perf_counter() - t2)
-    return Pn, proj.X, info
+                projection_s=t2 - t1, layout_s=t3 - t2, finish_s=time.perf_counter() - t3)
+    return Pn, Xn, info
 
 
 def design_surface(mesh: Mesh, params: DesignParameters = DesignParameters(), progress=None) -> Design:
