@@ -1,0 +1,64 @@
+"""Write a file so that a reader sees either the old content or the new one, never a torn mix.
+
+The temp file lives in the target's directory (os.replace is only atomic within one file system), is fsync'd
+before the rename, and the directory is fsync'd after it so the rename itself survives a power cut.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import tempfile
+
+# Test hook: when set to N, the writer kills its own process (SIGKILL-like, no clean-up) after N bytes of the
+# temp file are on disk. Lets a test crash a write at an exact point instead of racing a timer.
+_CRASH_ENV = "FAB4D_CALIBRATION_CRASH_AFTER_BYTES"
+
+
+def atomic_write(path: str | os.PathLike, data: bytes | str) -> None:
+    """Replace ``path`` with ``data`` atomically.
+
+    Parameters
+    ----------
+    path : path-like
+        The file to write; its directory must exist.
+    data : bytes or str
+        The whole new content (str is written as UTF-8).
+    """
+    path = pathlib.Path(path)
+    if isinstance(data, str):
+        data = data.encode("utf-8")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        crash_at = os.environ.get(_CRASH_ENV)
+        with os.fdopen(fd, "wb") as fh:
+            if crash_at is not None:
+                n = min(int(crash_at), len(data))
+                fh.write(data[:n])
+                fh.flush()
+                os.fsync(fh.fileno())
+                os._exit(137)
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    _fsync_dir(path.parent)
+
+
+def _fsync_dir(directory: pathlib.Path) -> None:
+    try:
+        dfd = os.open(directory, os.O_RDONLY)
+    except OSError:  # some platforms cannot open directories
+        return
+    try:
+        os.fsync(dfd)
+    except OSError:
+        pass
+    finally:
+        os.close(dfd)
