@@ -30,6 +30,7 @@ def atomic_write(path: str | os.PathLike, data: bytes | str) -> None:
         data = data.encode("utf-8")
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, _mode_for(path))
         crash_at = os.environ.get(_CRASH_ENV)
         with os.fdopen(fd, "wb") as fh:
             if crash_at is not None:
@@ -49,6 +50,16 @@ def atomic_write(path: str | os.PathLike, data: bytes | str) -> None:
             pass
         raise
     _fsync_dir(path.parent)
+
+
+def _mode_for(path: pathlib.Path) -> int:
+    """Keep an existing file's mode; a new file gets 0o666 less the umask, as open() would give it."""
+    try:
+        return path.stat().st_mode & 0o7777
+    except FileNotFoundError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
 
 
 def _fsync_dir(directory: pathlib.Path) -> None:

@@ -1,0 +1,114 @@
+"""``plan``: design a calibration run, i.e. the run file, the coupon's design bundle and its marker sheet."""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import pathlib
+from dataclasses import dataclass
+
+import numpy as np
+
+from calibration import coupon, marker_sheet
+from calibration.errors import CalibrationError
+from calibration.keys import number
+from calibration.law import Calibration, today_utc
+from calibration.run_file import DIRECTIONS, MARKERS_IN_DICTIONARY, Run, new_run_doc, write_new_run
+
+log = logging.getLogger(__name__)
+
+MAX_HINGES = MARKERS_IN_DICTIONARY // 2  # DICT_4X4_50 holds 50 markers, two per hinge
+
+
+@dataclass(frozen=True)
+class PlannedRun:
+    run: Run
+    run_path: str
+    bundle_dir: str
+    marker_png: str
+    marker_svg: str
+    nominal_angles_rad: tuple[float, ...]
+
+
+def bundle_dir_for(run_path: str | os.PathLike) -> pathlib.Path:
+    """RUN.yaml -> RUN.coupon/ next to it."""
+    p = pathlib.Path(run_path)
+    return p.with_name(p.stem + ".coupon")
+
+
+def plan_run(run_path: str | os.PathLike, *, widths_mm, replicates: int, h_mm: float, d_mm: float,
+             directions=DIRECTIONS, marker_side_mm: float = 20.0, panel_mm: float | None = None,
+             spacing_mm: float = 6.0, seed: int = 0, law: Calibration | None = None,
+             run_id: str | None = None, overwrite: bool = False) -> PlannedRun:
+    """Plan a run: hinge k for each (replicate, width, direction), flaps at shuffled positions.
+
+    Parameters
+    ----------
+    widths_mm : designed hinge widths (mm, > 0). replicates : copies of each (width, direction).
+    h_mm, d_mm : film (active) and resin (passive) thickness, recorded in the run and used for nominal angles.
+    law : the law for the nominal angles of folded.obj (default: the paper's a, b at this h, d).
+
+    Raises
+    ------
+    CalibrationError
+        For a non-positive width, too many hinges for DICT_4X4_50, or a marker that does not fit on a panel.
+    """
+    widths = [number(w, f"--widths-mm {w!r}", lo=0, lo_open=True, what="a hinge width in mm") for w in widths_mm]
+    if not widths:
+        raise CalibrationError("--widths-mm: expected at least one width")
+    if replicates < 1:
+        raise CalibrationError(f"--replicates: expected 1 or more, found {replicates}")
+    h_mm = number(h_mm, "--film-mm", lo=0, lo_open=True, what="a film thickness in mm")
+    d_mm = number(d_mm, "--resin-mm", lo=0, lo_open=True, what="a resin thickness in mm")
+    directions = tuple(directions)
+    for dname in directions:
+        if dname not in DIRECTIONS:
+            raise CalibrationError(f"--directions: expected valley and/or mountain, found {dname!r}")
+    n = len(widths) * len(directions) * replicates
+    if n > MAX_HINGES:
+        raise CalibrationError(f"{n} hinges ({len(widths)} widths x {len(directions)} directions x {replicates} "
+                               f"replicates) do not fit one coupon: DICT_4X4_50 marks {MAX_HINGES} hinges; "
+                               f"plan several runs (they also give the run-to-run scatter)")
+    panel_mm = float(panel_mm) if panel_mm is not None else float(math.ceil(marker_side_mm * 4 / 3 + max(widths) / 2 + 2))
+    coupon.check_fits(panel_mm, marker_side_mm, widths)
+    law = law or Calibration.paper_default()
+    k = law.b * math.sqrt(h_mm / d_mm ** 3)
+    rng = np.random.default_rng(seed)
+    slots = rng.permutation(n).tolist()
+    run_path = pathlib.Path(run_path)
+    bdir = bundle_dir_for(run_path)
+    doc = new_run_doc(run_id=run_id or run_path.stem, created=today_utc(), widths_mm=widths,
+                      directions=directions, replicates=replicates, h_mm=h_mm, d_mm=d_mm,
+                      marker_side_mm=marker_side_mm, slots=slots,
+                      extra={"coupon": {"bundle": bdir.name, "panel_mm": panel_mm, "spacing_mm": spacing_mm,
+                                        "seed": seed, "marker_sheet": [f"{bdir.name}/markers.png",
+                                                                       f"{bdir.name}/markers.svg"]}})
+    hinges = doc["hinges"]
+    nominal = []
+    for hd in hinges:
+        a = law.a_rad + k * hd["width_mm"]
+        if a > coupon.MAX_NOMINAL_RAD:
+            log.warning("hinge %d: %.2f mm folds to %.1f degrees by the nominal law; folded.obj shows 179",
+                        hd["id"], hd["width_mm"], math.degrees(a))
+            a = coupon.MAX_NOMINAL_RAD
+        nominal.append(a if hd["direction"] == "valley" else -a)
+    if run_path.exists() and not overwrite:
+        raise CalibrationError(f"{run_path}: run file exists; refusing to overwrite measurements (choose a new name)")
+    lay = coupon.layout(nominal, slots, panel_mm=panel_mm, spacing_mm=spacing_mm, columns=4)
+    meta = {"run_file": run_path.name, "marker_dictionary": "DICT_4X4_50", "marker_side_mm": marker_side_mm,
+            "panel_mm": panel_mm, "nominal_law": {"a_rad": law.a_rad, "b": law.b, "h_mm": h_mm, "d_mm": d_mm,
+                                                  "source": law.label or law.source},
+            "note": "print each hinge at coupon.hinges[k].width_mm (hinges.csv row k); the angles in hinges.csv "
+                    "are what the nominal law expects; other rows are panel diagonals (rigid)"}
+    bh = [{"width_mm": hd["width_mm"], "direction": hd["direction"], "nominal_angle_rad": nominal[i],
+           "markers": hd["markers"], "slot": hd["slot"], "replicate": hd["replicate"]} for i, hd in enumerate(hinges)]
+    coupon.write_bundle(bdir, lay, bh, meta)
+    ids = list(range(2 * n))
+    labels = marker_sheet.labels_for(ids, lambda m: m // 2)
+    png, svg = bdir / "markers.png", bdir / "markers.svg"
+    marker_sheet.write_png(png, ids, labels, marker_side_mm)
+    marker_sheet.write_svg(svg, ids, labels, marker_side_mm)
+    run = write_new_run(run_path, doc, overwrite=overwrite)  # last: a run file means its coupon exists
+    return PlannedRun(run=run, run_path=str(run_path), bundle_dir=str(bdir), marker_png=str(png),
+                      marker_svg=str(svg), nominal_angles_rad=tuple(nominal))
