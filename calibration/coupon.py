@@ -93,7 +93,7 @@ def fold_angle_rad(V: np.ndarray, f1, f2, v0: int, v1: int) -> float:
 
 
 def _obj(V, F, comment: str) -> str:
-    lines = [f"# {comment}"] + [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in V]
+    lines = [f"# {comment}"] + [f"v {x:.15g} {y:.15g} {z:.15g}" for x, y, z in V]
     lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in F]
     return "\n".join(lines) + "\n"
 

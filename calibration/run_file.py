@@ -217,6 +217,13 @@ def _locked(path: pathlib.Path):
         os.close(fd)
 
 
+def _remove_stale_temps(path: pathlib.Path) -> None:
+    """Temp files of writers killed mid-write; safe to delete while holding the lock."""
+    for tmp in path.parent.glob(f".{path.name}.*.tmp"):
+        log.info("removing %s, left by an interrupted write", tmp)
+        tmp.unlink(missing_ok=True)
+
+
 def record_to_dict(r: Record) -> dict:
     """The YAML mapping of a record; the angle is kept in radians, as measured."""
     d = {"hinge": r.hinge, "angle_rad": r.angle_rad}
@@ -240,6 +247,7 @@ def append_records(path: str | os.PathLike, records: Sequence[Record]) -> Run:
     """
     path = pathlib.Path(path)
     with _locked(path):
+        _remove_stale_temps(path)
         doc = _read_raw(path)
         before = _parse(doc, str(path))
         for r in records:
