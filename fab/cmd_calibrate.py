@@ -216,7 +216,8 @@ def _camera(args):
     if args.board_png:
         write_board_png(args.board_png, spec)
     cam, info = calibrate_from_photos(args.photos, spec)
-    save_camera(args.output, cam)
+    save_camera(args.output, cam, {"rms_px": info["rms_px"], "photos_used": info["photos_used"],
+                                   "board": info["board"], "date": _now()})
     result = {"camera_file": args.output, "image_width": cam.image_width, "image_height": cam.image_height,
               "camera_matrix": cam.camera_matrix, "dist_coeffs": cam.dist_coeffs, **info}
     _emit(args, result, f"wrote {args.output}: {cam.image_width}x{cam.image_height}, fx {cam.camera_matrix[0][0]:.1f} "
