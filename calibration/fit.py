@@ -1,0 +1,234 @@
+"""``fit``: the law alpha = a + b * sqrt(h/d^3) * L by least squares, with a random effect between runs.
+
+Model, for hinge i of run j:  alpha_ij = a + b * x_ij + u_j + e_ij,  x = sqrt(h/d^3) * L,
+u_j ~ N(0, sigma_between^2) (a run's oven, film batch...), e_ij ~ N(0, sigma_within^2). With one run this is
+ordinary least squares; with several, generalized least squares with the variance ratio chosen by REML.
+Each point is one hinge: the mean |angle| of its records, at its measured width if one was recorded (else the
+designed width). Outliers are flagged on residuals from the run's own level, scaled by a robust (MAD) sigma.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import optimize, stats
+
+from calibration.errors import CalibrationError
+from calibration.law import Calibration, Materials, today_utc
+from calibration.run_file import Run, load_run
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Points:
+    """The data of a fit, one entry per measured hinge; arrays of shape (n,)."""
+
+    run: np.ndarray  # int, index into runs
+    hinge: np.ndarray  # int
+    width_mm: np.ndarray
+    angle_rad: np.ndarray  # |angle|, mean of the hinge's records
+    width_measured: np.ndarray  # bool: width_mm is a measured printed width
+    n_records: np.ndarray
+
+
+@dataclass(frozen=True)
+class LawFit:
+    beta: np.ndarray  # (a_rad, b)
+    cov: np.ndarray  # (2, 2)
+    sigma_within_rad: float
+    sigma_between_rad: float
+    dof: int
+    run_effects_rad: np.ndarray  # (n_runs,) BLUP of u_j
+    r2: float
+
+
+@dataclass(frozen=True)
+class FitResult:
+    calibration: Calibration
+    points: Points
+    used: np.ndarray  # bool (n,): in the final fit
+    outlier: np.ndarray  # bool (n,)
+    conditional_residual_rad: np.ndarray  # (n,) alpha - (a + b x + u_run)
+    run_effects_rad: np.ndarray
+    ci95: dict
+    outliers: tuple
+    runs: tuple[str, ...]
+
+
+def collect_points(runs: list[Run]) -> Points:
+    rows = []
+    for j, run in enumerate(runs):
+        by_hinge: dict[int, list] = {}
+        for r in run.records:
+            by_hinge.setdefault(r.hinge, []).append(r)
+        for hid in sorted(by_hinge):
+            recs = by_hinge[hid]
+            widths = [r.width_mm for r in recs if r.width_mm is not None]
+            w = float(np.mean(widths)) if widths else run.hinge(hid).width_mm
+            rows.append((j, hid, w, float(np.mean([abs(r.angle_rad) for r in recs])), bool(widths), len(recs)))
+    if not rows:
+        raise CalibrationError(f"{', '.join(r.path for r in runs)}: no recorded angles to fit; "
+                               f"record some with `fab calibrate record` or `measure`")
+    cols = list(zip(*rows))
+    return Points(run=np.array(cols[0], int), hinge=np.array(cols[1], int), width_mm=np.array(cols[2], float),
+                  angle_rad=np.array(cols[3], float), width_measured=np.array(cols[4], bool),
+                  n_records=np.array(cols[5], int))
+
+
+def fit_law(x: np.ndarray, y: np.ndarray, group: np.ndarray) -> LawFit:
+    """GLS/REML fit of y = a + b x + u_group + e.
+
+    Parameters
+    ----------
+    x, y : (n,) float; group : (n,) int run index.
+    """
+    n = len(y)
+    X = np.column_stack([np.ones(n), x])
+    groups = np.unique(group)
+    idx = [np.flatnonzero(group == g) for g in groups]
+
+    def gls(lam):
+        # V = I + lam Z Z'; per group V_g^-1 = I - lam / (1 + lam n_g) 11'
+        XtVX, XtVy = np.zeros((2, 2)), np.zeros(2)
+        for ii in idx:
+            c = lam / (1 + lam * len(ii))
+            Xg, yg = X[ii], y[ii]
+            sx, sy = Xg.sum(0), yg.sum()
+            XtVX += Xg.T @ Xg - c * np.outer(sx, sx)
+            XtVy += Xg.T @ yg - c * sx * sy
+        beta = np.linalg.solve(XtVX, XtVy)
+        r = y - X @ beta
+        rVr = sum(r[ii] @ r[ii] - lam / (1 + lam * len(ii)) * r[ii].sum() ** 2 for ii in idx)
+        logdetV = sum(math.log1p(lam * len(ii)) for ii in idx)
+        reml = -0.5 * ((n - 2) * math.log(max(rVr, 1e-300)) + logdetV + np.linalg.slogdet(XtVX)[1])
+        return beta, XtVX, rVr, reml
+
+    lam = 0.0
+    if len(groups) > 1:
+        res = optimize.minimize_scalar(lambda t: -gls(math.exp(t))[3], bounds=(-12, 8), method="bounded")
+        if -res.fun > gls(0.0)[3]:
+            lam = math.exp(res.x)
+        if lam < 1e-5:
+            lam = 0.0
+    beta, XtVX, rVr, _ = gls(lam)
+    s2 = rVr / (n - 2)
+    cov = s2 * np.linalg.inv(XtVX)
+    r = y - X @ beta
+    u = np.zeros(len(groups))
+    for k, ii in enumerate(idx):
+        u[k] = lam / (1 + lam * len(ii)) * r[ii].sum()
+    ss_tot = float(np.sum((y - y.mean()) ** 2))
+    r2 = 1.0 - float(r @ r) / ss_tot if ss_tot > 0 else float("nan")
+    # t quantile with n - 2 degrees of freedom. With a run effect this is slightly optimistic for the intercept
+    # (simulated 95 % intervals: 92-95 % coverage of a with 3-5 runs, 94-96 % of b); the runs-minus-one
+    # alternative over-covers (99.5 %) and makes every width interval several times too wide.
+    dof = n - 2
+    return LawFit(beta=beta, cov=cov, sigma_within_rad=math.sqrt(s2), sigma_between_rad=math.sqrt(lam * s2),
+                  dof=dof, run_effects_rad=u, r2=r2)
+
+
+def fit_runs(run_paths, *, exclude_outliers: bool = True, outlier_sigma: float = 3.5,
+             rigid_below_rad: float = math.radians(3.0), label: str = "") -> FitResult:
+    """Fit the law to the records of one or more run files (same h and d).
+
+    Raises
+    ------
+    CalibrationError
+        If runs differ in h or d, there are fewer than 3 points or 2 distinct widths, or the slope is not positive.
+    """
+    runs = [load_run(p) for p in run_paths]
+    h, d = runs[0].h_mm, runs[0].d_mm
+    for r in runs[1:]:
+        if (r.h_mm, r.d_mm) != (h, d):
+            raise CalibrationError(f"{r.path}: h_mm {r.h_mm:g}, d_mm {r.d_mm:g} differ from {runs[0].path} "
+                                   f"(h_mm {h:g}, d_mm {d:g}): fit each thickness pair separately")
+    pts = collect_points(runs)
+    s = math.sqrt(h / d ** 3)
+    x = s * pts.width_mm
+    if len(x) < 3 or len(np.unique(pts.width_mm)) < 2:
+        raise CalibrationError(f"{len(x)} measured hinges at {len(np.unique(pts.width_mm))} width(s): need at least "
+                               f"3 hinges at 2 or more widths to fit a line")
+    used = np.ones(len(x), bool)
+    outlier = np.zeros(len(x), bool)
+    for _ in range(10):
+        fit = fit_law(x[used], pts.angle_rad[used], pts.run[used])
+        u_of = _run_effects(fit, pts.run, used)
+        cres = pts.angle_rad - (fit.beta[0] + fit.beta[1] * x + u_of)
+        med = np.median(cres[used])
+        mad = 1.4826 * np.median(np.abs(cres[used] - med))
+        scale = max(mad, 0.5 * fit.sigma_within_rad, 1e-9)
+        new = np.abs(cres - med) > outlier_sigma * scale
+        if np.array_equal(new, outlier):
+            break
+        outlier = new
+        if not exclude_outliers:
+            break
+        if (~outlier).sum() < 3:
+            raise CalibrationError("too many outliers: fewer than 3 hinges left; check the records")
+        used = ~outlier
+    a, b = float(fit.beta[0]), float(fit.beta[1])
+    if b <= 0:
+        raise CalibrationError(f"fitted slope b = {b:.4g} is not positive: the angles do not grow with width; "
+                               f"check the records and widths")
+    q = stats.t.ppf(0.975, fit.dof)
+    se = np.sqrt(np.diag(fit.cov))
+    ci = {"a_rad": [a - q * se[0], a + q * se[0]], "b": [b - q * se[1], b + q * se[1]], "t": float(q),
+          "dof": fit.dof, "se_a_rad": float(se[0]), "se_b": float(se[1])}
+    wlo, whi = float(pts.width_mm[used].min()), float(pts.width_mm[used].max())
+    if a + b * s * whi > math.pi:
+        whi = (math.pi - a) / (b * s)
+        log.warning("the fit folds past 180 degrees inside the data; calibrated range cut at %.3f mm", whi)
+    m0 = runs[0].meta
+    mats = Materials(film=_str(m0.get("film")), resin=_str(m0.get("resin")),
+                     exposure_s=_num(m0.get("exposure_s")), oven_temp_c=_num(m0.get("oven_temp_c")),
+                     oven_time_s=_num(m0.get("oven_time_s")))
+    for r in runs[1:]:
+        for k in ("film", "resin", "exposure_s", "oven_temp_c", "oven_time_s"):
+            if r.meta.get(k) != m0.get(k):
+                log.warning("%s: %s is %r, %s has %r; the calibration records the first", r.path, k,
+                            r.meta.get(k), runs[0].path, m0.get(k))
+    kw = {}
+    if m0.get("h_measures"):
+        kw["h_measures"] = str(m0["h_measures"])
+    if m0.get("d_measures"):
+        kw["d_measures"] = str(m0["d_measures"])
+    cal = Calibration(
+        a_rad=a, b=b, h_mm=h, d_mm=d, range_width_mm=(wlo, whi),
+        covariance=tuple(tuple(float(v) for v in row) for row in fit.cov),
+        sigma_within_rad=fit.sigma_within_rad, sigma_between_rad=fit.sigma_between_rad, dof=fit.dof,
+        r2=fit.r2, n_points=int(used.sum()), rigid_below_rad=min(rigid_below_rad, a + b * s * wlo),
+        label=label or f"fit of {len(runs)} run(s): {', '.join(r.run_id for r in runs)}", source="fit",
+        materials=mats, runs=tuple(r.path for r in runs), date=today_utc(),
+        notes=(f"{int(used.sum())} hinges used, {int(outlier.sum())} flagged outliers"
+               f" ({'excluded' if exclude_outliers else 'kept'}); widths measured for "
+               f"{int(pts.width_measured[used].sum())} of them, designed otherwise"),
+        **kw)
+    outliers = tuple({"run": runs[pts.run[i]].path, "hinge": int(pts.hinge[i]), "width_mm": float(pts.width_mm[i]),
+                      "angle_deg": math.degrees(pts.angle_rad[i]), "residual_deg": math.degrees(cres[i]),
+                      "excluded": bool(not used[i])} for i in np.flatnonzero(outlier))
+    for o in outliers:
+        log.warning("outlier: %s hinge %d (%.2f mm, %.1f deg): residual %.1f deg%s", o["run"], o["hinge"],
+                    o["width_mm"], o["angle_deg"], o["residual_deg"], " (excluded)" if o["excluded"] else "")
+    return FitResult(calibration=cal, points=pts, used=used, outlier=outlier, conditional_residual_rad=cres,
+                     run_effects_rad=_run_effects(fit, np.arange(len(runs)), np.ones(len(runs), bool),
+                                                  groups_from=pts.run[used]),
+                     ci95=ci, outliers=outliers, runs=tuple(r.path for r in runs))
+
+
+def _run_effects(fit: LawFit, run_idx: np.ndarray, used: np.ndarray, groups_from=None) -> np.ndarray:
+    """The fitted run effect for each entry of run_idx (0 for runs with no used point)."""
+    groups = np.unique(groups_from if groups_from is not None else run_idx[used])
+    table = dict(zip(groups.tolist(), fit.run_effects_rad.tolist()))
+    return np.array([table.get(int(j), 0.0) for j in run_idx])
+
+
+def _str(v):
+    return None if v is None else str(v)
+
+
+def _num(v):
+    return None if v is None else float(v)
