@@ -61,8 +61,8 @@ def add_parser(subparsers) -> None:
     sp.set_defaults(run=_measure)
 
     sp = common(sub.add_parser("camera", help="camera intrinsics from ChArUco board photos"))
-    sp.add_argument("photos", nargs="+", metavar="PHOTO")
-    sp.add_argument("-o", "--output", required=True, metavar="CAMERA.yaml")
+    sp.add_argument("photos", nargs="*", metavar="PHOTO")
+    sp.add_argument("-o", "--output", metavar="CAMERA.yaml", help="the camera file to write (needs photos)")
     sp.add_argument("--squares", default="7x5", help="board squares, COLSxROWS (default 7x5)")
     sp.add_argument("--square-mm", type=float, default=30.0)
     sp.add_argument("--marker-mm", type=float, default=22.0)
@@ -212,9 +212,17 @@ def _measure(args):
 def _camera(args):
     from calibration.camera import CharucoSpec, calibrate_from_photos, save_camera, write_board_png
 
+    from calibration import CalibrationError
+
     spec = CharucoSpec.parse(args.squares, args.square_mm, args.marker_mm, args.dictionary)
     if args.board_png:
         write_board_png(args.board_png, spec)
+        if not args.photos:
+            _emit(args, {"board_png": args.board_png, "board": spec.as_dict()},
+                  f"wrote {args.board_png}: print it at 100 % and check a square measures {spec.square_mm:g} mm")
+            return
+    if not args.photos or not args.output:
+        raise CalibrationError("camera: give board photos and -o CAMERA.yaml (or --board-png PNG to print a board)")
     cam, info = calibrate_from_photos(args.photos, spec)
     save_camera(args.output, cam, {"rms_px": info["rms_px"], "photos_used": info["photos_used"],
                                    "board": info["board"], "date": _now()})
