@@ -75,3 +75,20 @@ def test_camera_board_png(fab_main, capsys, tmp_path):
     assert len(ids) == 6 * 4  # every inner chessboard corner
     c = {int(i): p for i, p in zip(ids.ravel(), corners.reshape(-1, 2))}
     assert np.linalg.norm(c[1] - c[0]) == pytest.approx(30 * 300 / 25.4, rel=0.005)  # one square, at scale
+
+
+def test_the_example_files_are_valid_and_fit_to_the_shipped_calibration(tmp_path):
+    import pathlib
+
+    from calibration.camera import load_camera
+    from calibration.fit import fit_runs
+    from calibration.run_file import load_run, read_records_csv
+
+    ex = pathlib.Path(__file__).resolve().parents[2] / "examples" / "calibration"
+    cal = Calibration.load(ex / "example-calibration.yaml")
+    runs = [ex / "example-run1.yaml", ex / "example-run2.yaml"]
+    assert all(len(load_run(p).records) == 24 for p in runs)
+    refit = fit_runs(runs).calibration
+    assert refit.a_rad == pytest.approx(cal.a_rad) and refit.b == pytest.approx(cal.b)
+    assert load_camera(ex / "example-camera.yaml").image_width == 1920
+    assert len(read_records_csv(ex / "example-records.csv", source="csv", time="")) == 2

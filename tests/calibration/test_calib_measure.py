@@ -10,7 +10,7 @@ import yaml
 
 import calib_render as cr
 from calibration import CalibrationError
-from calibration.camera import Camera, CharucoSpec, calibrate_from_photos, load_camera, save_camera
+from calibration.camera import Camera, CharucoSpec, load_camera, save_camera
 from calibration.measure import detect_markers, fold_angle_rad, marker_pose
 from calibration.run_file import load_run
 
