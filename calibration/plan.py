@@ -26,8 +26,7 @@ class PlannedRun:
     run: Run
     run_path: str
     bundle_dir: str
-    marker_png: str
-    marker_svg: str
+    marker_sheets: tuple[str, ...]  # markers.png, markers.svg[, markers-p2.png, markers-p2.svg ...]
     nominal_angles_rad: tuple[float, ...]
 
 
@@ -82,8 +81,7 @@ def plan_run(run_path: str | os.PathLike, *, widths_mm, replicates: int, h_mm: f
                       directions=directions, replicates=replicates, h_mm=h_mm, d_mm=d_mm,
                       marker_side_mm=marker_side_mm, slots=slots,
                       extra={"coupon": {"bundle": bdir.name, "panel_mm": panel_mm, "spacing_mm": spacing_mm,
-                                        "seed": seed, "marker_sheet": [f"{bdir.name}/markers.png",
-                                                                       f"{bdir.name}/markers.svg"]}})
+                                        "seed": seed}})
     hinges = doc["hinges"]
     nominal = []
     for hd in hinges:
@@ -105,10 +103,8 @@ def plan_run(run_path: str | os.PathLike, *, widths_mm, replicates: int, h_mm: f
            "markers": hd["markers"], "slot": hd["slot"], "replicate": hd["replicate"]} for i, hd in enumerate(hinges)]
     coupon.write_bundle(bdir, lay, bh, meta)
     ids = list(range(2 * n))
-    labels = marker_sheet.labels_for(ids, lambda m: m // 2)
-    png, svg = bdir / "markers.png", bdir / "markers.svg"
-    marker_sheet.write_png(png, ids, labels, marker_side_mm)
-    marker_sheet.write_svg(svg, ids, labels, marker_side_mm)
+    sheets = marker_sheet.write_sheets(bdir, ids, marker_sheet.labels_for(ids, lambda m: m // 2), marker_side_mm)
+    doc["coupon"]["marker_sheets"] = [f"{bdir.name}/{pathlib.Path(s).name}" for s in sheets]
     run = write_new_run(run_path, doc, overwrite=overwrite)  # last: a run file means its coupon exists
-    return PlannedRun(run=run, run_path=str(run_path), bundle_dir=str(bdir), marker_png=str(png),
-                      marker_svg=str(svg), nominal_angles_rad=tuple(nominal))
+    return PlannedRun(run=run, run_path=str(run_path), bundle_dir=str(bdir), marker_sheets=tuple(sheets),
+                      nominal_angles_rad=tuple(nominal))

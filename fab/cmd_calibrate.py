@@ -148,10 +148,10 @@ def _plan(args):
     hinges = [{"id": h.id, "width_mm": h.width_mm, "direction": h.direction, "markers": list(h.markers),
                "slot": h.slot, "replicate": h.replicate,
                "nominal_angle_deg": math.degrees(res.nominal_angles_rad[h.id])} for h in res.run.hinges]
-    result = {"run_file": res.run_path, "bundle": res.bundle_dir, "marker_sheet": [res.marker_png, res.marker_svg],
+    result = {"run_file": res.run_path, "bundle": res.bundle_dir, "marker_sheets": list(res.marker_sheets),
               "marker_side_mm": res.run.marker_side_mm, "hinges": hinges}
     lines = [f"run file {res.run_path}; coupon bundle {res.bundle_dir}/ (print it like any design); "
-             f"marker sheet {res.marker_png}, {res.marker_svg}",
+             f"marker sheet(s) {', '.join(res.marker_sheets)}",
              "hinge  width_mm  direction  markers  slot"]
     lines += [f"{h['id']:5d}  {h['width_mm']:8.3f}  {h['direction']:9s}  {h['markers'][0]:2d},{h['markers'][1]:2d}"
               f"    {h['slot']:3d}" for h in hinges]

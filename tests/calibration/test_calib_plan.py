@@ -87,21 +87,27 @@ def test_bundle_contract(planned):
     assert report["units"] == {"model_unit_mm": 1.0} and report["cuts"] == []
 
 
-def test_marker_sheet_is_at_scale_and_detectable(planned):
-    run, _ = planned
-    png = run.parent / "RUN.coupon" / "markers.png"
-    img = Image.open(png)
-    dpi = img.info["dpi"][0]
-    assert round(dpi) == 600
-    gray = np.array(img.convert("L"))
+def test_marker_sheets_are_at_scale_on_a4_and_detectable(planned):
+    run, out = planned
+    pngs = [p for p in out["marker_sheets"] if p.endswith(".png")]
+    assert [p.rsplit("/", 1)[1] for p in pngs] == ["markers.png", "markers-p2.png"]  # 48 markers: two pages
     det = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50),
                                   cv2.aruco.DetectorParameters())
-    corners, ids, _ = det.detectMarkers(gray)
-    assert sorted(ids.ravel().tolist()) == list(range(48))
-    side_px = np.mean([np.linalg.norm(c[0][1] - c[0][0]) for c in corners])
-    assert side_px / dpi * 25.4 == pytest.approx(20.0, rel=0.01)
+    seen = []
+    for png in pngs:
+        img = Image.open(png)
+        dpi = img.info["dpi"][0]
+        assert round(dpi) == 600
+        assert img.size[0] / dpi * 25.4 <= 210 and img.size[1] / dpi * 25.4 <= 297  # fits A4
+        corners, ids, _ = det.detectMarkers(np.array(img.convert("L")))
+        seen += ids.ravel().tolist()
+        side_px = np.mean([np.linalg.norm(c[0][1] - c[0][0]) for c in corners])
+        assert side_px / dpi * 25.4 == pytest.approx(20.0, rel=0.01)
+    assert sorted(seen) == list(range(48))
     svg = (run.parent / "RUN.coupon" / "markers.svg").read_text()
-    assert 'width="' in svg and "mm" in svg.splitlines()[0]
+    assert svg.splitlines()[0].startswith('<svg xmlns="http://www.w3.org/2000/svg" width="190.000mm"')
+    # module squares of 20/6 mm
+    assert 'width="3.3333" height="3.3333" fill="black"' in svg
 
 
 def test_plan_errors(tmp_path, fab_main, capsys):
