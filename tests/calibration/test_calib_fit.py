@@ -14,7 +14,7 @@ from scipy import stats
 from calibration import Calibration, CalibrationError
 from calibration.fit import fit_law, fit_runs
 from calibration.plan import plan_run
-from calibration.run_file import Record, append_records
+from calibration.run_file import Record, append_records, new_run_doc, write_new_run
 
 H, D = 0.3, 0.3
 S = math.sqrt(H / D ** 3)
@@ -28,7 +28,9 @@ def synthetic_runs(tmp_path, rng, n_runs=3, within_deg=3.0, between_deg=2.0, a=A
     paths = []
     for j in range(n_runs):
         path = tmp_path / f"run{j}.yaml"
-        run = plan_run(path, widths_mm=WIDTHS, replicates=1, h_mm=H, d_mm=D, seed=j).run
+        run = write_new_run(path, new_run_doc(run_id=f"r{j}", created="", widths_mm=WIDTHS,
+                                              directions=("valley", "mountain"), replicates=1, h_mm=H, d_mm=D,
+                                              marker_side_mm=20.0, slots=list(range(16))))
         u = rng.normal(0, math.radians(between_deg))
         recs = []
         for h in run.hinges:
