@@ -158,7 +158,10 @@ class Calibration:
         lo, hi = self.range_width_mm
         number(lo, f"{w}: range_width_mm[0]", lo=0, what="a width in mm")
         number(hi, f"{w}: range_width_mm[1]", lo=lo, lo_open=True, what="a width in mm greater than the low end")
-        number(self.rigid_below_rad, f"{w}: rigid_below", lo=0, hi=self.range_angle_rad[0], what="an angle")
+        number(self.rigid_below_rad, f"{w}: rigid_below_rad", what="an angle in radians")
+        if not 0 <= self.rigid_below_rad <= self.range_angle_rad[0]:
+            raise CalibrationError(f"{w}: rigid_below_deg {math.degrees(self.rigid_below_rad):.2f}: expected between 0 "
+                                   f"and the smallest calibrated angle, {math.degrees(self.range_angle_rad[0]):.2f}")
         c = np.asarray(self.covariance, dtype=float)
         if c.shape != (2, 2) or not np.all(np.isfinite(c)) or abs(c[0, 1] - c[1, 0]) > 1e-12 * (1 + abs(c).max()):
             raise CalibrationError(f"{w}: covariance must be a symmetric 2x2 matrix of (a_rad, b), found {c.tolist()}")

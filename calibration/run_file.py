@@ -159,6 +159,12 @@ def _parse(data, where: str) -> Run:
         if r.hinge >= len(hinges):
             raise CalibrationError(f"{where}: records[{i}].hinge: no hinge {r.hinge} (hinges 0-{len(hinges) - 1})")
     meta = {k: d.get(k) for k in _TOP_OPTIONAL if k not in ("records",)}
+    for k, unit in (("exposure_s", "seconds"), ("oven_temp_c", "degrees C"), ("oven_time_s", "seconds"),
+                    ("layer_thickness_um", "micrometres")):
+        if meta[k] is not None:
+            meta[k] = number(meta[k], f"{where}: {k}", lo=0, what=f"a number in {unit} (or null)")
+    for k in ("created", "operator", "film", "resin", "h_measures", "d_measures", "notes"):
+        meta[k] = text(meta[k], f"{where}: {k}")
     return Run(path=where, run_id=str(d["run_id"]),
                h_mm=number(d["h_mm"], f"{where}: h_mm", lo=0, lo_open=True, what="a film thickness in mm"),
                d_mm=number(d["d_mm"], f"{where}: d_mm", lo=0, lo_open=True, what="a resin thickness in mm"),

@@ -175,6 +175,7 @@ def _write(tmp_path, mutate):
     (lambda d: d.update(a_rad="0.46 rad"), r"a_rad: expected a number, found '0.46 rad'"),
     (lambda d: d.update(range_angle_deg=[30, 170]), r"range_angle_deg .* does not match"),
     (lambda d: d.update(covariance=[[1, 2], [3, 4]]), r"symmetric"),
+    (lambda d: d.update(rigid_below_deg=40.0), r"rigid_below_deg 40.00: expected between 0 and the smallest calibrated angle, 31.13"),
     (lambda d: d["materials"].update(ovn_temp_c=160), r"materials: unknown key 'ovn_temp_c'; did you mean 'oven_temp_c'"),
 ])
 def test_bad_calibration_files_give_one_clear_line(tmp_path, mutate, pattern):

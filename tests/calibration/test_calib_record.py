@@ -82,6 +82,7 @@ def test_record_csv_errors_record_nothing(run, fab_main, capsys, tmp_path, conte
     (lambda d: d["hinges"][2].update(width_mm=-1.0), "hinges[2].width_mm: expected a hinge width in mm > 0, found -1"),
     (lambda d: d.update(records=[{"hinge": 0, "angle": 30}]), "records[0]: 'angle' has no unit"),
     (lambda d: d["hinges"][0].update(direction="valey"), "did you mean 'valley'?"),
+    (lambda d: d.update(oven_temp_c="163 C"), "oven_temp_c: expected a number in degrees C (or null), found '163 C'"),
     (lambda d: d.update(records=[{"hinge": 0, "angle_deg": 30, "angle_rad": 0.5}]), "exactly one of angle_deg"),
 ])
 def test_bad_run_files(run, edit, message):
