@@ -135,6 +135,9 @@ def measure_image(gray: np.ndarray, run: Run, cam: Camera, photo: str) -> tuple[
         pa, pb = (marker_pose(m, found[m], run.marker_side_mm, cam) for m in h.markers)
         poses[hid] = (pa, pb)
         ang = fold_angle_rad(pa, pb)
+        if min(pa.side_px, pb.side_px) < 60:
+            log.warning("%s: hinge %d: markers only %.0f px across; expect errors of degrees (get closer)",
+                        photo, hid, min(pa.side_px, pb.side_px))
         ok = (ang >= 0) == (h.direction == "valley")
         if not ok:
             log.warning("%s: hinge %d folded %s but was planned %s", photo, hid,

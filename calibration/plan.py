@@ -39,7 +39,7 @@ def bundle_dir_for(run_path: str | os.PathLike) -> pathlib.Path:
 def plan_run(run_path: str | os.PathLike, *, widths_mm, replicates: int, h_mm: float, d_mm: float,
              directions=DIRECTIONS, marker_side_mm: float = 20.0, panel_mm: float | None = None,
              spacing_mm: float = 6.0, seed: int = 0, law: Calibration | None = None,
-             run_id: str | None = None, overwrite: bool = False) -> PlannedRun:
+             run_id: str | None = None, overwrite: bool = False, meta: dict | None = None) -> PlannedRun:
     """Plan a run: hinge k for each (replicate, width, direction), flaps at shuffled positions.
 
     Parameters
@@ -47,6 +47,7 @@ def plan_run(run_path: str | os.PathLike, *, widths_mm, replicates: int, h_mm: f
     widths_mm : designed hinge widths (mm, > 0). replicates : copies of each (width, direction).
     h_mm, d_mm : film (active) and resin (passive) thickness, recorded in the run and used for nominal angles.
     law : the law for the nominal angles of folded.obj (default: the paper's a, b at this h, d).
+    meta : run-file entries to fill in now (operator, film, resin, d_measures...); None values are skipped.
 
     Raises
     ------
@@ -82,6 +83,9 @@ def plan_run(run_path: str | os.PathLike, *, widths_mm, replicates: int, h_mm: f
                       marker_side_mm=marker_side_mm, slots=slots,
                       extra={"coupon": {"bundle": bdir.name, "panel_mm": panel_mm, "spacing_mm": spacing_mm,
                                         "seed": seed}})
+    for key, value in (meta or {}).items():
+        if value is not None:
+            doc[key] = value
     hinges = doc["hinges"]
     nominal = []
     for hd in hinges:

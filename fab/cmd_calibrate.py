@@ -36,6 +36,10 @@ def add_parser(subparsers) -> None:
     sp.add_argument("--seed", type=int, default=0, help="seed of the shuffled flap positions")
     sp.add_argument("--calibration", default=None,
                     help="calibration for the nominal angles of folded.obj (default: the paper's a, b)")
+    sp.add_argument("--operator", help="recorded in the run file (also editable there)")
+    sp.add_argument("--film-name", help="film product/batch, recorded in the run file")
+    sp.add_argument("--resin-name", help="resin product/batch, recorded in the run file")
+    sp.add_argument("--d-measures", help="which layers the resin thickness d counts (recorded with the fit)")
     sp.add_argument("--force", action="store_true", help="overwrite an existing run file")
     sp.add_argument("-o", "--output", required=True, metavar="RUN.yaml")
     sp.set_defaults(run=_plan)
@@ -144,7 +148,8 @@ def _plan(args):
     res = plan_run(args.output, widths_mm=_floats(args.widths_mm, "--widths-mm"), replicates=args.replicates,
                    h_mm=args.film_mm, d_mm=args.resin_mm, directions=[d.strip() for d in args.directions.split(",")],
                    marker_side_mm=args.marker_mm, panel_mm=args.panel_mm, seed=args.seed, law=law,
-                   overwrite=args.force)
+                   overwrite=args.force, meta={"operator": args.operator, "film": args.film_name,
+                                               "resin": args.resin_name, "d_measures": args.d_measures})
     hinges = [{"id": h.id, "width_mm": h.width_mm, "direction": h.direction, "markers": list(h.markers),
                "slot": h.slot, "replicate": h.replicate,
                "nominal_angle_deg": math.degrees(res.nominal_angles_rad[h.id])} for h in res.run.hinges]

@@ -28,7 +28,8 @@ def read_obj(path):
 def planned(tmp_path, fab_main, capsys):
     run = tmp_path / "RUN.yaml"
     assert fab_main(["calibrate", "plan", "--widths-mm", "0.5,1,2,3", "--replicates", "3", "--film-mm", "0.3",
-                     "--resin-mm", "0.3", "-o", str(run), "--json", "--seed", "4"]) == 0
+                     "--resin-mm", "0.3", "-o", str(run), "--json", "--seed", "4", "--operator", "kim",
+                     "--d-measures", "constraining layer, one side"]) == 0
     return run, json.loads(capsys.readouterr().out)
 
 
@@ -42,6 +43,7 @@ def test_plan_json_lists_every_hinge(planned):
     assert [h["slot"] for h in out["hinges"]] != list(range(24))  # shuffled
     assert out["bundle"].endswith("RUN.coupon")
     r = load_run(run)
+    assert r.meta["operator"] == "kim" and r.meta["d_measures"] == "constraining layer, one side"
     assert r.marker_side_mm == 20.0 and r.h_mm == 0.3 and r.d_mm == 0.3 and len(r.hinges) == 24
 
 
