@@ -36,6 +36,7 @@ class MarkerPose:
     t: np.ndarray
     reprojection_px: float
     side_px: float
+    ambiguity: float = 0.0  # IPPE's best / second-best reprojection error: near 1 = the tilt may be mirrored
 
     @property
     def normal(self) -> np.ndarray:
@@ -48,8 +49,9 @@ class HingeMeasurement:
     photo: str
     angle_rad: float  # signed: + valley
     reprojection_px: float  # the worse of the two markers
-    side_px: float  # the smaller marker's apparent side: below ~40 px expect degrees of error
+    side_px: float  # the smaller marker's apparent side: below ~60 px expect degrees of error
     direction_ok: bool  # sign agrees with the planned fold direction
+    ambiguity: float = 0.0  # the worse marker's IPPE ambiguity (renders: < 0.01 at 15-60 degrees off-axis)
 
 
 @dataclass(frozen=True)
@@ -92,13 +94,15 @@ def marker_pose(marker_id: int, corners: np.ndarray, side_mm: float, cam: Camera
     n, rvecs, tvecs, errs = cv2.solvePnPGeneric(obj, img, K, D, flags=cv2.SOLVEPNP_IPPE_SQUARE)
     if n == 0:
         raise CalibrationError(f"marker {marker_id}: no pose found")
-    best = int(np.argmin(np.ravel(errs)))
+    e = np.ravel(errs)
+    best = int(np.argmin(e))
+    ambiguity = float(e[best] / e.max()) if n > 1 and e.max() > 0 else 0.0
     rvec, tvec = cv2.solvePnPRefineLM(obj, img, K, D, rvecs[best].copy(), tvecs[best].copy())
     proj, _ = cv2.projectPoints(obj, rvec, tvec, K, D)
     err = float(np.sqrt(np.mean(np.sum((proj.reshape(4, 2) - corners) ** 2, axis=1))))
     R, _ = cv2.Rodrigues(rvec)
     side_px = float(np.mean(np.linalg.norm(np.roll(corners, -1, axis=0) - corners, axis=1)))
-    return MarkerPose(marker_id, R, tvec.ravel(), err, side_px)
+    return MarkerPose(marker_id, R, tvec.ravel(), err, side_px, ambiguity)
 
 
 def fold_angle_rad(a: MarkerPose, b: MarkerPose) -> float:
@@ -138,13 +142,17 @@ def measure_image(gray: np.ndarray, run: Run, cam: Camera, photo: str) -> tuple[
         if min(pa.side_px, pb.side_px) < 60:
             log.warning("%s: hinge %d: markers only %.0f px across; expect errors of degrees (get closer)",
                         photo, hid, min(pa.side_px, pb.side_px))
+        amb = max(pa.ambiguity, pb.ambiguity)
+        if amb > 0.5:
+            log.warning("%s: hinge %d: a marker is seen almost head-on (pose ambiguity %.2f); its tilt may be "
+                        "mirrored: photograph 15-40 degrees off the panels' normals", photo, hid, amb)
         ok = (ang >= 0) == (h.direction == "valley")
         if not ok:
             log.warning("%s: hinge %d folded %s but was planned %s", photo, hid,
                         "valley" if ang >= 0 else "mountain", h.direction)
         out.append(HingeMeasurement(hinge=hid, photo=photo, angle_rad=ang,
                                     reprojection_px=max(pa.reprojection_px, pb.reprojection_px),
-                                    side_px=min(pa.side_px, pb.side_px), direction_ok=ok))
+                                    side_px=min(pa.side_px, pb.side_px), direction_ok=ok, ambiguity=amb))
     if not out:
         raise CalibrationError(f"{photo}: no hinge's markers found (DICT_4X4_50 markers seen: "
                                f"{sorted(found) or 'none'})")
@@ -205,6 +213,7 @@ def measure_photos(run_path: str | os.PathLike, photos, cam: Camera, *, out_dir:
         append_records(run_path, [Record(hinge=m.hinge, angle_rad=m.angle_rad, source=f"photo:{m.photo}", time=now,
                                          quality={"reprojection_px": round(m.reprojection_px, 4),
                                                   "marker_side_px": round(m.side_px, 1),
+                                                  "pose_ambiguity": round(m.ambiguity, 4),
                                                   "direction_ok": m.direction_ok, "camera": cam.path})
                                   for m in all_meas])
     return MeasureResult(measurements=tuple(all_meas), annotated=tuple(annotated))

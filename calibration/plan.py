@@ -99,6 +99,7 @@ def plan_run(run_path: str | os.PathLike, *, widths_mm, replicates: int, h_mm: f
         raise CalibrationError(f"{run_path}: run file exists; refusing to overwrite measurements (choose a new name)")
     lay = coupon.layout(nominal, slots, panel_mm=panel_mm, spacing_mm=spacing_mm, columns=4)
     meta = {"run_file": run_path.name, "marker_dictionary": "DICT_4X4_50", "marker_side_mm": marker_side_mm,
+            "marker_placement": "centred on its panel, front (+z) side, marker top edge toward +y",
             "panel_mm": panel_mm, "nominal_law": {"a_rad": law.a_rad, "b": law.b, "h_mm": h_mm, "d_mm": d_mm,
                                                   "source": law.label or law.source},
             "note": "print each hinge at coupon.hinges[k].width_mm (hinges.csv row k); the angles in hinges.csv "

@@ -205,7 +205,8 @@ def _measure(args):
     cam = load_camera(args.camera)
     res = measure_photos(args.run_file, args.photos, cam, out_dir=args.out_dir, record=not args.dry_run)
     rows = [{"hinge": m.hinge, "photo": m.photo, "angle_deg": math.degrees(m.angle_rad), "angle_rad": m.angle_rad,
-             "reprojection_px": m.reprojection_px, "direction_ok": m.direction_ok} for m in res.measurements]
+             "reprojection_px": m.reprojection_px, "marker_side_px": m.side_px, "pose_ambiguity": m.ambiguity,
+             "direction_ok": m.direction_ok} for m in res.measurements]
     _emit(args, {"run_file": args.run_file, "measured": rows, "annotated": list(res.annotated),
                  "recorded": not args.dry_run},
           "\n".join(f"hinge {r['hinge']:3d}: {r['angle_deg']:7.2f} degrees  (reprojection {r['reprojection_px']:.2f} px"

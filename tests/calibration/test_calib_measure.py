@@ -38,6 +38,7 @@ def test_rendered_hinge_angle_recovered_within_half_a_degree(angle_deg, tilt, sp
     measured = math.degrees(fold_angle_rad(pa, pb))
     assert abs(measured - angle_deg) < 0.5, measured  # sign included: + valley, - mountain
     assert pa.reprojection_px < 0.5 and pb.reprojection_px < 0.5
+    assert pa.ambiguity < 0.05 and pb.ambiguity < 0.05  # oblique views: the mirrored pose is clearly worse
 
 
 def test_fold_angle_sign_and_value_from_hand_made_poses():
@@ -81,7 +82,7 @@ def test_measure_cli_records_each_hinge(planned_run, tmp_path, fab_main, capsys)
     assert all(m["direction_ok"] for m in out["measured"])
     recs = load_run(run).records
     assert [(x.hinge, x.source) for x in recs] == [(2, f"photo:{p2}"), (3, f"photo:{p3}")]
-    assert recs[0].quality["reprojection_px"] < 0.5
+    assert recs[0].quality["reprojection_px"] < 0.5 and recs[0].quality["pose_ambiguity"] < 0.05
     for a in out["annotated"]:
         img = cv2.imread(a)
         assert img is not None and img.shape == (1080, 1920, 3)
