@@ -96,3 +96,21 @@ def charuco_planes(board, square_mm, R_world, center):
     ppm = 8
     img = board.generateImage((int(sx * square_mm * ppm), int(sy * square_mm * ppm)), marginSize=0, borderBits=1)
     return [(img, 1.0 / ppm, R_world, np.asarray(center, float))]
+
+
+D_TRUE = np.array([-0.12, 0.05, 0.0005, -0.0003, 0.0])
+_MAPS = {}
+
+
+def distort(img, K=K_TRUE, D=D_TRUE):
+    """The image a lens with distortion ``D`` would have made of the ideal pinhole image ``img``."""
+    key = (img.shape, tuple(np.ravel(K)), tuple(D))
+    if key not in _MAPS:
+        h, w = img.shape
+        xs, ys = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
+        pts = np.stack([xs.ravel(), ys.ravel()], axis=1).reshape(-1, 1, 2)
+        und = cv2.undistortPoints(pts, K, D, P=K, criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 1e-7))
+        und = und.reshape(h, w, 2)
+        _MAPS[key] = (und[..., 0].astype(np.float32), und[..., 1].astype(np.float32))
+    mx, my = _MAPS[key]
+    return cv2.remap(img, mx, my, interpolation=cv2.INTER_LINEAR, borderValue=110)

@@ -147,9 +147,11 @@ def charuco_photos(tmp_path, spec):
     return photos
 
 
-def test_camera_from_rendered_charuco_boards(tmp_path, fab_main, capsys):
+def test_camera_from_rendered_charuco_boards_with_lens_distortion(tmp_path, fab_main, capsys):
     spec = CharucoSpec.parse("7x5", 30.0, 22.0, "DICT_5X5_100")
     photos = charuco_photos(tmp_path, spec)
+    for p in photos:  # as seen through a lens with barrel distortion
+        cv2.imwrite(p, cr.distort(cv2.imread(p, cv2.IMREAD_GRAYSCALE)))
     out = tmp_path / "camera.yaml"
     capsys.readouterr()
     assert fab_main(["calibrate", "camera", *photos, "-o", str(out), "--json"]) == 0
@@ -160,8 +162,15 @@ def test_camera_from_rendered_charuco_boards(tmp_path, fab_main, capsys):
     assert K[0, 0] == pytest.approx(cr.F_PX, rel=0.01) and K[1, 1] == pytest.approx(cr.F_PX, rel=0.01)
     assert K[0, 2] == pytest.approx(cr.K_TRUE[0, 2], abs=8) and K[1, 2] == pytest.approx(cr.K_TRUE[1, 2], abs=8)
     assert res["rms_px"] < 0.5 and len(res["photos_used"]) == 6
-    # and that camera measures a hinge as well as the true one
-    img = two_panel_photo(0, 80.0, 0.25, 0.3, seed=9)
+    # the distortion model agrees with the lens's wherever the boards were seen (k1, k2 trade off, so
+    # compare what they do, not the coefficients)
+    xs, ys = np.meshgrid(np.linspace(560, 1360, 9), np.linspace(260, 820, 8))
+    pts = np.stack([xs.ravel(), ys.ravel()], 1).reshape(-1, 1, 2)
+    ours = cv2.undistortPoints(pts, K, cam.D, P=K)
+    true = cv2.undistortPoints(pts, cr.K_TRUE, cr.D_TRUE, P=cr.K_TRUE)
+    assert np.abs(ours - true).max() < 1.5
+    # and a hinge photographed through the same lens is measured within half a degree
+    img = cr.distort(two_panel_photo(0, 80.0, 0.25, 0.3, seed=9))
     found = detect_markers(img)
     pa, pb = (marker_pose(m, found[m], 20.0, cam) for m in (0, 1))
     assert math.degrees(fold_angle_rad(pa, pb)) == pytest.approx(80.0, abs=0.5)
