@@ -3,7 +3,7 @@
 schema_version: 1
 kind: fab4d-calibration-run
 run_id: example-2
-created: '2026-12-14T04:05:02Z'
+created: '2026-12-14T04:14:21Z'
 operator: null
 film: null
 resin: null
@@ -20,9 +20,11 @@ coupon:
   panel_mm: 31.0
   spacing_mm: 6.0
   seed: 1
-  marker_sheet:
+  marker_sheets:
   - example-run2.coupon/markers.png
   - example-run2.coupon/markers.svg
+  - example-run2.coupon/markers-p2.png
+  - example-run2.coupon/markers-p2.svg
 hinges:
 - id: 0
   width_mm: 0.5
@@ -337,3 +339,5 @@ records:
   source: synthetic
   time: '2026-12-14T00:00:00Z'
   note: synthetic example, not a measurement
+notes: 'synthetic example (angles drawn from the paper law plus noise); its coupon
+  bundle is not shipped: re-create it with fab calibrate plan'
