@@ -81,11 +81,9 @@ def plan_run(run_path: str | os.PathLike, *, widths_mm, replicates: int, h_mm: f
     doc = new_run_doc(run_id=run_id or run_path.stem, created=today_utc(), widths_mm=widths,
                       directions=directions, replicates=replicates, h_mm=h_mm, d_mm=d_mm,
                       marker_side_mm=marker_side_mm, slots=slots,
-                      extra={"coupon": {"bundle": bdir.name, "panel_mm": panel_mm, "spacing_mm": spacing_mm,
+                      extra={**{k: v for k, v in (meta or {}).items() if v is not None},
+                             "coupon": {"bundle": bdir.name, "panel_mm": panel_mm, "spacing_mm": spacing_mm,
                                         "seed": seed}})
-    for key, value in (meta or {}).items():
-        if value is not None:
-            doc[key] = value
     hinges = doc["hinges"]
     nominal = []
     for hd in hinges:

@@ -3,7 +3,7 @@
 schema_version: 1
 kind: fab4d-calibration-run
 run_id: example-1
-created: '2026-12-14T04:14:20Z'
+created: '2026-12-14T04:14:32Z'
 operator: null
 film: null
 resin: null
@@ -15,6 +15,8 @@ oven_time_s: null
 marker:
   dictionary: DICT_4X4_50
   side_mm: 20.0
+notes: 'synthetic example (angles drawn from the paper law plus noise); its coupon
+  bundle is not shipped: re-create it with fab calibrate plan'
 coupon:
   bundle: example-run1.coupon
   panel_mm: 31.0
@@ -339,5 +341,3 @@ records:
   source: synthetic
   time: '2026-12-14T00:00:00Z'
   note: synthetic example, not a measurement
-notes: 'synthetic example (angles drawn from the paper law plus noise); its coupon
-  bundle is not shipped: re-create it with fab calibrate plan'
