@@ -41,9 +41,10 @@ class LawFit:
     cov: np.ndarray  # (2, 2)
     sigma_within_rad: float
     sigma_between_rad: float
-    dof: int
+    dof: int  # for b (and a without a run effect): n - 2
     run_effects_rad: np.ndarray  # (n_runs,) BLUP of u_j
     r2: float
+    dof_a: float = 0.0  # for a: Satterthwaite's approximation when there is a run effect, else n - 2
 
 
 @dataclass(frozen=True)
@@ -123,12 +124,53 @@ def fit_law(x: np.ndarray, y: np.ndarray, group: np.ndarray) -> LawFit:
         u[k] = lam / (1 + lam * len(ii)) * r[ii].sum()
     ss_tot = float(np.sum((y - y.mean()) ** 2))
     r2 = 1.0 - float(r @ r) / ss_tot if ss_tot > 0 else float("nan")
-    # t quantile with n - 2 degrees of freedom. With a run effect this is slightly optimistic for the intercept
-    # (simulated 95 % intervals: 92-95 % coverage of a with 3-5 runs, 94-96 % of b); the runs-minus-one
-    # alternative over-covers (99.5 %) and makes every width interval several times too wide.
+    # b is learnt within runs: t with n - 2 degrees of freedom. a also carries the run-to-run scatter, which a
+    # handful of runs estimates poorly: Satterthwaite's degrees of freedom for var(a) (simulated 95 % intervals
+    # with 3 runs x 16 hinges: a covered 91 % with it against 89 % with n - 2; b 95 %).
     dof = n - 2
+    dof_a = float(dof)
+    if lam > 0.0:
+        dof_a = float(min(dof, max(1.0, _satterthwaite_dof(X, y, idx, s2, lam * s2))))
     return LawFit(beta=beta, cov=cov, sigma_within_rad=math.sqrt(s2), sigma_between_rad=math.sqrt(lam * s2),
-                  dof=dof, run_effects_rad=u, r2=r2)
+                  dof=dof, run_effects_rad=u, r2=r2, dof_a=dof_a)
+
+
+def _reml_and_cov(X, y, idx, s2w: float, s2b: float):
+    """REML log-likelihood at variances (s2w, s2b) and the GLS covariance (X' V^-1 X)^-1."""
+    XtVX, XtVy, logdet = np.zeros((2, 2)), np.zeros(2), 0.0
+    for ii in idx:
+        ng = len(ii)
+        c = s2b / (s2w + ng * s2b)
+        Xg, yg = X[ii], y[ii]
+        sx, sy = Xg.sum(0), yg.sum()
+        XtVX += (Xg.T @ Xg - c * np.outer(sx, sx)) / s2w
+        XtVy += (Xg.T @ yg - c * sx * sy) / s2w
+        logdet += ng * math.log(s2w) + math.log1p(ng * s2b / s2w)
+    beta = np.linalg.solve(XtVX, XtVy)
+    r = y - X @ beta
+    rVr = sum((r[ii] @ r[ii] - s2b / (s2w + len(ii) * s2b) * r[ii].sum() ** 2) / s2w for ii in idx)
+    return -0.5 * (logdet + np.linalg.slogdet(XtVX)[1] + rVr), np.linalg.inv(XtVX)
+
+
+def _satterthwaite_dof(X, y, idx, s2w: float, s2b: float) -> float:
+    """2 var(a)^2 / (g' A g): g the gradient of var(a) in (s2w, s2b), A the inverse REML information."""
+    th = np.array([s2w, s2b])
+    h = 1e-3 * th
+    E = np.eye(2) * h
+    ll = lambda t: _reml_and_cov(X, y, idx, *t)[0]  # noqa: E731
+    va = lambda t: _reml_and_cov(X, y, idx, *t)[1][0, 0]  # noqa: E731
+    H = np.empty((2, 2))
+    for i in range(2):
+        for j in range(2):
+            H[i, j] = (ll(th + E[i] + E[j]) - ll(th + E[i] - E[j]) - ll(th - E[i] + E[j])
+                       + ll(th - E[i] - E[j])) / (4 * h[i] * h[j])
+    try:
+        A = np.linalg.inv(-H)
+    except np.linalg.LinAlgError:
+        return float(len(y) - 2)
+    g = np.array([(va(th + E[i]) - va(th - E[i])) / (2 * h[i]) for i in range(2)])
+    denom = float(g @ A @ g)
+    return 2 * va(th) ** 2 / denom if denom > 0 else float(len(y) - 2)
 
 
 def fit_runs(run_paths, *, exclude_outliers: bool = True, outlier_sigma: float = 3.5,
@@ -174,10 +216,10 @@ def fit_runs(run_paths, *, exclude_outliers: bool = True, outlier_sigma: float =
     if b <= 0:
         raise CalibrationError(f"fitted slope b = {b:.4g} is not positive: the angles do not grow with width; "
                                f"check the records and widths")
-    q = stats.t.ppf(0.975, fit.dof)
+    qa, qb = stats.t.ppf(0.975, fit.dof_a), stats.t.ppf(0.975, fit.dof)
     se = np.sqrt(np.diag(fit.cov))
-    ci = {"a_rad": [a - q * se[0], a + q * se[0]], "b": [b - q * se[1], b + q * se[1]], "t": float(q),
-          "dof": fit.dof, "se_a_rad": float(se[0]), "se_b": float(se[1])}
+    ci = {"a_rad": [a - qa * se[0], a + qa * se[0]], "b": [b - qb * se[1], b + qb * se[1]],
+          "dof_a": fit.dof_a, "dof_b": fit.dof, "se_a_rad": float(se[0]), "se_b": float(se[1])}
     wlo, whi = float(pts.width_mm[used].min()), float(pts.width_mm[used].max())
     if a + b * s * whi > math.pi:
         whi = (math.pi - a) / (b * s)
@@ -199,7 +241,8 @@ def fit_runs(run_paths, *, exclude_outliers: bool = True, outlier_sigma: float =
     cal = Calibration(
         a_rad=a, b=b, h_mm=h, d_mm=d, range_width_mm=(wlo, whi),
         covariance=tuple(tuple(float(v) for v in row) for row in fit.cov),
-        sigma_within_rad=fit.sigma_within_rad, sigma_between_rad=fit.sigma_between_rad, dof=fit.dof,
+        sigma_within_rad=fit.sigma_within_rad, sigma_between_rad=fit.sigma_between_rad,
+        dof=max(1, int(math.floor(fit.dof_a))),  # width intervals carry a's run-to-run uncertainty
         r2=fit.r2, n_points=int(used.sum()), rigid_below_rad=min(rigid_below_rad, a + b * s * wlo),
         label=label or f"fit of {len(runs)} run(s): {', '.join(r.run_id for r in runs)}", source="fit",
         materials=mats, runs=tuple(r.path for r in runs), date=today_utc(),

@@ -61,7 +61,7 @@ def test_one_run_is_ordinary_least_squares():
     coef, cov = np.polyfit(x, y, 1, cov=True)  # numpy's cov uses the same RSS / (n - 2)
     assert fit.beta == pytest.approx(coef[::-1])
     assert fit.cov[0, 0] == pytest.approx(cov[1, 1]) and fit.cov[1, 1] == pytest.approx(cov[0, 0])
-    assert fit.dof == 28
+    assert fit.dof == 28 and fit.dof_a == 28
 
 
 def test_run_effect_known_by_hand():
@@ -109,11 +109,10 @@ def test_interval_coverage_is_close_to_95_percent():
     for _ in range(n):
         y = A_TRUE + B_TRUE * x + rng.normal(0, math.radians(2), 3)[g] + rng.normal(0, math.radians(3), 48)
         f = fit_law(x, y, g)
-        q = stats.t.ppf(0.975, f.dof)
         se = np.sqrt(np.diag(f.cov))
-        hits_a += abs(f.beta[0] - A_TRUE) < q * se[0]
-        hits_b += abs(f.beta[1] - B_TRUE) < q * se[1]
-    assert 0.88 < hits_a / n < 0.99 and 0.90 < hits_b / n < 0.99
+        hits_a += abs(f.beta[0] - A_TRUE) < stats.t.ppf(0.975, f.dof_a) * se[0]
+        hits_b += abs(f.beta[1] - B_TRUE) < stats.t.ppf(0.975, f.dof) * se[1]
+    assert 0.90 < hits_a / n < 0.99 and 0.92 < hits_b / n < 0.98
 
 
 def test_between_run_scatter_is_estimated():
