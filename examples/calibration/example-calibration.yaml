@@ -39,6 +39,6 @@ materials:
 runs:
 - example-run1.yaml
 - example-run2.yaml
-date: '2026-12-14T04:14:33Z'
+date: '2026-12-14T04:17:08Z'
 notes: 48 hinges used, 0 flagged outliers (excluded); widths measured for 0 of them,
   designed otherwise

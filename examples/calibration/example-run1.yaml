@@ -3,7 +3,7 @@
 schema_version: 1
 kind: fab4d-calibration-run
 run_id: example-1
-created: '2026-12-14T04:14:32Z'
+created: '2026-12-14T04:17:06Z'
 operator: null
 film: null
 resin: null
