@@ -82,7 +82,8 @@ class PtyServer:
                     continue
                 self._pending += self.sim.read(1 << 16, timeout=0) if self.sim.connected else b""
                 nxt = clock.next_event_time()
-                wait = 0.2 if nxt is None else max(0.0, min(0.2, nxt - clock.monotonic()))
+                # select waits in wall seconds, the queue is in board seconds
+                wait = 0.2 if nxt is None else max(0.0, min(0.2, (nxt - clock.monotonic()) / clock.scale))
                 wlist = [self.master] if self._pending else []
                 try:
                     r, w, _ = select.select([self.master], wlist, [], wait)

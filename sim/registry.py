@@ -23,6 +23,7 @@ URL_OPTIONS = ("dialect", "faults", "seed", "advanced_ok", "reset_on_open", "clo
 
 _lock = threading.Lock()
 _sims: dict[str, Simulator] = {}
+_options: dict[str, dict[str, str]] = {}  # what a URL-made simulator was made with: reopening it may repeat them
 _ids = itertools.count(1)
 
 
@@ -68,6 +69,7 @@ def forget(url_or_name: str) -> None:
     name = _split(url_or_name)[0] if "://" in url_or_name else url_or_name
     with _lock:
         _sims.pop(name, None)
+        _options.pop(name, None)
 
 
 def _check_name(name: str) -> None:
@@ -119,9 +121,9 @@ def simulator_for_url(url: str) -> Simulator:
     with _lock:
         existing = _sims.get(name)
         if existing is not None:
-            if options:
-                raise SimError(f"sim://{name} already exists; open it without options "
-                               f"(got {', '.join(options)}) or use another name")
+            if options and _options.get(name) != options:
+                raise SimError(f"sim://{name} already exists with other options; open it without options "
+                               f"or with the ones it was made with (got {', '.join(options)}), or use another name")
             return existing
         kwargs = {}
         if "dialect" in options:
@@ -140,4 +142,5 @@ def simulator_for_url(url: str) -> Simulator:
             kwargs["clock"] = make_clock(options["clock"])
         sim = Simulator(**kwargs)
         _sims[name] = sim
+        _options[name] = options
         return sim
