@@ -93,7 +93,7 @@ REPETIER = Dialect(
 REPRAP = Dialect(
     name="reprap", line_check="checksum_drop", ok_style="plain",
     err_checksum="", err_line="", err_no_checksum="", err_no_line="",
-    resend="Resend: {n}", resend_ok=True,
+    resend="", resend_ok=True,
     killed=("Error: Emergency stop, attempting to reset",),
     fatal=("Error: Heater fault on bed, printer stopped. Use M999 to restart.",),
     stopped="Error: Printer is halted. Use M999 to restart.",
