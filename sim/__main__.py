@@ -14,7 +14,7 @@ import sys
 
 from sim.clock import RealClock
 from sim.errors import SimError
-from sim.firmware import FirmwareConfig
+from sim.firmware import config_from_strings
 from sim.pty import PtyServer
 from sim.simulator import Simulator
 
@@ -31,6 +31,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time-scale", type=float, default=1.0, metavar="K",
                    help="run the board's clock K times faster than wall time (moves, dwells, keep-alives)")
     p.add_argument("--start-z-mm", type=float, default=None, help="where the plate is at power-on (default 40)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="a FirmwareConfig field, e.g. --set z_max_mm=120 --set light_on=M3 --set light_off=M5")
     p.add_argument("-v", "--verbose", action="store_true")
     return p
 
@@ -40,7 +42,15 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING, stream=sys.stderr,
                         format="%(levelname)s %(name)s: %(message)s")
     try:
-        config = FirmwareConfig() if args.start_z_mm is None else FirmwareConfig(start_z_mm=args.start_z_mm)
+        settings = {}
+        for item in args.set:
+            key, sep, value = item.partition("=")
+            if not sep:
+                raise SimError(f"--set {item!r}: expected KEY=VALUE")
+            settings[key.strip()] = value.strip()
+        if args.start_z_mm is not None:
+            settings["start_z_mm"] = str(args.start_z_mm)
+        config = config_from_strings(settings)
         simulator = Simulator(dialect=args.dialect, faults=args.faults, seed=args.seed,
                               clock=RealClock(scale=args.time_scale), advanced_ok=args.advanced_ok, config=config)
     except SimError as e:

@@ -613,3 +613,45 @@ class Firmware:
         "M17": _cmd_noop, "M18": _cmd_noop, "M84": _cmd_noop, "M82": _cmd_noop, "M83": _cmd_noop,
         "M117": _cmd_noop, "M106": _cmd_noop, "M107": _cmd_noop,  # the fan, when the light is something else
     }
+
+
+def config_from_strings(options: dict[str, str], base: FirmwareConfig | None = None) -> FirmwareConfig:
+    """A :class:`FirmwareConfig` with fields given as text (URL query values, ``--set KEY=VALUE``).
+
+    Numbers as usual, booleans as 0/1/true/false, the light commands as comma-separated codes (``M3,M5``
+    is not one field: ``light_on=M3&light_off=M5``).
+
+    Raises
+    ------
+    SimError
+        For an unknown field (with the closest known one) or a value of the wrong type.
+    """
+    import dataclasses
+    import difflib
+
+    base = base or FirmwareConfig()
+    fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(FirmwareConfig)}
+    changes = {}
+    for key, text in options.items():
+        if key not in fields:
+            near = difflib.get_close_matches(key, fields, n=1)
+            hint = f"; did you mean {near[0]!r}?" if near else ""
+            raise SimError(f"unknown firmware setting {key!r}{hint}")
+        default = fields[key]
+        try:
+            if isinstance(default, bool):
+                if text.lower() not in ("1", "0", "true", "false", "yes", "no", "on", "off"):
+                    raise ValueError(text)
+                value = text.lower() in ("1", "true", "yes", "on")
+            elif isinstance(default, int):
+                value = int(text)
+            elif isinstance(default, float):
+                value = float(text)
+            else:
+                value = tuple(c.strip().upper() for c in text.split(",") if c.strip())
+                if not value:
+                    raise ValueError(text)
+        except ValueError:
+            raise SimError(f"firmware setting {key}={text!r} is not a {type(default).__name__}") from None
+        changes[key] = value
+    return dataclasses.replace(base, **changes)

@@ -15,11 +15,14 @@ import urllib.parse
 import serial
 
 from sim.errors import SimError
+from sim.firmware import FirmwareConfig, config_from_strings
 from sim.simulator import Simulator, make_clock
 
 __all__ = ["register", "open_url", "lookup", "forget", "simulator_for_url", "URL_OPTIONS"]
 
 URL_OPTIONS = ("dialect", "faults", "seed", "advanced_ok", "reset_on_open", "clock")
+# every FirmwareConfig field is an option too: sim://x?z_max_mm=120&light_on=M3&light_off=M5
+CONFIG_OPTIONS = tuple(FirmwareConfig.__dataclass_fields__)
 
 _lock = threading.Lock()
 _sims: dict[str, Simulator] = {}
@@ -88,9 +91,9 @@ def _split(url: str) -> tuple[str, dict[str, str]]:
         raise SimError(f"bad query in {url!r}: expected key=value&key=value") from None
     options: dict[str, str] = {}
     for k, v in pairs:
-        if k not in URL_OPTIONS:
-            near = difflib.get_close_matches(k, URL_OPTIONS, n=1)
-            hint = f"; did you mean {near[0]!r}?" if near else f" (known: {', '.join(URL_OPTIONS)})"
+        if k not in URL_OPTIONS + CONFIG_OPTIONS:
+            near = difflib.get_close_matches(k, URL_OPTIONS + CONFIG_OPTIONS, n=1)
+            hint = f"; did you mean {near[0]!r}?" if near else f" (known: {', '.join(URL_OPTIONS + CONFIG_OPTIONS)})"
             raise SimError(f"unknown option {k!r} in {url!r}{hint}")
         if k in options:
             raise SimError(f"option {k!r} given twice in {url!r}")
@@ -140,6 +143,9 @@ def simulator_for_url(url: str) -> Simulator:
                 kwargs[key] = _flag(key, options[key])
         if "clock" in options:
             kwargs["clock"] = make_clock(options["clock"])
+        settings = {k: v for k, v in options.items() if k in CONFIG_OPTIONS}
+        if settings:
+            kwargs["config"] = config_from_strings(settings)
         sim = Simulator(**kwargs)
         _sims[name] = sim
         _options[name] = options

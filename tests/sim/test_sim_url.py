@@ -68,6 +68,10 @@ def test_named_open_url_and_clash():
     ("sim://u6?clock=fast", "clock"),
     ("sim://u7?advanced_ok=maybe", "advanced_ok"),
     ("sim://u8?seed=1&seed=2", "twice"),
+    ("sim://u9?z_max_m=100", "did you mean 'z_max_mm'"),
+    ("sim://u10?z_max_mm=high", "z_max_mm='high' is not a float"),
+    ("sim://u11?require_homing=maybe", "require_homing"),
+    ("sim://u12?z_max_mm=-5", "range"),
 ])
 def test_bad_urls_fail_on_open_with_the_reason(url, message):
     with pytest.raises(serial.SerialException, match=message):
@@ -97,3 +101,15 @@ def test_closed_port_refuses_io():
     with pytest.raises(serial.PortNotOpenError):
         port.write(b"x")
     sim.forget("closed-one")
+
+
+def test_firmware_settings_in_the_url():
+    port = serial.serial_for_url("sim://urlcfg?light_on=M3&light_off=M5&z_max_mm=120&planner_slots=4"
+                                 "&require_homing=0", timeout=1)
+    try:
+        cfg = port.simulator.config
+        assert (cfg.light_on, cfg.light_off, cfg.z_max_mm, cfg.planner_slots, cfg.require_homing) == \
+            (("M3",), ("M5",), 120.0, 4, False)
+    finally:
+        port.close()
+        sim.forget("urlcfg")
