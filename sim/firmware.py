@@ -427,8 +427,9 @@ class Firmware:
         if "lost_ok" in hit:
             res.ok = False
         if done_at > self.now():
-            self._start_keepalive()
+            # the finish first: a keep-alive due at the same instant must not precede the ok
             self._at(done_at, lambda: self._finish(res, n))
+            self._start_keepalive()
         else:
             self._finish(res, n)
 
