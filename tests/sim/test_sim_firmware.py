@@ -248,3 +248,18 @@ def test_unhomed_moves_move_relative_to_where_the_plate_is(make):
     host.send("M400")
     assert host.send("M114")[0].startswith("X:0.00 Y:0.00 Z:5.00")
     assert printer.ledger.z_reached()[-1][0] == 35000
+
+
+def test_lines_queue_in_order_so_the_board_can_time_the_light(ready):
+    """Sent together, light on / dwell / light off run in order on the board: the exposure ends on time even
+    if the host dies right after sending them (the one deliberate exception to one line in flight)."""
+    printer, host = ready()
+    lines = [numbered(host.n + 1, "M106 S255"), numbered(host.n + 2, "G4 P3000"), numbered(host.n + 3, "M107")]
+    t0 = printer.clock.monotonic()
+    printer.write(("\n".join(lines) + "\n").encode())
+    printer.hangup()  # the host is gone
+    printer.clock.sleep(10)
+    (exp,) = printer.ledger.exposures()
+    assert exp.t_on == pytest.approx(t0 + LAT)
+    assert exp.t_off - exp.t_on == pytest.approx(3.0 + 2 * LAT)
+    assert printer.board_lines()[-4:] == ["ok", "echo:busy: processing", "ok", "ok"]  # said to nobody

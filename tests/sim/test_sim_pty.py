@@ -107,3 +107,11 @@ def test_bad_spec_exits_3(tmp_path):
     proc, _ = spawn(tmp_path, "--faults", "reset@zero")
     assert proc.wait(timeout=10) == 3
     assert "'reset@zero'" in proc.stderr.read()
+
+
+def test_sigint_is_a_clean_stop_too(tmp_path):
+    proc, ledger = spawn(tmp_path)
+    next_path(proc)
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(timeout=10) == 0
+    assert json.loads(ledger.read_text())["events"][0]["kind"] in ("connect", "power_on")
