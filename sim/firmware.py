@@ -273,6 +273,8 @@ class Firmware:
         self._light(0)
         self._abort_motion()
         self.ledger.add(self.now(), kind, _um(self._phys_rest_mm))
+        # the firmware still believes the planned position; the plate stopped short of it
+        self._offset_mm = self._phys_rest_mm - self.belief_z_mm
         self.epoch += 1
         self._cancel_keepalive()
         self.state = state
@@ -380,6 +382,12 @@ class Firmware:
         text = clean(raw)
         env = parse_envelope(text)
         d = self.dialect
+        if self.state == "killed":  # dead to the world: no line checks, no errors, only M999 is heard
+            if parse_words(env.command)[0] != "M999":
+                return self._done()
+            if env.number is not None:
+                self.last_n = env.number
+            return self._command(env.command, env.number, hit)
         if d.line_check == "marlin":
             if env.number is not None:
                 if env.number != self.last_n + 1 and not env.is_m110:
@@ -480,7 +488,7 @@ class Firmware:
         self._idle_since = self.now()
 
         def tick():
-            if (not self._processing and not self._rx and self._idle_since is not None
+            if (self.state == "running" and not self._processing and not self._rx and self._idle_since is not None
                     and self.now() - self._idle_since >= period - 1e-9 and self.now() >= self._stall_until):
                 self._emit("wait")
             self._at(self.now() + period, tick)

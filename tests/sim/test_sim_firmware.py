@@ -213,6 +213,7 @@ def test_emergency_stop_during_a_dwell(ready):
     assert printer.ledger.emergency_stops() == [t_kill]
     assert printer.ledger.exposures()[-1].t_off == t_kill
     host.raw("M105")
+    host.raw("N77 M105*0")  # not even a line error
     assert host.readline(2) is None
     host.raw("M999")
     assert host.until_ok() == [f"Resend: {host.n + 1}", "ok"]
