@@ -264,3 +264,17 @@ def test_lines_queue_in_order_so_the_board_can_time_the_light(ready):
     assert exp.t_on == pytest.approx(t0 + LAT)
     assert exp.t_off - exp.t_on == pytest.approx(3.0 + 2 * LAT)
     assert printer.board_lines()[-4:] == ["ok", "echo:busy: processing", "ok", "ok"]  # said to nobody
+
+
+def test_zero_latency_gives_exact_times(ready):
+    printer, host = ready(config=sim.FirmwareConfig(start_z_mm=5.0, line_latency_s=0.0))
+    host.send("G1 Z0.05 F600")
+    host.send("M400")
+    t_on = printer.clock.monotonic()
+    host.raw("\n".join([numbered(host.n + 1, "M106"), numbered(host.n + 2, "G4 P2000"),
+                        numbered(host.n + 3, "M107")]))
+    host.raw("")
+    printer.clock.sleep(5)
+    assert printer.ledger.exposures() == [(50, t_on, t_on + 2.0)]
+    (z0, t_home), (z1, t_move) = printer.ledger.z_reached()
+    assert (z0, z1) == (0, 50) and t_move - t_home == pytest.approx(2 * 0.001 ** 0.5, abs=1e-12)
