@@ -58,7 +58,10 @@ def main(argv: list[str] | None = None) -> int:
         return SimError.exit_code
 
     def announce(path: str) -> None:
-        print(path, flush=True)
+        try:
+            print(path, flush=True)
+        except BrokenPipeError:  # nobody reads our stdout any more; serve on regardless
+            logging.getLogger("sim").warning("serving on %s (stdout is closed)", path)
 
     server = PtyServer(simulator, announce)
 

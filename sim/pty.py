@@ -27,8 +27,10 @@ class PtyServer:
 
     Parameters
     ----------
-    make_simulator : callable(on_disconnect) -> Simulator
-        Builds the simulator (on a RealClock); ``announce(path)`` is called for every new device path.
+    simulator : Simulator
+        On a RealClock.
+    announce : callable(str)
+        Called with every new device path (the first, and one after each disconnect fault).
     """
 
     def __init__(self, simulator, announce):
@@ -75,8 +77,7 @@ class PtyServer:
                 clock.run_due()
                 if self._disconnect_requested:
                     self._disconnect_requested = False
-                    self.sim.hangup()
-                    self.sim.ledger.add(clock.monotonic(), "disconnect", detail="fault: pty closed")
+                    self.sim.drop_link("fault: pty closed")
                     self._close_pair()
                     self._open_pair()
                     continue

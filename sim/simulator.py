@@ -81,9 +81,14 @@ class Simulator:
             self._out += line.encode("latin-1") + b"\n"
 
     def _fault_disconnect(self) -> None:
-        if self.connected:
-            self.connected = False
-            self.ledger.add(self.clock.event_time(), "disconnect", detail="fault")
+        self.drop_link("fault")
+
+    def drop_link(self, detail: str) -> None:
+        """The link goes down (a fault, or the host closing the port); the board runs on."""
+        with self.clock.lock:
+            if self.connected:
+                self.connected = False
+                self.ledger.add(self.clock.event_time(), "disconnect", detail=detail)
             self._out.clear()
 
     def connect(self) -> None:
@@ -100,11 +105,7 @@ class Simulator:
 
     def hangup(self) -> None:
         """The host closes the port; the board keeps running what it has."""
-        with self.clock.lock:
-            if self.connected:
-                self.connected = False
-                self.ledger.add(self.clock.event_time(), "disconnect", detail="host closed the port")
-            self._out.clear()
+        self.drop_link("host closed the port")
 
     # ------------------------------------------------------------ host I/O
 
