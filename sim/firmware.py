@@ -172,6 +172,7 @@ class Firmware:
         self._processing = False
         self._stall_until = 0.0
         self._keepalive_ev = None
+        self._autoreport_ev = None
         self._idle_since = None
         self._held: list[str] = []
 
@@ -588,6 +589,19 @@ class Firmware:
             return _Result()
         return _Result(lines_before=[f"echo:M113 S{self.keepalive_s:g}"])
 
+    def _cmd_m155(self, w) -> _Result:
+        """Temperature auto-report every S seconds (0 stops it): lines a host must not take for replies."""
+        if self._autoreport_ev is not None:
+            self.clock.cancel(self._autoreport_ev)
+            self._autoreport_ev = None
+        period = 0.0 if w.get("S") is None else max(0.0, min(60.0, float(w["S"])))
+        if period > 0:
+            def report():
+                self._emit(" " + self.dialect.temps)
+                self._autoreport_ev = self._at(self.now() + period, report)
+            self._autoreport_ev = self._at(self.now() + period, report)
+        return _Result()
+
     def _cmd_m115(self, w) -> _Result:
         return _Result(lines_before=list(self.dialect.m115))
 
@@ -618,7 +632,7 @@ class Firmware:
     _HANDLERS = {
         "G0": _cmd_move, "G1": _cmd_move, "G4": _cmd_dwell, "G28": _cmd_home, "G90": _cmd_g90, "G91": _cmd_g91,
         "G92": _cmd_g92, "M400": _cmd_sync, "M114": _cmd_m114, "M105": _cmd_m105, "M110": _cmd_m110,
-        "M112": _cmd_m112, "M113": _cmd_m113, "M115": _cmd_m115, "M999": _cmd_m999,
+        "M112": _cmd_m112, "M113": _cmd_m113, "M115": _cmd_m115, "M155": _cmd_m155, "M999": _cmd_m999,
         "M17": _cmd_noop, "M18": _cmd_noop, "M84": _cmd_noop, "M82": _cmd_noop, "M83": _cmd_noop,
         "M117": _cmd_noop, "M106": _cmd_noop, "M107": _cmd_noop,  # the fan, when the light is something else
     }

@@ -278,3 +278,12 @@ def test_zero_latency_gives_exact_times(ready):
     assert printer.ledger.exposures() == [(50, t_on, t_on + 2.0)]
     (z0, t_home), (z1, t_move) = printer.ledger.z_reached()
     assert (z0, z1) == (0, 50) and t_move - t_home == pytest.approx(2 * 0.001 ** 0.5, abs=1e-12)
+
+
+def test_temperature_auto_report_carries_no_ok(ready):
+    printer, host = ready()
+    assert host.send("M155 S1") == ["ok"]
+    assert host.send("G4 P2500") == [" T:21.2 /0.0 B:22.9 /0.0", " T:21.2 /0.0 B:22.9 /0.0", "echo:busy: processing",
+                                     "ok"]
+    host.send("M155 S0")
+    assert host.readline(5) is None
