@@ -60,7 +60,8 @@ def run(spec, seed, dialect):
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(spec=fault_specs(), seed=st.integers(0, 2**16), dialect=st.sampled_from(["marlin", "repetier", "reprap"]))
+@given(spec=fault_specs(), seed=st.integers(0, 2**16),
+       dialect=st.sampled_from(["marlin", "marlin-advanced-ok", "repetier", "reprap", "klipper"]))
 def test_board_invariants_under_faults(spec, seed, dialect):
     printer = run(spec, seed, dialect)
     ledger = printer.ledger
