@@ -47,7 +47,8 @@ class Dialect:
 _MARLIN_BANNER = ("start", "echo:Marlin 2.1.2.1 (sim4d)", "echo: Last Updated: 2026-12-01 | Author: (fab4d sim)",
                   "echo:Compiled: Dec 14 2026", "echo: Free Memory: 4120  PlannerBufferBytes: 1408")
 _MARLIN_M115 = ("FIRMWARE_NAME:Marlin 2.1.2.1 (sim4d) SOURCE_CODE_URL:github.com/MarlinFirmware/Marlin "
-                "PROTOCOL_VERSION:1.0 MACHINE_TYPE:fab4d-sim EXTRUDER_COUNT:0 UUID:00000000-0000-4000-8000-000000000000",
+                "PROTOCOL_VERSION:1.0 MACHINE_TYPE:fab4d-sim EXTRUDER_COUNT:0 "
+                "UUID:00000000-0000-4000-8000-000000000000",
                 "Cap:SERIAL_XON_XOFF:0", "Cap:EEPROM:0", "Cap:AUTOREPORT_TEMP:1", "Cap:EMERGENCY_PARSER:1",
                 "Cap:BUSY_PROTOCOL:1", "Cap:HOST_ACTION_COMMANDS:0")
 
