@@ -73,6 +73,10 @@ class Simulator:
         self.firmware = Firmware(self.clock, self._firmware_says, self.dialect, self.config,
                                  FaultPlan(self.fault_spec, self.seed), self.ledger, self._fault_disconnect)
 
+    def __repr__(self) -> str:
+        return (f"Simulator(dialect={self.dialect.name!r}, faults={self.fault_spec.text!r}, seed={self.seed}, "
+                f"state={self.firmware.state!r}, t={self.clock.monotonic():.3f})")
+
     # ------------------------------------------------------------ link
 
     def _firmware_says(self, line: str) -> None:
