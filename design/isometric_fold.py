@@ -39,46 +39,69 @@ def _residual(X, E, L2):
     return (d * d).sum(1) / L2 - 1.0, d
 
 
+class _Assembly:
+    """The fixed sparsity pattern of G^T G for an edge set: assembled from (E, 3, 3) blocks by one bincount."""
+
+    def __init__(self, E: np.ndarray, n: int):
+        ri = 3 * E[:, 0][:, None] + np.arange(3)
+        rj = 3 * E[:, 1][:, None] + np.arange(3)
+        r = lambda a: np.repeat(a, 3, axis=1).ravel()  # noqa: E731
+        c = lambda a: np.tile(a, (1, 3)).ravel()  # noqa: E731
+        rows = np.concatenate([r(ri), r(rj), r(ri), r(rj), np.arange(3 * n)])
+        cols = np.concatenate([c(ri), c(rj), c(rj), c(ri), np.arange(3 * n)])
+        key = rows * (3 * n) + cols
+        uniq, self.inverse = np.unique(key, return_inverse=True)
+        self.indices = (uniq % (3 * n)).astype(np.int64)
+        self.indptr = np.searchsorted(uniq // (3 * n), np.arange(3 * n + 1)).astype(np.int64)
+        self.n3 = 3 * n
+        self.nblock = len(ri) * 9
+
+    def matrix(self, B: np.ndarray, diag: np.ndarray) -> sp.csr_matrix:
+        b = B.ravel()
+        data = np.bincount(self.inverse, weights=np.concatenate([b, b, -b, -b, diag]), minlength=len(self.indices))
+        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n3, self.n3))
+
+
 def isometric_fold(X0: np.ndarray, P: np.ndarray, F: np.ndarray, tol: float = 1e-10, max_iterations: int = 200,
                    progress=None) -> IsometricFoldResult:
-    """Nearest shape to X0 (by damped Gauss-Newton steps) whose edges have the lengths of pattern P (n, 2)."""
+    """Nearest shape to X0 (by damped Gauss-Newton steps) whose edges have the lengths of pattern P (n, 2).
+
+    Stops when the largest relative edge error is below ``tol``, or when it has not improved by 10 % over eight
+    steps (a local minimum: see :func:`isometric_flow`).
+    """
     n = len(X0)
     E = topology(F, n).E
     P3 = np.column_stack([np.asarray(P)[:, :2], np.zeros(n)])
     L2 = ((P3[E[:, 0]] - P3[E[:, 1]]) ** 2).sum(1)
     w = vertex_areas(P3, F)
-    w = w / w.mean()
+    Wd = np.repeat(w / w.mean(), 3)
     X = np.asarray(X0, dtype=np.float64).copy()
     g, d = _residual(X, E, L2)
+    asm = _Assembly(E, n)
     mu = 1e-3
     i0, j0 = E[:, 0], E[:, 1]
-    rows_i = 3 * i0[:, None] + np.arange(3)
-    rows_j = 3 * j0[:, None] + np.arange(3)
+    rel = lambda g_: float(np.abs(np.sqrt(np.maximum(g_ + 1.0, 0.0)) - 1.0).max())  # noqa: E731
+    history = []
     it = 0
     for it in range(1, max_iterations + 1):
-        err = float(np.abs(np.sqrt(np.maximum(g + 1.0, 0.0)) - 1.0).max())
+        err = rel(g)
         if err <= tol:
             it -= 1
             break
-        # row e of G: 2 d / L2 at vertex i, -2 d / L2 at vertex j
-        c = 2.0 * d / L2[:, None]
-        B = c[:, :, None] * c[:, None, :]  # (E, 3, 3) = G_i^T G_i block
-        ri = np.repeat(rows_i, 3, axis=1).ravel()
-        ci = np.tile(rows_i, (1, 3)).ravel()
-        rj = np.repeat(rows_j, 3, axis=1).ravel()
-        cj = np.tile(rows_j, (1, 3)).ravel()
-        b = B.ravel()
-        H = sp.csr_matrix((np.concatenate([b, b, -b, -b]),
-                           (np.concatenate([ri, rj, ri, rj]), np.concatenate([ci, cj, cj, ci]))), shape=(3 * n, 3 * n))
+        history.append(err)
+        if len(history) > 8 and min(history[-8:]) > 0.9 * min(history[:-8]):
+            break
+        c = 2.0 * d / L2[:, None]  # row e of G: c at vertex i, -c at vertex j
+        B = c[:, :, None] * c[:, None, :]
         grad = np.zeros((n, 3))
         np.add.at(grad, i0, c * g[:, None])
         np.add.at(grad, j0, -c * g[:, None])
         grad = grad.ravel()
-        Wd = np.repeat(w, 3)
         f0 = float(g @ g)
-        scale = float(H.diagonal().mean())
+        H0 = asm.matrix(B, np.zeros(3 * n))
+        scale = float(H0.diagonal().mean())
         for _ in range(16):
-            step = SparseCholesky(H + sp.diags(mu * scale * Wd)).solve(-grad)
+            step = SparseCholesky(asm.matrix(B, mu * scale * Wd)).solve(-grad)
             Xn = X + step.reshape(n, 3)
             gn, dn = _residual(Xn, E, L2)
             if float(gn @ gn) < f0:
@@ -86,11 +109,46 @@ def isometric_fold(X0: np.ndarray, P: np.ndarray, F: np.ndarray, tol: float = 1e
                 break
             mu *= 10
         else:
-            log.warning("isometric fold stalled at relative edge error %.3g", err)
+            log.info("isometric fold stalled at relative edge error %.3g", err)
             break
         X, g, d = Xn, gn, dn
         if progress and it % 5 == 0:
-            progress("isometry", None, f"fold to the pattern, step {it}: largest edge error "
-                     f"{float(np.abs(np.sqrt(np.maximum(g + 1, 0)) - 1).max()):.2e}")
-    err = float(np.abs(np.sqrt(np.maximum(g + 1.0, 0.0)) - 1.0).max())
+            progress("isometry", None, f"fold to the pattern, step {it}: largest edge error {rel(g):.2e}")
+    err = rel(g)
     return IsometricFoldResult(X=X, iterations=it, max_rel_error=err, converged=err <= 10 * tol)
+
+
+def isometric_flow(P: np.ndarray, F: np.ndarray, X_goal: np.ndarray, steps: int = 30, alpha: float = 0.3,
+                   tol: float = 1e-10, progress=None) -> IsometricFoldResult:
+    """Fold the flat pattern toward X_goal while staying isometric at every step.
+
+    Starts from the pattern itself (exactly isometric), then repeats: move a fraction ``alpha`` of the way toward
+    X_goal, and restore the edge lengths by :func:`isometric_fold` from that nearby point. Every restore starts
+    close to the constraint set, so it cannot be asked to leap across infeasible shapes; the flow ends at an
+    isometric shape that approaches X_goal as far as the pattern allows. The fallback when folding X_goal's
+    neighbourhood directly stalls in a local minimum.
+    """
+    n = len(P)
+    P3 = np.column_stack([np.asarray(P)[:, :2], np.zeros(n)])
+    goal = np.asarray(X_goal, dtype=np.float64)
+    # start from the pattern rigidly aligned to the goal, lifted a little along the goal's offset so the flat,
+    # singular configuration is left on the goal's side
+    c0, cg = P3.mean(0), goal.mean(0)
+    H = (P3 - c0).T @ (goal - cg)
+    U, _, Vt = np.linalg.svd(H)
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
+    X = (P3 - c0) @ (Vt.T @ D @ U.T).T + cg
+    res = IsometricFoldResult(X=X, iterations=0, max_rel_error=0.0, converged=True)
+    for k in range(1, steps + 1):
+        proposal = X + alpha * (goal - X)
+        r = isometric_fold(proposal, P, F, tol=tol, max_iterations=25)
+        if r.max_rel_error > 1e-6 and r.max_rel_error > res.max_rel_error:
+            alpha *= 0.5  # too long a step: restore from closer
+            if alpha < 1e-3:
+                break
+            continue
+        X, res = r.X, r
+        if progress:
+            progress("isometry", k / steps, f"isometric flow step {k}: edge error {r.max_rel_error:.1e}")
+    final = isometric_fold(X, P, F, tol=tol, max_iterations=40)
+    return final if final.max_rel_error <= res.max_rel_error or res.iterations == 0 else res

@@ -27,7 +27,7 @@ from design.developable import project_developable
 from design.flatten import Flattener
 from design.fold import Folder
 from design.fold_angles import Hinges, fold_angles
-from design.isometric_fold import isometric_fold
+from design.isometric_fold import isometric_flow, isometric_fold
 from design.hausdorff import hausdorff
 from design.layout import align_2d, layout
 from design.lscm import lscm
@@ -51,6 +51,8 @@ class DesignParameters:
     projection_tol_rad: float = 1e-10
     finish_iterations: int = 60             # edge-length fold steps at most
     isometry_tol: float = 1e-9              # finish when the largest relative edge mismatch is below this
+    isometry_fallback_tol: float = 1e-6     # above this after the finisher, fold the flat pattern up instead
+    stop_rel_drop: float = 1e-3             # the paper's stopping rule, with a relative threshold
     hausdorff_samples: int = 20000
 
     def as_dict(self) -> dict:
@@ -107,7 +109,10 @@ def inner_loop(V0: np.ndarray, F: np.ndarray, target: np.ndarray, P0: np.ndarray
             progress("shape optimization", rounds / params.max_inner_iterations, f"round {rounds}: E_apx {ea:.4g} "
                      f"E_rgd {er:.4g}")
         (ba, br), _, _ = best
-        if not (ea < ba or er < br):  # the paper's rule: stop when neither drops
+        drop = params.stop_rel_drop
+        if not (ea < ba * (1 - drop) or er < br * (1 - drop)):  # the paper's rule: stop when neither drops
+            if ea + params.lam * er < ba + params.lam * br:
+                best = ((ea, er), Xn, P)
             break
         best = ((ea, er), Xn, P)
         X = Xn
@@ -143,6 +148,10 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
             alt = isometric_fold(X, P, F, max_iterations=params.finish_iterations, progress=progress)
             if alt.max_rel_error < fin.max_rel_error and not len(flipped_faces(P, F)):
                 Xn, Pn, how = alt.X, P, "fold to the continuation's pattern"
+            if min(alt.max_rel_error, fin.max_rel_error) > params.isometry_fallback_tol:
+                flow = isometric_flow(P, F, X, progress=progress)
+                if flow.max_rel_error < isometry_error(Xn, Pn, F)[1]:
+                    Xn, Pn, how = flow.X, P, "isometric flow from the flat pattern"
     info = dict(method=how, projection_iterations=proj.iterations, max_angle_defect_rad=proj.max_defect_rad,
                 initial_max_angle_defect_rad=proj.initial_max_defect_rad, continuation_s=t1 - t0,
                 projection_s=t2 - t1, layout_s=t3 - t2, finish_s=time.perf_counter() - t3)
