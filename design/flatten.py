@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from design.cholesky import SparseCholesky
-from design.frames import gradient_coefficients, jacobians, laplacian, local_frames, scatter_rhs
+from design.frames import GradientOperator, gradient_coefficients, local_frames
 from design.rotations import nearest_rotation_2x2
 
 
@@ -27,20 +27,21 @@ class Flattener:
         n = len(self.V)
         self.Q = local_frames(self.V, self.F)
         self.D, self.A = gradient_coefficients(self.Q)
-        L = laplacian(self.F, self.D, self.A, n)
+        self.grad = GradientOperator(self.F, self.D, n)
+        L = self.grad.laplacian(self.A)
         self.pin = int(self.F[0, 0])
         self.free = np.setdiff1d(np.arange(n), [self.pin])
         self.L_fp = L[self.free][:, [self.pin]]
         self.solver = SparseCholesky(L[self.free][:, self.free])
 
     def energy(self, P: np.ndarray) -> float:
-        J = jacobians(P, self.F, self.D)
+        J = self.grad.jacobians(P)
         R = nearest_rotation_2x2(J)
         return float((self.A * ((J - R) ** 2).sum(axis=(1, 2))).sum())
 
     def global_step(self, R: np.ndarray, pin_position: np.ndarray) -> np.ndarray:
         n = len(self.V)
-        b = scatter_rhs(self.F, self.D, self.A, R, n)
+        b = self.grad.rhs(self.A[:, None, None] * R)
         P = np.empty((n, 2))
         P[self.pin] = pin_position
         P[self.free] = self.solver.solve(b[self.free] - self.L_fp @ pin_position[None, :])
@@ -59,7 +60,7 @@ class Flattener:
         prev = None
         it = 0
         for it in range(1, iterations + 1):
-            R = nearest_rotation_2x2(jacobians(P, self.F, self.D))
+            R = nearest_rotation_2x2(self.grad.jacobians(P))
             Pn = self.global_step(R, P[self.pin])
             t = 1.0
             while t > 1e-4:

@@ -15,7 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from design.cholesky import SparseCholesky
-from design.frames import gradient_coefficients, jacobians, laplacian, scatter_rhs, vertex_areas
+from design.frames import GradientOperator, gradient_coefficients, vertex_areas
 from design.rotations import nearest_frame_3x2
 
 
@@ -35,12 +35,13 @@ class Folder:
         self.A = np.abs(self.A)
         m = vertex_areas(np.column_stack([self.P[:, :2], np.zeros(n)]), self.F)
         self.w = m / m.mean()
-        L = laplacian(self.F, self.D, self.A, n)
+        self.grad = GradientOperator(self.F, self.D, n)
+        L = self.grad.laplacian(self.A)
         self.solver = SparseCholesky(sp.diags(self.w) + self.lam * L)
 
     def energies(self, X: np.ndarray) -> tuple[float, float]:
         """(E_apx, E_rgd) of the folded shape X against the target and the pattern, in the weighted forms above."""
-        J = jacobians(X, self.F, self.D)
+        J = self.grad.jacobians(X)
         R = nearest_frame_3x2(J)
         e_rgd = float((self.A * ((J - R) ** 2).sum(axis=(1, 2))).sum())
         e_apx = float((self.w * ((X - self.target) ** 2).sum(axis=1)).sum())
@@ -53,8 +54,8 @@ class Folder:
         prev = None
         it = 0
         for it in range(1, iterations + 1):
-            R = nearest_frame_3x2(jacobians(X, self.F, self.D))
-            X = self.solver.solve(base + self.lam * scatter_rhs(self.F, self.D, self.A, R, n))
+            R = nearest_frame_3x2(self.grad.jacobians(X))
+            X = self.solver.solve(base + self.lam * self.grad.rhs(self.A[:, None, None] * R))
             ea, er = self.energies(X)
             e = ea + self.lam * er
             if prev is not None and prev - e <= rel_tol * max(prev, 1e-300):

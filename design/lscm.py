@@ -6,7 +6,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from design.cholesky import SparseCholesky
-from design.frames import gradient_coefficients, local_frames
+from design.frames import GradientOperator, gradient_coefficients, local_frames
 from design.topology import boundary_loops
 
 
@@ -26,25 +26,30 @@ def lscm(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     n = len(V)
     Q = local_frames(V, F)
     D, A = gradient_coefficients(Q)
-    w = np.sqrt(np.abs(A))
-    m = len(F)
-    # residuals r1 = du/dx - dv/dy, r2 = du/dy + dv/dx; unknowns [u (n), v (n)]
-    rows, cols, vals = [], [], []
-    ar = np.arange(m)
-    for j in range(3):
-        vj = F[:, j]
-        rows += [ar, ar, m + ar, m + ar]
-        cols += [vj, n + vj, vj, n + vj]
-        vals += [w * D[:, j, 0], -w * D[:, j, 1], w * D[:, j, 1], w * D[:, j, 0]]
-    M = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(2 * m, 2 * n))
+    g = GradientOperator(F, D, n)
+    # residuals r1 = du/dx - dv/dy, r2 = du/dy + dv/dx, weighted by area: the normal matrix in blocks
+    W = sp.diags(np.abs(A))
+    G0, G1, G0T, G1T = g.G[0], g.G[1], g.GT[0], g.GT[1]
+    Luu = G0T @ W @ G0 + G1T @ W @ G1
+    Luv = (-(G0T @ W @ G1) + G1T @ W @ G0).tocsr()
+    # the signed-area coupling cancels at interior vertices up to round-off; dropping those entries leaves two
+    # copies of the mesh graph joined at the boundary, so the factorization costs about twice a Laplacian's
+    # instead of ten times
+    Luv.data[np.abs(Luv.data) <= 1e-9 * np.abs(Luv.data).max()] = 0.0
+    Luv.eliminate_zeros()
+    M = sp.bmat([[Luu, Luv], [Luv.T, Luu]], format="csr")
     a, b = _far_boundary_pair(V, F)
     dist = float(np.linalg.norm(V[a] - V[b]))
     pinned = np.array([a, b, n + a, n + b])
     pinned_val = np.array([0.0, dist, 0.0, 0.0])
-    free = np.setdiff1d(np.arange(2 * n), pinned)
-    Mf, Mp = M[:, free], M[:, pinned]
-    rhs = -(Mf.T @ (Mp @ pinned_val))
+    keep = np.ones(2 * n, dtype=bool)
+    keep[pinned] = False
+    free = np.flatnonzero(keep)
+    Mf = M[free]
+    rhs = -(Mf[:, pinned] @ pinned_val)
     x = np.empty(2 * n)
     x[pinned] = pinned_val
-    x[free] = SparseCholesky((Mf.T @ Mf).tocsr()).solve(rhs)
+    x[free] = SparseCholesky(Mf[:, free]).solve(rhs)
     return np.column_stack([x[:n], x[n:]])
+
+

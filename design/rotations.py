@@ -10,9 +10,16 @@ import numpy as np
 
 def nearest_rotation_2x2(J: np.ndarray) -> np.ndarray:
     """(m, 2, 2) proper rotations R maximizing tr(R^T J): R = rot(atan2(J10 - J01, J00 + J11))."""
-    t = np.arctan2(J[:, 1, 0] - J[:, 0, 1], J[:, 0, 0] + J[:, 1, 1])
-    c, s = np.cos(t), np.sin(t)
-    return np.stack([np.stack([c, -s], axis=1), np.stack([s, c], axis=1)], axis=1)
+    a = J[:, 0, 0] + J[:, 1, 1]
+    b = J[:, 1, 0] - J[:, 0, 1]
+    r = np.hypot(a, b)
+    zero = r == 0
+    r[zero] = 1.0
+    c, s = a / r, b / r
+    c[zero] = 1.0
+    R = np.empty((len(J), 2, 2))
+    R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1] = c, -s, s, c
+    return R
 
 
 def nearest_frame_3x2(J: np.ndarray) -> np.ndarray:
