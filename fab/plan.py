@@ -1,0 +1,193 @@
+"""From a design bundle, a printer profile and a calibration to everything a print needs (in memory).
+
+:func:`make_plan` computes; :mod:`fab.job_dir` writes. Steps: hinge widths for the design angles (calibration,
+policy) -> placement on the build plane -> widths quantized to pixels across each placed hinge -> shrunk panels,
+constraining strips, fiducials -> the four masks -> the predicted shape from the realized angles.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fab.bundle_io import Bundle
+from fab.errors import FabError
+from fab.hinge_widths import HingeWidths, hinge_widths
+from fab.masks import (MaskGeometry, fiducial_centres, hinge_strips, measure_gaps, pitch_along, render_layers,
+                       shrunk_panels)
+from fab.placement import Placement, place
+from fab.predicted import dihedral_angles, fold_pattern, hausdorff, rigid_align
+from fab.printer_profile import PrinterProfile
+from fab.topology import EdgeMap, edge_map, hinge_edge_ids
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class Plan:
+    """The computed job: geometry in build-plane mm, widths, masks, predicted shape, and the report dict."""
+
+    bundle: Bundle
+    profile: PrinterProfile
+    placement: Placement
+    Q: np.ndarray                 # (n, 2) placed pattern, build-plane mm (front side)
+    emap: EdgeMap
+    hinge_edges: np.ndarray       # (k,) edge id of each hinges.csv row
+    widths: HingeWidths
+    geometry: MaskGeometry
+    masks: dict                   # name -> (H, W) uint8
+    predicted: np.ndarray         # (n, 3) mm, aligned to the design's folded shape
+    box_mm: tuple                 # (lo, hi) of the pattern in the build plane
+    film_box_mm: tuple
+    report: dict = field(default_factory=dict)
+
+
+def _unit_normals(Q, edges):
+    t = Q[edges[:, 1]] - Q[edges[:, 0]]
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    return np.stack([-t[:, 1], t[:, 0]], 1)
+
+
+def make_plan(bundle: Bundle, profile: PrinterProfile, cal, policy: str = "error", progress=None,
+              measure_max: int = 2000) -> Plan:
+    """Compute a job (see module doc).
+
+    Raises
+    ------
+    FabError
+        If the pattern does not fit, an angle is unreachable under ``policy`` ``error``, or the bundle is
+        inconsistent.
+    """
+    progress = progress or (lambda *a, **k: None)
+    t0 = time.perf_counter()
+    timings = {}
+    pr = profile.raw
+    mk = profile.masks
+    pitch = (profile.pitch_x_mm, profile.pitch_y_mm)
+    image_mm = (profile.width_px * pitch[0], profile.height_px * pitch[1])
+    F = bundle.faces
+    emap = edge_map(F)
+    hedges = hinge_edge_ids(emap, bundle.hinge_v, str(bundle.path / "hinges.csv"))
+    if len(np.unique(hedges)) != len(hedges):
+        raise FabError(f"{bundle.path / 'hinges.csv'}: a hinge is listed twice")
+    warnings = []
+    n_missing = int(emap.interior.sum() - len(hedges))
+    if n_missing:
+        warnings.append(f"{n_missing} interior edge(s) of pattern.obj are not in hinges.csv; printed rigid")
+
+    progress("placement")
+    r_fid = mk["fiducial_diameter_mm"] / 2
+    border = mk["fiducial_inset_mm"] + 2 * r_fid
+    placement = place(bundle.pattern_mm, profile.usable_area_mm(), image_mm, border_mm=border)
+    Q = placement.to_build(bundle.pattern_mm)
+    used = np.unique(F)
+    lo, hi = Q[used].min(0), Q[used].max(0)
+
+    progress("hinge widths")
+    nrm = _unit_normals(Q, emap.edges[hedges]) if len(hedges) else np.zeros((0, 2))
+    p_n = pitch_along(nrm, pitch)
+    widths = hinge_widths(cal, bundle.hinge_angle_rad, p_n, policy=policy)
+    timings["widths_s"] = time.perf_counter() - t0
+
+    progress("geometry")
+    half = np.zeros(len(emap.edges))
+    half[hedges] = widths.realized_width_mm / 2
+    panels, ok = shrunk_panels(Q, F, emap.face_edges, half)
+    if not np.all(ok):
+        warnings.append(f"{int((~ok).sum())} panel(s) are narrower than their hinges and vanish: faces "
+                        + ", ".join(map(str, np.nonzero(~ok)[0][:20])) + (" ..." if (~ok).sum() > 20 else ""))
+    active = widths.n_px > 0
+    sh = widths.realized_width_mm / 2 + mk["constraining_margin_mm"]
+    sel_front = active & (widths.realized_angle_rad < 0)   # mountain: fold toward the back, hold the front
+    sel_back = active & (widths.realized_angle_rad > 0)    # valley: fold toward the front, hold the back
+    strips_front = hinge_strips(Q, emap.edges[hedges[sel_front]], sh[sel_front])
+    strips_back = hinge_strips(Q, emap.edges[hedges[sel_back]], sh[sel_back])
+    fl, fh = lo - mk["fiducial_inset_mm"] - r_fid, hi + mk["fiducial_inset_mm"] + r_fid
+    geom = MaskGeometry(panels=panels, panel_ok=ok, strips_front=strips_front, strips_back=strips_back,
+                        fiducials=fiducial_centres(fl, fh), fiducial_radius_mm=r_fid)
+    film_m = max(mk["film_margin_mm"], mk["fiducial_inset_mm"] + 2 * r_fid + 1.0)
+
+    progress("masks")
+    t1 = time.perf_counter()
+    masks = render_layers(geom, profile.width_px, profile.height_px, pitch, mk["supersample"], pr["flip_axis"],
+                          pr["projector"]["mirror_x"], pr["projector"]["mirror_y"])
+    timings["masks_s"] = time.perf_counter() - t1
+
+    progress("gap check")
+    gap = {}
+    cand = np.nonzero(active)[0]
+    if len(cand):
+        Lpx = np.linalg.norm(Q[emap.edges[hedges[cand], 1]] - Q[emap.edges[hedges[cand], 0]], axis=1) / p_n[cand]
+        cand = cand[Lpx > 8]
+    if len(cand):
+        rng = np.random.default_rng(0)
+        if len(cand) > measure_max:
+            cand = np.sort(rng.choice(cand, measure_max, replace=False))
+        front = masks["body_front"]
+        if pr["projector"]["mirror_x"]:
+            front = front[:, ::-1]
+        if pr["projector"]["mirror_y"]:
+            front = front[::-1]
+        meas, pn = measure_gaps(front, Q, emap.edges[hedges[cand]], widths.realized_width_mm[cand], pitch)
+        err_px = (meas - widths.realized_width_mm[cand]) / pn
+        gap = {"hinges_measured": int(len(cand)), "error_px_max_abs": float(np.abs(err_px).max()),
+               "error_px_mean": float(err_px.mean()), "error_px_rms": float(np.sqrt(np.mean(err_px ** 2)))}
+
+    progress("predicted shape")
+    t2 = time.perf_counter()
+    edge_real = np.zeros(len(emap.edges))
+    edge_real[hedges] = widths.realized_angle_rad
+    edge_design = np.zeros(len(emap.edges))
+    edge_design[hedges] = bundle.hinge_angle_rad
+    fold_r = fold_pattern(bundle.pattern_mm, F, edge_real, emap)
+    fold_d = fold_pattern(bundle.pattern_mm, F, edge_design, emap)
+    target = bundle.folded_mm
+    pred = rigid_align(fold_r.vertices[used], target[used])
+    predicted = np.zeros_like(fold_r.vertices)
+    predicted[used] = pred
+    refold = np.zeros_like(fold_d.vertices)
+    refold[used] = rigid_align(fold_d.vertices[used], target[used])
+    h_pred = hausdorff(predicted, F, target, F)
+    h_refold = hausdorff(refold, F, target, F)
+    diag = float(np.linalg.norm(np.ptp(target[used], axis=0)))
+    realized_check = dihedral_angles(fold_r.vertices, F, emap)[hedges] if fold_r.closure_error_max < 1e-6 else None
+    timings["predicted_s"] = time.perf_counter() - t2
+    timings["total_s"] = time.perf_counter() - t0
+
+    st = widths.status
+    unreach = [int(i) for i in np.nonzero(widths.unreachable)[0]]
+    dq = widths.realized_angle_rad - bundle.hinge_angle_rad
+    report = {
+        "policy": policy,
+        "placement": {"rotation_deg": float(np.degrees(placement.theta_rad)), "pattern_box_mm": list(placement.size_mm),
+                      "required_mm": list(placement.required_mm), "usable_mm": list(placement.usable_mm),
+                      "box_lo_mm": lo.tolist(), "box_hi_mm": hi.tolist()},
+        "hinges": {"count": int(len(st)), "rigid": int((st == "rigid").sum()), "ok": int((st == "ok").sum()),
+                   "snapped": int((st == "snapped").sum()), "clamped": int((st == "clamped").sum()),
+                   "valley": int(sel_back.sum()), "mountain": int(sel_front.sum()),
+                   "unreachable": [{"id": i, "angle_rad": float(bundle.hinge_angle_rad[i]), "status": str(st[i]),
+                                    "realized_angle_rad": float(widths.realized_angle_rad[i])} for i in unreach],
+                   "angle_error_rad_max_abs": float(np.abs(dq).max(initial=0.0)),
+                   "angle_error_rad_rms": float(np.sqrt(np.mean(dq ** 2))) if len(dq) else 0.0},
+        "gap_measurement": gap,
+        "panels_vanished": int((~ok).sum()),
+        "predicted": {"hausdorff_max_mm": h_pred["max"], "hausdorff_mean_mm": h_pred["mean"],
+                      "hausdorff_max_rel": h_pred["max"] / diag if diag else 0.0,
+                      "sampling_resolution_mm": h_pred["resolution"],
+                      "closure_error_max_mm": fold_r.closure_error_max,
+                      "design_refold_hausdorff_max_mm": h_refold["max"],
+                      "design_refold_closure_error_max_mm": fold_d.closure_error_max,
+                      "realized_angles_reproduced": (None if realized_check is None else
+                                                     bool(np.allclose(realized_check, widths.realized_angle_rad,
+                                                                      atol=1e-6)))},
+        "warnings": warnings,
+        "timings": timings,
+    }
+    for w in warnings:
+        log.warning(w)
+    return Plan(bundle=bundle, profile=profile, placement=placement, Q=Q, emap=emap, hinge_edges=hedges,
+                widths=widths, geometry=geom, masks=masks, predicted=predicted, box_mm=(lo, hi),
+                film_box_mm=(lo - film_m, hi + film_m), report=report)

@@ -1,0 +1,150 @@
+"""The predicted as-printed shape: the pattern folded with the hinge angles the printer will really make.
+
+Folding from dihedral angles (docs/bundle-format.md's sign: positive = valley seen from the front): faces are
+visited breadth-first over a spanning tree of the hinges; a child face takes its parent's rigid transform composed
+with a rotation by ``-angle`` about the shared edge as it runs in the parent. Hinges off the tree close loops
+around interior vertices; where the angles are not those of a real folded surface the loops disagree, and the
+disagreement (``closure_error_max_mm``) is reported. Each vertex takes the mean of its faces' copies.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import breadth_first_order, connected_components
+from scipy.spatial import cKDTree
+
+from fab.topology import EdgeMap, edge_map
+
+
+def _rotations(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rodrigues rotation matrices (k, 3, 3) about unit ``axis`` (k, 3) by ``angle`` (k,)."""
+    x, y, z = axis.T
+    c, s = np.cos(angle), np.sin(angle)
+    C = 1 - c
+    return np.stack([
+        np.stack([c + x * x * C, x * y * C - z * s, x * z * C + y * s], -1),
+        np.stack([y * x * C + z * s, c + y * y * C, y * z * C - x * s], -1),
+        np.stack([z * x * C - y * s, z * y * C + x * s, c + z * z * C], -1),
+    ], 1)
+
+
+@dataclass(frozen=True)
+class Folded:
+    """A folded pattern: vertices (n, 3), per-face copies (m, 3, 3), the closure error over non-tree hinges (mm)."""
+
+    vertices: np.ndarray
+    face_vertices: np.ndarray
+    closure_error_max: float
+    n_components: int
+
+
+def fold_pattern(P2: np.ndarray, F: np.ndarray, edge_angle: np.ndarray, emap: EdgeMap | None = None) -> Folded:
+    """Fold a flat pattern by a signed angle per edge (rad; boundary edges ignored).
+
+    Parameters
+    ----------
+    P2 : (n, 2) float64 pattern vertices.
+    F : (m, 3) int64 counter-clockwise triangles.
+    edge_angle : (E,) float64, the fold angle of each edge of ``emap`` (0 = flat).
+    """
+    F = np.asarray(F, np.int64)
+    emap = emap or edge_map(F)
+    m = len(F)
+    P = np.zeros((len(P2), 3))
+    P[:, :2] = P2
+    inner = np.nonzero(emap.interior)[0]
+    f1, f2 = emap.faces_of[inner, 0], emap.faces_of[inner, 1]
+    G = coo_matrix((np.ones(2 * len(inner)), (np.r_[f1, f2], np.r_[f2, f1])), shape=(m, m)).tocsr()
+    ncomp, labels = connected_components(G, directed=False)
+    R = np.zeros((m, 3, 3))
+    t = np.zeros((m, 3))
+    done = np.zeros(m, bool)
+    depth = np.full(m, -1)
+    parent_edge = np.full(m, -1)
+    pair_edge = {}
+    for k, e in enumerate(inner):
+        pair_edge[(int(f1[k]), int(f2[k]))] = e
+        pair_edge[(int(f2[k]), int(f1[k]))] = e
+    for c in range(ncomp):
+        root = int(np.argmax(labels == c))
+        order, pred = breadth_first_order(G, root, directed=False, return_predecessors=True)
+        depth[root] = 0
+        R[root] = np.eye(3)
+        for f in order[1:]:
+            depth[f] = depth[pred[f]] + 1
+            parent_edge[f] = pair_edge[(int(pred[f]), int(f))]
+        preds_all = pred
+        for d in range(1, depth[order].max() + 1):
+            fs = order[depth[order] == d]
+            ps = preds_all[fs]
+            es = parent_edge[fs]
+            # the edge as it runs in the parent face
+            a, b = emap.edges[es, 0], emap.edges[es, 1]
+            in_first = emap.faces_of[es, 0] == ps
+            a, b = np.where(in_first, a, b), np.where(in_first, b, a)
+            axis = P[b] - P[a]
+            axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+            Rl = _rotations(axis, -edge_angle[es])
+            R[fs] = R[ps] @ Rl
+            pa = P[a]
+            t[fs] = np.einsum("kij,kj->ki", R[ps], pa - np.einsum("kij,kj->ki", Rl, pa)) + t[ps]
+        done[order] = True
+    fv = np.einsum("mij,mkj->mki", R, P[F]) + t[:, None, :]
+    V = np.zeros((len(P), 3))
+    cnt = np.zeros(len(P))
+    np.add.at(V, F.ravel(), fv.reshape(-1, 3))
+    np.add.at(cnt, F.ravel(), 1)
+    V[cnt > 0] /= cnt[cnt > 0, None]
+    V[cnt == 0] = P[cnt == 0]
+    closure = float(np.max(np.linalg.norm(fv - V[F], axis=2), initial=0.0))
+    return Folded(vertices=V, face_vertices=fv, closure_error_max=closure, n_components=int(ncomp))
+
+
+def dihedral_angles(V: np.ndarray, F: np.ndarray, emap: EdgeMap | None = None) -> np.ndarray:
+    """Signed fold angle of every edge (0 on the boundary), by docs/bundle-format.md's formula."""
+    emap = emap or edge_map(F)
+    V = np.asarray(V, float)
+    N = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    N /= np.linalg.norm(N, axis=1, keepdims=True)
+    out = np.zeros(len(emap.edges))
+    inn = emap.interior
+    n1, n2 = N[emap.faces_of[inn, 0]], N[emap.faces_of[inn, 1]]
+    e = V[emap.edges[inn, 1]] - V[emap.edges[inn, 0]]
+    e /= np.linalg.norm(e, axis=1, keepdims=True)
+    out[inn] = np.arctan2(np.einsum("ij,ij->i", np.cross(n2, n1), e), np.einsum("ij,ij->i", n1, n2))
+    return out
+
+
+def rigid_align(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """A moved by the rotation and translation that best fit it onto B (Kabsch, corresponding rows)."""
+    ca, cb = A.mean(0), B.mean(0)
+    U, _, Vt = np.linalg.svd((A - ca).T @ (B - cb))
+    D = np.diag([1, 1, np.sign(np.linalg.det(U @ Vt))])
+    return (A - ca) @ (U @ D @ Vt) + cb
+
+
+def _surface_samples(V, F, max_points=400_000):
+    k = int(max(1, min(8, np.sqrt(2 * max_points / max(len(F), 1)) - 1)))
+    ij = [(i, j) for i in range(k + 1) for j in range(k + 1 - i)]
+    w = np.array([[1 - (i + j) / k, i / k, j / k] for i, j in ij]) if k > 0 else np.array([[1 / 3] * 3])
+    T = V[F]
+    return np.einsum("sk,mkd->msd", w, T).reshape(-1, 3), k
+
+
+def hausdorff(VA, FA, VB, FB) -> dict:
+    """Symmetric Hausdorff distance between two triangle meshes, sampled on barycentric grids.
+
+    Returns ``{"max", "mean", "resolution"}``: max and mean of the two one-sided distances; ``resolution`` is the
+    longest sample spacing, the bound on the sampling error.
+    """
+    SA, ka = _surface_samples(np.asarray(VA, float), FA)
+    SB, kb = _surface_samples(np.asarray(VB, float), FB)
+    dab, _ = cKDTree(SB).query(SA)
+    dba, _ = cKDTree(SA).query(SB)
+    edge = max(float(np.max(np.linalg.norm(VA[FA] - VA[FA[:, [1, 2, 0]]], axis=2))) / ka,
+               float(np.max(np.linalg.norm(VB[FB] - VB[FB[:, [1, 2, 0]]], axis=2))) / kb)
+    return {"max": float(max(dab.max(), dba.max())), "mean": float(0.5 * (dab.mean() + dba.mean())),
+            "resolution": edge}

@@ -1,0 +1,112 @@
+"""Anti-aliased rasterization of convex polygons: 8-bit area coverage by supersampling.
+
+Each polygon is filled with ``cv2.fillConvexPoly`` on a canvas ``ss`` times finer than the projector, with
+sub-pixel vertex precision (``shift``), and the canvas is area-averaged down with ``cv2.resize(INTER_AREA)``.
+OpenCV fills every scanline span inclusively (a square from x = 10 to 30 covers 21 pixels), which widens each
+polygon by about half a fine pixel per edge; each edge is moved inward by ``0.5 * max(|nx|, |ny|)`` fine pixels
+to cancel that (measured on random triangles: residual bias 0.02 fine pixels per unit perimeter, against 0.49
+uncorrected). Work is done in row bands over the polygons' bounding box only, so memory stays small.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+SHIFT = 8  # fixed-point bits for vertices on the fine canvas
+
+
+def signed_area(T: np.ndarray) -> np.ndarray:
+    """Signed area (k,) of polygons ``T`` (k, n, 2) (positive = counter-clockwise in a y-up frame)."""
+    x, y = T[..., 0], T[..., 1]
+    return 0.5 * np.sum(x * np.roll(y, -1, -1) - np.roll(x, -1, -1) * y, axis=-1)
+
+
+def offset_polygons(T: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Move each edge of convex polygons inward by its own distance.
+
+    Parameters
+    ----------
+    T : (k, n, 2) float64 convex polygons, either orientation; edge i runs from vertex i to vertex i+1.
+    d : (k, n) float64 inward distance of each edge (same units as ``T``), or a scalar.
+
+    Returns
+    -------
+    (k, n, 2) the offset polygons (vertex i = intersection of offset edges i-1 and i), and (k,) bool: True where
+    the polygon survived (kept its orientation; False where the offsets consumed it).
+    """
+    T = np.asarray(T, float)
+    d = np.broadcast_to(np.asarray(d, float), T.shape[:2])
+    sgn = np.sign(signed_area(T))[:, None, None]
+    e = np.roll(T, -1, 1) - T
+    e = e / np.maximum(np.linalg.norm(e, axis=2, keepdims=True), 1e-300)
+    nrm = np.stack([-e[..., 1], e[..., 0]], 2) * sgn  # inward unit normal
+    c = np.einsum("kni,kni->kn", nrm, T) + d
+    n0, c0 = np.roll(nrm, 1, 1), np.roll(c, 1, 1)
+    det = n0[..., 0] * nrm[..., 1] - n0[..., 1] * nrm[..., 0]
+    det = np.where(np.abs(det) < 1e-12, 1e-12, det)
+    x = (c0 * nrm[..., 1] - c * n0[..., 1]) / det
+    y = (n0[..., 0] * c - nrm[..., 0] * c0) / det
+    out = np.stack([x, y], 2)
+    ok = np.sign(signed_area(out)) == sgn[:, 0, 0]
+    ok &= np.abs(signed_area(out)) > 0
+    return out, ok
+
+
+def _bias_corrected(fine: np.ndarray) -> np.ndarray:
+    """Inset polygons on the fine canvas to cancel OpenCV's inclusive span fill (see module doc)."""
+    sgn = np.sign(signed_area(fine))[:, None, None]
+    e = np.roll(fine, -1, 1) - fine
+    e = e / np.maximum(np.linalg.norm(e, axis=2, keepdims=True), 1e-300)
+    nrm = np.stack([-e[..., 1], e[..., 0]], 2) * sgn
+    d = 0.5 * np.maximum(np.abs(nrm[..., 0]), np.abs(nrm[..., 1]))
+    out, ok = offset_polygons(fine, d)
+    return out[ok]
+
+
+def rasterize(groups, width: int, height: int, ss: int = 4, band_rows: int = 512) -> np.ndarray:
+    """Area coverage of the union of convex polygons, as an 8-bit image (255 = fully covered).
+
+    Parameters
+    ----------
+    groups : iterable of (k, n, 2) float arrays of polygons in projector pixel coordinates (x = column, y = row;
+        pixel (i, j) covers [j, j+1) x [i, i+1)).
+    width, height : image size in pixels.
+    ss : supersampling factor per axis (coverage resolution 1/ss^2 of a pixel).
+    band_rows : output rows rendered at a time.
+    """
+    img = np.zeros((height, width), np.uint8)
+    fines = []
+    for T in groups:
+        T = np.asarray(T, float)
+        if T.size == 0:
+            continue
+        fine = _bias_corrected(T * ss - 0.5)
+        if len(fine):
+            fines.append(fine)
+    if not fines:
+        return img
+    lo = np.min([f.reshape(-1, 2).min(0) for f in fines], axis=0)
+    hi = np.max([f.reshape(-1, 2).max(0) for f in fines], axis=0)
+    c0 = int(np.clip(np.floor((lo[0] + 0.5) / ss) - 1, 0, width))
+    c1 = int(np.clip(np.ceil((hi[0] + 0.5) / ss) + 1, 0, width))
+    r0 = int(np.clip(np.floor((lo[1] + 0.5) / ss) - 1, 0, height))
+    r1 = int(np.clip(np.ceil((hi[1] + 0.5) / ss) + 1, 0, height))
+    if c1 <= c0 or r1 <= r0:
+        return img
+    scale = float(1 << SHIFT)
+    for b0 in range(r0, r1, band_rows):
+        b1 = min(b0 + band_rows, r1)
+        canvas = np.zeros(((b1 - b0) * ss, (c1 - c0) * ss), np.uint8)
+        ylo, yhi = b0 * ss - 1, b1 * ss + 1
+        for fine in fines:
+            fy = fine[..., 1]
+            sel = (fy.max(1) >= ylo) & (fy.min(1) <= yhi)
+            if not np.any(sel):
+                continue
+            P = fine[sel] - np.array([c0 * ss, b0 * ss])
+            Pi = np.round(P * scale).astype(np.int32)
+            for poly in Pi:
+                cv2.fillConvexPoly(canvas, poly, 255, cv2.LINE_8, SHIFT)
+        img[b0:b1, c0:c1] = cv2.resize(canvas, (c1 - c0, b1 - b0), interpolation=cv2.INTER_AREA)
+    return img
