@@ -1,0 +1,106 @@
+"""``fab plan DESIGN_DIR --printer PRINTER.yaml [--calibration CAL.yaml] [--policy P] -o JOB_DIR``.
+
+Reads a design bundle, computes hinge widths, masks for every layer, the film cut file, the print job, the
+predicted shape and the .sl1 archives, and writes them to JOB_DIR atomically: everything is built in a temporary
+directory beside JOB_DIR and moved into place with ``os.replace`` at the end, so a failure leaves no partial
+JOB_DIR (an existing JOB_DIR is replaced only with ``--force``).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import pathlib
+import shutil
+import sys
+import tempfile
+
+from fab.errors import FabError
+from fab.hinge_widths import POLICIES
+
+log = logging.getLogger(__name__)
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("plan", help="masks, cut file, print job and .sl1 from a design bundle",
+                       description=__doc__.split("\n\n")[1])
+    p.add_argument("design_dir", metavar="DESIGN_DIR", help="a design bundle (fab design -o DIR)")
+    p.add_argument("--printer", required=True, metavar="PRINTER.yaml", help="printer profile")
+    p.add_argument("--calibration", metavar="CAL.yaml", help="angle-width calibration (default: the paper's fit)")
+    p.add_argument("--policy", choices=POLICIES, default="error",
+                   help="angles outside the calibrated range: error (default), snap, rigid or clamp")
+    p.add_argument("-o", "--output", required=True, metavar="JOB_DIR", help="job directory to create")
+    p.add_argument("--force", action="store_true", help="replace an existing JOB_DIR")
+    p.add_argument("--name", help="job name (default: the design directory's name)")
+    p.set_defaults(run=run)
+
+
+def load_calibration(path, profile):
+    """The calibration from ``path``, or the paper's default fit for the profile's film and body thicknesses."""
+    from calibration import Calibration
+
+    if path:
+        return Calibration.load(path)
+    h_mm = profile.film_thickness_um / 1000
+    d_mm = profile.layer("body_front").thickness_um / 1000
+    return Calibration.paper_default(h_mm=h_mm, d_mm=d_mm)
+
+
+def plan_to_dir(design_dir, printer, out, cal=None, calibration_path=None, policy="error", force=False,
+                name=None, progress=None) -> dict:
+    """Everything ``fab plan`` does, callable from Python; returns the job report.
+
+    Raises
+    ------
+    FabError
+        On any user-fixable problem; JOB_DIR is then left as it was.
+    """
+    from fab.bundle_io import read_bundle
+    from fab.job import write_job
+    from fab.plan import make_plan
+    from fab.printer_profile import load_profile
+
+    out = pathlib.Path(out)
+    if out.exists() and not force:
+        raise FabError(f"{out} exists; pass --force to replace it")
+    profile = load_profile(printer)
+    bundle = read_bundle(design_dir)
+    cal = cal if cal is not None else load_calibration(calibration_path, profile)
+    plan = make_plan(bundle, profile, cal, policy=policy, progress=progress)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = pathlib.Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        report = write_job(plan, tmp, name=name, progress=progress)
+        os.chmod(tmp, 0o755)
+        if out.exists():
+            old = pathlib.Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
+            os.replace(out, old / "job")
+            os.replace(tmp, out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return report
+
+
+def run(args) -> int:
+    from fab.progress import Progress
+
+    prog = Progress(enabled=not getattr(args, "quiet", False))
+    report = plan_to_dir(args.design_dir, args.printer, args.output, calibration_path=args.calibration,
+                         policy=args.policy, force=args.force, name=args.name, progress=prog)
+    prog.done()
+    h, p, g = report["hinges"], report["predicted"], report.get("gap_measurement", {})
+    print(f"{args.output}: {report['layers']} layers, {h['count']} hinges ({h['rigid']} rigid, {h['valley']} valley, "
+          f"{h['mountain']} mountain, {len(h['unreachable'])} unreachable under --policy {report['policy']})")
+    print(f"  placement: rotated {report['placement']['rotation_deg']:.1f} deg, "
+          f"{report['placement']['pattern_box_mm'][0]:.1f} x {report['placement']['pattern_box_mm'][1]:.1f} mm")
+    print(f"  masks: {report['timings']['masks_s']:.2f} s; gap error max {g.get('error_px_max_abs', float('nan')):.3f} "
+          f"px over {g.get('hinges_measured', 0)} hinges")
+    print(f"  predicted shape: Hausdorff {p['hausdorff_max_mm']:.4f} mm max, {p['hausdorff_mean_mm']:.4f} mm mean "
+          f"to the design's folded shape")
+    for w in report["warnings"] + report["sl1"]["warnings"]:
+        print(f"  warning: {w}", file=sys.stderr)
+    return 0
