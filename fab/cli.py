@@ -19,6 +19,7 @@ from fab.exitcodes import OK, USAGE, exit_code_of
 COMMANDS = {
     "design": "fab.cmd_design",
     "calibrate": "fab.cmd_calibrate",
+    "plan": "fab.cmd_plan",
 }
 
 EPILOG = """exit codes: 0 ok, 1 a problem you can fix (input, configuration), 2 usage,

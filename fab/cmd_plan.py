@@ -41,9 +41,10 @@ def load_calibration(path, profile):
 
     if path:
         return Calibration.load(path)
+    # the paper's a and b with this printer's film (h) and body layer (d) thicknesses
     h_mm = profile.film_thickness_um / 1000
     d_mm = profile.layer("body_front").thickness_um / 1000
-    return Calibration.paper_default(h_mm=h_mm, d_mm=d_mm)
+    return Calibration.paper_default().replace(h_mm=h_mm, d_mm=d_mm)
 
 
 def plan_to_dir(design_dir, printer, out, cal=None, calibration_path=None, policy="error", force=False,

@@ -87,12 +87,17 @@ def hinge_widths(cal, angle_rad: np.ndarray, pitch_along_mm: np.ndarray, policy:
         return HingeWidths(z, z, z, z, z.astype(int), z.astype(str), z.astype(bool))
     probe = cal.widths_for_angles(mag, policy="clamp")
     probe_status = _field(probe, "status", k).astype(str)
-    bad = probe_status == "clamped"
-    if policy == "error" and np.any(bad):
-        lst = ", ".join(f"hinge {int(i)} ({np.degrees(a):.1f} deg)" for i, a in zip(ids[bad], angle_rad[bad]))
+    below, above = probe_status == "snapped", probe_status == "clamped"
+    refused = (below | above) if policy == "error" else above if policy in ("snap", "rigid") else np.zeros(k, bool)
+    if np.any(refused):
+        lst = ", ".join(f"hinge {int(i)} ({np.degrees(a):.1f} deg)" for i, a in zip(ids[refused], angle_rad[refused]))
+        reach = getattr(cal, "range_angle_rad", None)
+        rng = (f"; reachable {np.degrees(reach[0]):.1f}-{np.degrees(reach[1]):.1f} deg" if reach else "")
         lo = float(getattr(cal, "rigid_below_rad", 0.0))
-        raise FabError(f"{int(bad.sum())} hinge angle(s) outside the calibrated range: {lst}; rigid below "
-                       f"{np.degrees(lo):.1f} deg; pass --policy snap|rigid|clamp to accept them")
+        hint = "--policy clamp" if policy != "error" else "--policy snap|rigid (below) or clamp (below and above)"
+        raise FabError(f"{int(refused.sum())} hinge angle(s) outside the calibrated range under policy {policy!r}: "
+                       f"{lst}{rng}; rigid below {np.degrees(lo):.1f} deg; pass {hint} to accept them")
+    bad = below | above
     res = probe if policy == "clamp" else cal.widths_for_angles(mag, policy=policy)
     status = _field(res, "status", k).astype(str)
     width = np.nan_to_num(_field(res, "width_mm", k).astype(float))

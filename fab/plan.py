@@ -162,6 +162,9 @@ def make_plan(bundle: Bundle, profile: PrinterProfile, cal, policy: str = "error
     dq = widths.realized_angle_rad - bundle.hinge_angle_rad
     report = {
         "policy": policy,
+        "calibration": {k: (list(v) if isinstance(v, tuple) else v) for k in
+                        ("label", "source", "a_rad", "b", "h_mm", "d_mm", "range_width_mm", "rigid_below_rad")
+                        if isinstance(v := getattr(cal, k, None), (int, float, str, tuple))},
         "placement": {"rotation_deg": float(np.degrees(placement.theta_rad)), "pattern_box_mm": list(placement.size_mm),
                       "required_mm": list(placement.required_mm), "usable_mm": list(placement.usable_mm),
                       "box_lo_mm": lo.tolist(), "box_hi_mm": hi.tolist()},

@@ -48,8 +48,9 @@ def offset_polygons(T: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarra
     x = (c0 * nrm[..., 1] - c * n0[..., 1]) / det
     y = (n0[..., 0] * c - nrm[..., 0] * c0) / det
     out = np.stack([x, y], 2)
-    ok = np.sign(signed_area(out)) == sgn[:, 0, 0]
-    ok &= np.abs(signed_area(out)) > 0
+    # consumed polygons turn inside out: an edge reverses (a uniform over-offset of a triangle is a rotation by
+    # 180 degrees, which keeps the orientation, so the area's sign alone would not show it)
+    ok = np.all(np.einsum("kni,kni->kn", np.roll(out, -1, 1) - out, e) > 0, axis=1)
     return out, ok
 
 
