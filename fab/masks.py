@@ -124,12 +124,27 @@ def pitch_along(normal: np.ndarray, pitch_mm: tuple[float, float]) -> np.ndarray
     return 1.0 / np.hypot(normal[:, 0] / pitch_mm[0], normal[:, 1] / pitch_mm[1])
 
 
+def _inside(pts: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """Points (..., 2) inside triangles (..., 3, 2) of either orientation (broadcast)."""
+    d = []
+    for i in range(3):
+        a, b = tri[..., i, :], tri[..., (i + 1) % 3, :]
+        d.append((b[..., 0] - a[..., 0]) * (pts[..., 1] - a[..., 1]) - (b[..., 1] - a[..., 1]) * (pts[..., 0] - a[..., 0]))
+    d = np.stack(d, -1)
+    return np.all(d >= 0, -1) | np.all(d <= 0, -1)
+
+
 def measure_gaps(img: np.ndarray, Q: np.ndarray, edges: np.ndarray, expected_mm: np.ndarray,
-                 pitch_mm: tuple[float, float], along=(0.3, 0.7), n_profiles: int = 5, step_px: float = 0.1):
+                 pitch_mm: tuple[float, float], along=(0.3, 0.7), n_profiles: int = 5, step_px: float = 0.1,
+                 panels: np.ndarray | None = None):
     """Measure each hinge gap from the mask's gray profile across it (front-side, unmirrored mask).
 
     The uncured amount ``1 - I/255`` is integrated along the edge normal over a window of the expected width
     plus 2.5 pixels each side, at ``n_profiles`` stations between ``along`` fractions of the edge, and averaged.
+    With ``panels`` (k, 2, 3, 2), the two shrunk panels beside each hinge, a station counts only where the window
+    ends inside them (so a neighbouring gap or a vanished panel cannot enter the profile); a hinge with no such
+    station measures NaN.
+
     Returns measured widths (k,) in mm and the pitch along each normal (k,) in mm.
     """
     a, b = Q[edges[:, 0]], Q[edges[:, 1]]
@@ -140,11 +155,24 @@ def measure_gaps(img: np.ndarray, Q: np.ndarray, edges: np.ndarray, expected_mm:
     half = expected_mm / 2 + 2.5 * p_n
     s = np.linspace(-1, 1, 1 + int(2 * (half / p_n).max() / step_px))
     fr = np.linspace(along[0], along[1], n_profiles)
-    out = np.zeros(len(edges))
+    out = np.full(len(edges), np.nan)
+    if panels is not None:  # stations must stay 1.5 pixels clear of the panels' other edges (bilinear reach)
+        shrunk, alive = offset_polygons(panels.reshape(-1, 3, 2), 1.5 * max(pitch_mm))
+        shrunk[~alive] = np.nan
+        panels = shrunk.reshape(panels.shape)
     img_f = img.astype(np.float64) / 255.0
     H, W = img.shape
     for k in range(len(edges)):
         st = a[k] + fr[:, None] * (b[k] - a[k])
+        if panels is not None:
+            good = np.ones(len(st), bool)
+            for sign in (-1, 1):
+                for dist in (expected_mm[k] / 2 + 1.6 * p_n[k], half[k] + 1e-3 * p_n[k]):
+                    q = st + sign * dist * n[k]
+                    good &= _inside(q[:, None, :], panels[k][None]).any(1)
+            st = st[good]
+            if len(st) == 0:
+                continue
         pts = st[:, None, :] + (s[None, :, None] * half[k]) * n[k]
         x = pts[..., 0] / pitch_mm[0] - 0.5
         y = pts[..., 1] / pitch_mm[1] - 0.5

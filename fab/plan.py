@@ -131,10 +131,17 @@ def make_plan(bundle: Bundle, profile: PrinterProfile, cal, policy: str = "error
             front = front[:, ::-1]
         if pr["projector"]["mirror_y"]:
             front = front[::-1]
-        meas, pn = measure_gaps(front, Q, emap.edges[hedges[cand]], widths.realized_width_mm[cand], pitch)
-        err_px = (meas - widths.realized_width_mm[cand]) / pn
-        gap = {"hinges_measured": int(len(cand)), "error_px_max_abs": float(np.abs(err_px).max()),
-               "error_px_mean": float(err_px.mean()), "error_px_rms": float(np.sqrt(np.mean(err_px ** 2)))}
+        ef = emap.faces_of[hedges[cand]]
+        both = ok[ef[:, 0]] & ok[ef[:, 1]]
+        cand, ef = cand[both], ef[both]
+        meas, pn = measure_gaps(front, Q, emap.edges[hedges[cand]], widths.realized_width_mm[cand], pitch,
+                                panels=panels[ef])
+        good = np.isfinite(meas)
+        err_px = (meas[good] - widths.realized_width_mm[cand][good]) / pn[good]
+        if len(err_px):
+            gap = {"hinges_measured": int(len(err_px)), "error_px_max_abs": float(np.abs(err_px).max()),
+                   "error_px_mean": float(err_px.mean()), "error_px_rms": float(np.sqrt(np.mean(err_px ** 2))),
+                   "method": "gray profile across the gap, isolated stations only"}
 
     progress("predicted shape")
     t2 = time.perf_counter()
