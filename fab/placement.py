@@ -78,6 +78,7 @@ def place(P: np.ndarray, usable_mm: tuple[float, float], image_mm: tuple[float, 
     lo, hi = _box(P, best)
     w, h = hi - lo + 2 * border_mm
     if w > W + 1e-9 or h > Hh + 1e-9:
+        smallest = sorted(smallest, reverse=W >= Hh)  # the long side along the area's long side
         raise FabError(f"the pattern does not fit the build area: it needs at least {smallest[0]:.1f} x "
                        f"{smallest[1]:.1f} mm (pattern plus {border_mm:.1f} mm for fiducials, best rotation), "
                        f"the usable area is {W:.1f} x {Hh:.1f} mm")

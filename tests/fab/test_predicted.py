@@ -1,0 +1,69 @@
+"""Folding a pattern from its dihedral angles, and the predicted shape's distance to the design."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fab.predicted import dihedral_angles, fold_pattern, hausdorff, rigid_align
+from fab.topology import boundary_loops, edge_map, hinge_edge_ids
+from synth import grid, hexagon_fan, strip
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.floats(-3.0, 3.0), min_size=7, max_size=7))
+def test_fold_then_measure_gives_the_angles_back(angles):
+    P, F = strip(4, 10.0)
+    em = edge_map(F)
+    ang = np.zeros(len(em.edges))
+    ang[em.interior] = angles
+    fo = fold_pattern(P, F, ang, em)
+    assert fo.closure_error_max < 1e-9  # a strip has no loops
+    np.testing.assert_allclose(dihedral_angles(fo.vertices, F, em), ang, atol=1e-9)
+    # folding keeps every edge length
+    L0 = np.linalg.norm(P[em.edges[:, 0]] - P[em.edges[:, 1]], axis=1)
+    L1 = np.linalg.norm(fo.vertices[em.edges[:, 0]] - fo.vertices[em.edges[:, 1]], axis=1)
+    np.testing.assert_allclose(L1, L0, atol=1e-9)
+
+
+def test_valley_rises_toward_the_front():
+    P = np.array([[0, 0], [1, 0], [0, 1], [0, -1.0]])
+    F = np.array([[0, 1, 2], [1, 0, 3]])  # edge 0->1 runs in face 0; face 1 lies at y < 0
+    em = edge_map(F)
+    ang = np.zeros(len(em.edges))
+    ang[em.interior] = np.radians(90)
+    V = fold_pattern(P, F, ang, em).vertices
+    assert V[3, 2] > 0.99  # both panels rise toward +z (the front): a valley seen from the front
+
+
+def test_loops_that_disagree_are_reported():
+    P, F = hexagon_fan(10.0)
+    em = edge_map(F)
+    ang = np.zeros(len(em.edges))
+    ang[em.interior] = np.radians(30)  # six valleys round a flat vertex: not a real folded state
+    assert fold_pattern(P, F, ang, em).closure_error_max > 1.0
+    ang[em.interior] = 0.0
+    assert fold_pattern(P, F, ang, em).closure_error_max < 1e-12
+
+
+def test_hausdorff_and_alignment():
+    P, F = grid(3, 3, 5.0)
+    V = np.zeros((len(P), 3))
+    V[:, :2] = P
+    t = np.radians(40)
+    R = np.array([[np.cos(t), 0, np.sin(t)], [0, 1, 0], [-np.sin(t), 0, np.cos(t)]])
+    W = V @ R.T + [1, 2, 3]
+    np.testing.assert_allclose(rigid_align(W, V), V, atol=1e-9)
+    assert hausdorff(V, F, V, F)["max"] == 0
+    U = V.copy()
+    U[:, 2] += 0.25
+    h = hausdorff(U, F, V, F)
+    assert abs(h["max"] - 0.25) < 1e-9 and abs(h["mean"] - 0.25) < 1e-9
+
+
+def test_boundary_loops_and_hinge_lookup():
+    P, F = grid(2, 2, 1.0)
+    em = edge_map(F)
+    loops = boundary_loops(F, em)
+    assert len(loops) == 1 and len(loops[0]) == 8
+    inner = np.nonzero(em.interior)[0]
+    np.testing.assert_array_equal(hinge_edge_ids(em, em.edges[inner][:, ::-1]), inner)
