@@ -30,15 +30,31 @@ def cut_preview(loops_px, outline_px, fid_px, fid_r_px, shape) -> np.ndarray:
     return img
 
 
+def _roi(imgs, pad=20):
+    """The box (r0, r1, c0, c1) holding every non-black pixel of all images, padded."""
+    acc = np.zeros(imgs[0].shape[:2], bool)
+    for m in imgs:
+        acc |= (m if m.ndim == 2 else m.max(2)) > 0
+    rows, cols = np.nonzero(acc.any(1))[0], np.nonzero(acc.any(0))[0]
+    if not len(rows):
+        return 0, acc.shape[0], 0, acc.shape[1]
+    return (max(0, rows[0] - pad), min(acc.shape[0], rows[-1] + pad + 1),
+            max(0, cols[0] - pad), min(acc.shape[1], cols[-1] + pad + 1))
+
+
 def contact_sheet(masks: dict, cut_img: np.ndarray, crop_centre_px, tile=(480, 294)) -> np.ndarray:
-    """Arrange the masks (name -> gray image), a 1:1 crop and the cut preview in a 3 x 2 grid (BGR)."""
-    tiles = [_tile(m, tile, n) for n, m in masks.items()]
+    """Arrange the masks (name -> gray image), a 1:1 crop and the cut preview in a 3 x 2 grid (BGR).
+
+    Every tile shows the same region of the image (the box of everything cured or cut), so tiles compare.
+    """
+    r0, r1, c0, c1 = _roi(list(masks.values()) + [cut_img])
+    tiles = [_tile(m[r0:r1, c0:c1], tile, n) for n, m in masks.items()]
     front = next(iter(masks.values()))
     cx, cy = (int(v) for v in crop_centre_px)
     hw, hh = tile[0] // 2, (tile[1] - 24) // 2
     x0, y0 = max(0, min(cx - hw, front.shape[1] - 2 * hw)), max(0, min(cy - hh, front.shape[0] - 2 * hh))
     tiles.append(_tile(front[y0:y0 + 2 * hh, x0:x0 + 2 * hw], tile, f"{next(iter(masks))} 1:1 crop"))
-    tiles.append(_tile(cut_img, tile, "film cut (red), outline (blue), fiducials"))
+    tiles.append(_tile(cut_img[r0:r1, c0:c1], tile, "film cut (red), outline (blue), fiducials"))
     while len(tiles) % 3:
         tiles.append(np.full((tile[1], tile[0], 3), 40, np.uint8))
     rows = [np.hstack(tiles[i:i + 3]) for i in range(0, len(tiles), 3)]

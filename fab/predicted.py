@@ -69,7 +69,10 @@ def fold_pattern(P2: np.ndarray, F: np.ndarray, edge_angle: np.ndarray, emap: Ed
         pair_edge[(int(f1[k]), int(f2[k]))] = e
         pair_edge[(int(f2[k]), int(f1[k]))] = e
     for c in range(ncomp):
-        root = int(np.argmax(labels == c))
+        # root at the face nearest the component's centre: shorter chains accumulate less rounding
+        members = np.nonzero(labels == c)[0]
+        cen = P[F[members]].mean(1)
+        root = int(members[np.argmin(np.linalg.norm(cen - cen.mean(0), axis=1))])
         order, pred = breadth_first_order(G, root, directed=False, return_predecessors=True)
         depth[root] = 0
         R[root] = np.eye(3)
