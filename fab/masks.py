@@ -5,7 +5,9 @@ Coordinates: the *build plane* in millimetres, ``u`` along projector columns (ri
 being printed. A mask pixel (row i, column j) covers u in [j, j+1) * pitch_x, v in [i, i+1) * pitch_y.
 
 - Body mask (both sides): each face of the pattern with every hinge edge moved inward by half that hinge's
-  realized width; rigid edges (and the boundary) stay put, so rigidly joined panels print as one piece.
+  realized width; rigid edges (and the boundary) stay put, so rigidly joined panels print as one piece. Then the
+  gap of every hinge (the points within half its width of the hinge segment) is cleared: where a rigid edge meets
+  a hinge at a vertex, the face beyond the rigid edge would otherwise keep a sliver reaching into the gap.
 - Constraining mask of a side: a strip over each hinge whose fold goes to the *other* side, the gap plus
   ``constraining_margin_mm`` on each side. A valley (angle > 0, panels rise toward the front) must shrink on the
   front, so its strip is on the back; a mountain's strip is on the front.
@@ -18,7 +20,7 @@ being printed. A mask pixel (row i, column j) covers u in [j, j+1) * pitch_x, v 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -34,6 +36,7 @@ class MaskGeometry:
     panels : (m, 3, 2) shrunk body panels (faces whose offsets consumed them are dropped).
     panel_ok : (m,) bool, False for consumed faces.
     strips_front, strips_back : (k, 4, 2) constraining strips.
+    gaps : (k, 4, 2) the hinge gaps (cleared from the body masks).
     fiducials : (3, 2) disc centres; ``fiducial_radius_mm``.
     """
 
@@ -43,6 +46,7 @@ class MaskGeometry:
     strips_back: np.ndarray
     fiducials: np.ndarray
     fiducial_radius_mm: float
+    gaps: np.ndarray = field(default_factory=lambda: np.zeros((0, 4, 2)))
 
 
 def shrunk_panels(Q: np.ndarray, F: np.ndarray, face_edges: np.ndarray, edge_half_width: np.ndarray):
@@ -92,10 +96,11 @@ def mirror(P: np.ndarray, axis: str, image_mm: tuple[float, float]) -> np.ndarra
 
 
 def render(groups_mm, width_px: int, height_px: int, pitch_mm: tuple[float, float], ss: int,
-           mirror_x: bool = False, mirror_y: bool = False) -> np.ndarray:
-    """Rasterize polygon groups given in build-plane mm; then apply the projector's mirror flags."""
+           mirror_x: bool = False, mirror_y: bool = False, erase_mm=()) -> np.ndarray:
+    """Rasterize polygon groups given in build-plane mm (minus ``erase_mm``); then apply the mirror flags."""
     scale = np.array([1.0 / pitch_mm[0], 1.0 / pitch_mm[1]])
-    img = rasterize([np.asarray(g) * scale for g in groups_mm if len(g)], width_px, height_px, ss)
+    img = rasterize([np.asarray(g) * scale for g in groups_mm if len(g)], width_px, height_px, ss,
+                    erase=[np.asarray(g) * scale for g in erase_mm if len(g)])
     if mirror_x:
         img = img[:, ::-1]
     if mirror_y:
@@ -113,9 +118,11 @@ def render_layers(geom: MaskGeometry, width_px: int, height_px: int, pitch_mm: t
     back = {"body_back": [panels, fid], "constraining_back": [geom.strips_back, fid]}
     out = {}
     for name, groups in {**front, **back}.items():
+        erase = [geom.gaps] if name.startswith("body") else []
         if name.endswith("back"):
             groups = [mirror(g, flip_axis, image_mm) for g in groups]
-        out[name] = render(groups, width_px, height_px, pitch_mm, ss, mirror_x, mirror_y)
+            erase = [mirror(g, flip_axis, image_mm) for g in erase]
+        out[name] = render(groups, width_px, height_px, pitch_mm, ss, mirror_x, mirror_y, erase)
     return {k: out[k] for k in ("body_front", "constraining_front", "body_back", "constraining_back")}
 
 
@@ -136,7 +143,8 @@ def _inside(pts: np.ndarray, tri: np.ndarray) -> np.ndarray:
 
 def measure_gaps(img: np.ndarray, Q: np.ndarray, edges: np.ndarray, expected_mm: np.ndarray,
                  pitch_mm: tuple[float, float], along=(0.3, 0.7), n_profiles: int = 5, step_px: float = 0.1,
-                 panels: np.ndarray | None = None):
+                 panels: np.ndarray | None = None, obstacles: np.ndarray | None = None,
+                 obstacle_ids: np.ndarray | None = None):
     """Measure each hinge gap from the mask's gray profile across it (front-side, unmirrored mask).
 
     The uncured amount ``1 - I/255`` is integrated along the edge normal over a window of the expected width
@@ -160,6 +168,13 @@ def measure_gaps(img: np.ndarray, Q: np.ndarray, edges: np.ndarray, expected_mm:
         shrunk, alive = offset_polygons(panels.reshape(-1, 3, 2), 1.5 * max(pitch_mm))
         shrunk[~alive] = np.nan
         panels = shrunk.reshape(panels.shape)
+    if obstacles is not None and len(obstacles):
+        from scipy.spatial import cKDTree
+
+        grown, _ = offset_polygons(obstacles, -1.5 * max(pitch_mm))
+        ocen = grown.mean(1)
+        orad = np.linalg.norm(grown - ocen[:, None], axis=2).max(1)
+        otree, orad_max = cKDTree(ocen), float(orad.max())
     img_f = img.astype(np.float64) / 255.0
     H, W = img.shape
     for k in range(len(edges)):
@@ -170,6 +185,17 @@ def measure_gaps(img: np.ndarray, Q: np.ndarray, edges: np.ndarray, expected_mm:
                 for dist in (expected_mm[k] / 2 + 1.6 * p_n[k], half[k] + 1e-3 * p_n[k]):
                     q = st + sign * dist * n[k]
                     good &= _inside(q[:, None, :], panels[k][None]).any(1)
+            if obstacles is not None and len(obstacles):
+                seg = st[:, None, :] + np.linspace(-1, 1, 9)[None, :, None] * half[k] * n[k]
+                near = otree.query_ball_point(seg.reshape(-1, 2), orad_max)
+                cands = np.unique(np.concatenate([np.asarray(c, int) for c in near]))
+                cands = cands[obstacle_ids[cands] != k] if obstacle_ids is not None else cands
+                if len(cands):
+                    # a quad is two triangles; a hit on either kills the station
+                    quads = grown[cands]
+                    tris = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
+                    hit = _inside(seg[:, :, None, :], tris[None, None]).any(axis=(1, 2))
+                    good &= ~hit
             st = st[good]
             if len(st) == 0:
                 continue

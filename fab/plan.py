@@ -107,7 +107,8 @@ def make_plan(bundle: Bundle, profile: PrinterProfile, cal, policy: str = "error
     strips_back = hinge_strips(Q, emap.edges[hedges[sel_back]], sh[sel_back])
     fl, fh = lo - mk["fiducial_inset_mm"] - r_fid, hi + mk["fiducial_inset_mm"] + r_fid
     geom = MaskGeometry(panels=panels, panel_ok=ok, strips_front=strips_front, strips_back=strips_back,
-                        fiducials=fiducial_centres(fl, fh), fiducial_radius_mm=r_fid)
+                        fiducials=fiducial_centres(fl, fh), fiducial_radius_mm=r_fid,
+                        gaps=hinge_strips(Q, emap.edges[hedges[active]], widths.realized_width_mm[active] / 2))
     film_m = max(mk["film_margin_mm"], mk["fiducial_inset_mm"] + 2 * r_fid + 1.0)
 
     progress("masks")
@@ -134,8 +135,11 @@ def make_plan(bundle: Bundle, profile: PrinterProfile, cal, policy: str = "error
         ef = emap.faces_of[hedges[cand]]
         both = ok[ef[:, 0]] & ok[ef[:, 1]]
         cand, ef = cand[both], ef[both]
+        act = np.nonzero(active)[0]
+        pos = np.full(len(widths.n_px), -1)
+        pos[cand] = np.arange(len(cand))
         meas, pn = measure_gaps(front, Q, emap.edges[hedges[cand]], widths.realized_width_mm[cand], pitch,
-                                panels=panels[ef])
+                                panels=panels[ef], obstacles=geom.gaps, obstacle_ids=pos[act])
         good = np.isfinite(meas)
         err_px = (meas[good] - widths.realized_width_mm[cand][good]) / pn[good]
         if len(err_px):

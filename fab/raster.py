@@ -65,8 +65,8 @@ def _bias_corrected(fine: np.ndarray) -> np.ndarray:
     return out[ok]
 
 
-def rasterize(groups, width: int, height: int, ss: int = 4, band_rows: int = 512) -> np.ndarray:
-    """Area coverage of the union of convex polygons, as an 8-bit image (255 = fully covered).
+def rasterize(groups, width: int, height: int, ss: int = 4, band_rows: int = 512, erase=()) -> np.ndarray:
+    """Area coverage of the union of convex polygons minus the union of ``erase`` polygons, 8-bit (255 = covered).
 
     Parameters
     ----------
@@ -75,16 +75,22 @@ def rasterize(groups, width: int, height: int, ss: int = 4, band_rows: int = 512
     width, height : image size in pixels.
     ss : supersampling factor per axis (coverage resolution 1/ss^2 of a pixel).
     band_rows : output rows rendered at a time.
+    erase : iterable of (k, n, 2) convex polygons cleared after every fill (same coordinates).
     """
     img = np.zeros((height, width), np.uint8)
-    fines = []
-    for T in groups:
-        T = np.asarray(T, float)
-        if T.size == 0:
-            continue
-        fine = _bias_corrected(T * ss - 0.5)
-        if len(fine):
-            fines.append(fine)
+    def prepared(gs):
+        out = []
+        for T in gs:
+            T = np.asarray(T, float)
+            if T.size == 0:
+                continue
+            fine = _bias_corrected(T * ss - 0.5)
+            if len(fine):
+                out.append(fine)
+        return out
+
+    fines = prepared(groups)
+    erases = prepared(erase)
     if not fines:
         return img
     lo = np.min([f.reshape(-1, 2).min(0) for f in fines], axis=0)
@@ -100,14 +106,14 @@ def rasterize(groups, width: int, height: int, ss: int = 4, band_rows: int = 512
         b1 = min(b0 + band_rows, r1)
         canvas = np.zeros(((b1 - b0) * ss, (c1 - c0) * ss), np.uint8)
         ylo, yhi = b0 * ss - 1, b1 * ss + 1
-        for fine in fines:
-            fy = fine[..., 1]
+        for value, polys in [(255, f) for f in fines] + [(0, f) for f in erases]:
+            fy = polys[..., 1]
             sel = (fy.max(1) >= ylo) & (fy.min(1) <= yhi)
             if not np.any(sel):
                 continue
-            P = fine[sel] - np.array([c0 * ss, b0 * ss])
+            P = polys[sel] - np.array([c0 * ss, b0 * ss])
             Pi = np.round(P * scale).astype(np.int32)
             for poly in Pi:
-                cv2.fillConvexPoly(canvas, poly, 255, cv2.LINE_8, SHIFT)
+                cv2.fillConvexPoly(canvas, poly, value, cv2.LINE_8, SHIFT)
         img[b0:b1, c0:c1] = cv2.resize(canvas, (c1 - c0, b1 - b0), interpolation=cv2.INTER_AREA)
     return img

@@ -74,15 +74,23 @@ def test_each_hinge_gap_measures_its_width_within_one_pixel(planned):
 
 
 def test_cured_area_equals_polygon_area_within_perimeter_bound(planned):
+    from shapely.geometry import Polygon
+    from shapely.ops import unary_union
+
     plan, prof = planned
     g = plan.geometry
     px = prof.pitch_x_mm
-    polys = [g.panels[g.panel_ok]] + [disc(c, g.fiducial_radius_mm) for c in g.fiducials]
-    area = sum(np.abs(signed_area(p)).sum() for p in polys)
-    per = sum(np.linalg.norm(p - np.roll(p, -1, 1), axis=2).sum() for p in polys)
+    body = unary_union([Polygon(t) for t in g.panels[g.panel_ok]]).difference(
+        unary_union([Polygon(q) for q in g.gaps]))
+    fids = [Polygon(disc(c, g.fiducial_radius_mm)[0]) for c in g.fiducials]
+    area = body.area + sum(f.area for f in fids)
+    per = body.length + sum(f.length for f in fids)
     for key in ("body_front", "body_back"):
         cured = plan.masks[key].sum(dtype=np.float64) / 255 * px * px
-        assert abs(cured - area) <= per * px * 0.5 / prof.masks["supersample"] + 1e-6, (cured, area)
+        # each boundary point may be off by half a fine pixel at most
+        assert abs(cured - area) <= per * px * 0.5 / prof.masks["supersample"], (cured, area)
+    # the polygon sum and the union agree where no panel overlaps another
+    assert np.abs(signed_area(g.panels[g.panel_ok])).sum() >= body.area - 1e-9
 
 
 def _mid(plan, k):
