@@ -90,7 +90,11 @@ def hinge_widths(cal, angle_rad: np.ndarray, pitch_along_mm: np.ndarray, policy:
     below, above = probe_status == "snapped", probe_status == "clamped"
     refused = (below | above) if policy == "error" else above if policy in ("snap", "rigid") else np.zeros(k, bool)
     if np.any(refused):
-        lst = ", ".join(f"hinge {int(i)} ({np.degrees(a):.1f} deg)" for i, a in zip(ids[refused], angle_rad[refused]))
+        bad_ids, bad_ang = ids[refused], angle_rad[refused]
+        lst = ", ".join(f"hinge {int(i)} ({np.degrees(a):.1f} deg)" for i, a in zip(bad_ids[:12], bad_ang[:12]))
+        if len(bad_ids) > 12:
+            lst += (f" and {len(bad_ids) - 12} more (|angle| {np.degrees(np.abs(bad_ang)).min():.1f}-"
+                    f"{np.degrees(np.abs(bad_ang)).max():.1f} deg)")
         reach = getattr(cal, "range_angle_rad", None)
         rng = (f"; reachable {np.degrees(reach[0]):.1f}-{np.degrees(reach[1]):.1f} deg" if reach else "")
         lo = float(getattr(cal, "rigid_below_rad", 0.0))

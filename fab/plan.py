@@ -19,7 +19,7 @@ from fab.hinge_widths import HingeWidths, hinge_widths
 from fab.masks import (MaskGeometry, fiducial_centres, hinge_strips, measure_gaps, pitch_along, render_layers,
                        shrunk_panels)
 from fab.placement import Placement, place
-from fab.predicted import dihedral_angles, fold_pattern, hausdorff, rigid_align
+from fab.predicted import dihedral_angles, fold_pattern, hausdorff, relax_fold, rigid_align
 from fab.printer_profile import PrinterProfile
 from fab.topology import EdgeMap, edge_map, hinge_edge_ids
 
@@ -156,15 +156,33 @@ def make_plan(bundle: Bundle, profile: PrinterProfile, cal, policy: str = "error
     fold_r = fold_pattern(bundle.pattern_mm, F, edge_real, emap)
     fold_d = fold_pattern(bundle.pattern_mm, F, edge_design, emap)
     target = bundle.folded_mm
-    pred = rigid_align(fold_r.vertices[used], target[used])
-    predicted = np.zeros_like(fold_r.vertices)
-    predicted[used] = pred
-    refold = np.zeros_like(fold_d.vertices)
-    refold[used] = rigid_align(fold_d.vertices[used], target[used])
-    h_pred = hausdorff(predicted, F, target, F)
-    h_refold = hausdorff(refold, F, target, F)
     diag = float(np.linalg.norm(np.ptp(target[used], axis=0)))
-    realized_check = dihedral_angles(fold_r.vertices, F, emap)[hedges] if fold_r.closure_error_max < 1e-6 else None
+    tol = 1e-6 * max(diag, 1.0)
+
+    def settle(fold, edge_angle):
+        """The tree fold, or where its loops disagree the least-squares state (rigid panels first)."""
+        if fold.closure_error_max <= tol:
+            return fold.vertices, "spanning tree"
+        return relax_fold(bundle.pattern_mm, F, edge_angle, emap, fold, iters=60, hinge_weight=0.1), \
+            "spanning tree + least squares (loops disagree)"
+
+    def figures(V, edge_angle):
+        A = np.zeros_like(V)
+        A[used] = rigid_align(V[used], target[used])
+        h = hausdorff(A, F, target, F)
+        da = np.angle(np.exp(1j * (dihedral_angles(V, F, emap)[hedges] - edge_angle[hedges])))
+        L0 = np.linalg.norm(bundle.pattern_mm[emap.edges[:, 0]] - bundle.pattern_mm[emap.edges[:, 1]], axis=1)
+        L1 = np.linalg.norm(V[emap.edges[:, 0]] - V[emap.edges[:, 1]], axis=1)
+        strain = np.abs(L1 / np.maximum(L0, 1e-300) - 1)
+        return A, h, {"angle_residual_rad_rms": float(np.sqrt(np.mean(da ** 2))) if len(da) else 0.0,
+                      "angle_residual_rad_max": float(np.abs(da).max(initial=0.0)),
+                      "edge_strain_max": float(strain.max(initial=0.0))}
+
+    Vr, method_r = settle(fold_r, edge_real)
+    Vd, method_d = settle(fold_d, edge_design)
+    predicted, h_pred, fit_r = figures(Vr, edge_real)
+    _, h_refold, fit_d = figures(Vd, edge_design)
+    realized_check = None if fold_r.closure_error_max > tol else fit_r["angle_residual_rad_max"] < 1e-6
     timings["predicted_s"] = time.perf_counter() - t2
     timings["total_s"] = time.perf_counter() - t0
 
@@ -191,12 +209,13 @@ def make_plan(bundle: Bundle, profile: PrinterProfile, cal, policy: str = "error
         "predicted": {"hausdorff_max_mm": h_pred["max"], "hausdorff_mean_mm": h_pred["mean"],
                       "hausdorff_max_rel": h_pred["max"] / diag if diag else 0.0,
                       "sampling_resolution_mm": h_pred["resolution"],
-                      "closure_error_max_mm": fold_r.closure_error_max,
+                      "closure_error_max_mm": fold_r.closure_error_max, "method": method_r, **fit_r,
                       "design_refold_hausdorff_max_mm": h_refold["max"],
+                      "design_refold_hausdorff_mean_mm": h_refold["mean"],
                       "design_refold_closure_error_max_mm": fold_d.closure_error_max,
-                      "realized_angles_reproduced": (None if realized_check is None else
-                                                     bool(np.allclose(realized_check, widths.realized_angle_rad,
-                                                                      atol=1e-6)))},
+                      "design_refold_method": method_d,
+                      "design_refold_angle_residual_rad_max": fit_d["angle_residual_rad_max"],
+                      "realized_angles_reproduced": realized_check},
         "warnings": warnings,
         "timings": timings,
     }

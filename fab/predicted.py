@@ -151,3 +151,70 @@ def hausdorff(VA, FA, VB, FB) -> dict:
                float(np.max(np.linalg.norm(VB[FB] - VB[FB[:, [1, 2, 0]]], axis=2))) / kb)
     return {"max": float(max(dab.max(), dba.max())), "mean": float(0.5 * (dab.mean() + dba.mean())),
             "resolution": edge}
+
+
+def relax_fold(P2: np.ndarray, F: np.ndarray, edge_angle: np.ndarray, emap: EdgeMap, start: Folded,
+               iters: int = 40, hinge_weight: float = 10.0) -> np.ndarray:
+    """A least-squares folded state for angles whose loops disagree (local/global, ARAP style).
+
+    Minimizes, over vertex positions V and one rotation R_f per face,
+    ``sum_f sum_(i,j) in f |(V_i - V_j) - R_f (P_i - P_j)|^2 + w * sum_hinges |R_f2 - R_f1 Rot(e, -angle)|^2_F``:
+    panels stay rigid and each hinge keeps its angle as far as the loops allow. Starts from the tree fold.
+    ``w = hinge_weight * mean squared edge length``. Returns V (n, 3).
+    """
+    from scipy.sparse import csc_matrix
+    from scipy.sparse.linalg import splu
+
+    F = np.asarray(F, np.int64)
+    n, m = len(P2), len(F)
+    P = np.zeros((n, 3))
+    P[:, :2] = P2
+    inner = np.nonzero(emap.interior)[0]
+    f1, f2 = emap.faces_of[inner, 0], emap.faces_of[inner, 1]
+    a, b = emap.edges[inner, 0], emap.edges[inner, 1]  # runs a -> b in f1
+    axis = P[b] - P[a]
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    Rl = _rotations(axis, -edge_angle[inner])
+    ii = F[:, [0, 1, 2]].ravel()
+    jj = F[:, [1, 2, 0]].ravel()
+    dP = P[ii] - P[jj]  # (3m, 3)
+    w = hinge_weight * float(np.mean(np.sum(dP ** 2, axis=1)))
+    # global step matrix: the edge Laplacian, with vertex 0 of face 0 pinned (translation is free)
+    rows = np.r_[ii, jj, ii, jj]
+    cols = np.r_[ii, jj, jj, ii]
+    vals = np.r_[np.ones(len(ii)), np.ones(len(ii)), -np.ones(len(ii)), -np.ones(len(ii))]
+    L = coo_matrix((vals, (rows, cols)), shape=(n, n)).tocsc()
+    used = np.zeros(n, bool)
+    used[F.ravel()] = True
+    pin = int(F[0, 0])
+    L = L + csc_matrix((np.where(~used, 1.0, 0.0) + (np.arange(n) == pin) * 1.0, (np.arange(n), np.arange(n))),
+                       shape=(n, n))
+    lu = splu(L.tocsc())
+    V = start.vertices.copy()
+    fv = start.face_vertices
+    # initial rotations from the tree fold's faces
+    Pc = P[F] - P[F].mean(1, keepdims=True)
+    Vc = fv - fv.mean(1, keepdims=True)
+    R = _procrustes(np.einsum("mki,mkj->mij", Vc, Pc))
+    for _ in range(iters):
+        Vc = V[F] - V[F].mean(1, keepdims=True)
+        M = np.einsum("mki,mkj->mij", Vc, Pc)
+        np.add.at(M, f1, w * np.einsum("kij,klj->kil", R[f2], Rl))          # R_f2 Rl^T
+        np.add.at(M, f2, w * np.einsum("kij,kjl->kil", R[f1], Rl))          # R_f1 Rl
+        R = _procrustes(M)
+        rhs = np.einsum("eij,ej->ei", np.repeat(R, 3, axis=0), dP)           # R_f (P_i - P_j) per half-edge
+        B = np.zeros((n, 3))
+        np.add.at(B, ii, rhs)
+        np.add.at(B, jj, -rhs)
+        B[pin] += V[pin]
+        V = lu.solve(B)
+        V[~used] = P[~used]
+    return V
+
+
+def _procrustes(M: np.ndarray) -> np.ndarray:
+    """The rotations (m, 3, 3) maximizing tr(R^T M) for each M (m, 3, 3)."""
+    U, _, Vt = np.linalg.svd(M)
+    d = np.sign(np.linalg.det(U @ Vt))
+    U[:, :, 2] *= d[:, None]
+    return U @ Vt

@@ -67,3 +67,35 @@ def test_boundary_loops_and_hinge_lookup():
     assert len(loops) == 1 and len(loops[0]) == 8
     inner = np.nonzero(em.interior)[0]
     np.testing.assert_array_equal(hinge_edge_ids(em, em.edges[inner][:, ::-1]), inner)
+
+
+def test_least_squares_settles_disagreeing_loops():
+    from fab.predicted import relax_fold
+
+    P, F = hexagon_fan(10.0)
+    em = edge_map(F)
+    ang = np.zeros(len(em.edges))
+    ang[em.interior] = np.radians(30)
+    tree = fold_pattern(P, F, ang, em)
+    V = relax_fold(P, F, ang, em, tree, iters=80, hinge_weight=0.1)
+    L0 = np.linalg.norm(P[em.edges[:, 0]] - P[em.edges[:, 1]], axis=1)
+
+    def strain(X):
+        return np.abs(np.linalg.norm(X[em.edges[:, 0]] - X[em.edges[:, 1]], axis=1) / L0 - 1).max()
+
+    assert strain(V) < 0.5 * strain(tree.vertices)
+    # every panel keeps folding the same way, most of the way
+    got = dihedral_angles(V, F, em)[em.interior]
+    assert np.all(got > np.radians(5))
+
+
+def test_least_squares_keeps_a_consistent_fold():
+    from fab.predicted import relax_fold
+
+    P, F = strip(4, 10.0)
+    em = edge_map(F)
+    ang = np.zeros(len(em.edges))
+    ang[em.interior] = np.linspace(-1, 1, em.interior.sum())
+    tree = fold_pattern(P, F, ang, em)
+    V = relax_fold(P, F, ang, em, tree, iters=10)
+    np.testing.assert_allclose(rigid_align(V, tree.vertices), tree.vertices, atol=1e-6)
