@@ -48,7 +48,7 @@ def load_calibration(path, profile):
 
 
 def plan_to_dir(design_dir, printer, out, cal=None, calibration_path=None, policy="error", force=False,
-                name=None, progress=None) -> dict:
+                name=None, progress=None, now=None) -> dict:
     """Everything ``fab plan`` does, callable from Python; returns the job report.
 
     Raises
@@ -71,7 +71,7 @@ def plan_to_dir(design_dir, printer, out, cal=None, calibration_path=None, polic
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = pathlib.Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
-        report = write_job(plan, tmp, name=name, progress=progress)
+        report = write_job(plan, tmp, name=name, progress=progress, now=now)
         os.chmod(tmp, 0o755)
         if out.exists():
             old = pathlib.Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
