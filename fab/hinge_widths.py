@@ -35,12 +35,12 @@ class HingeWidths:
     realized_angle_rad: np.ndarray
     n_px: np.ndarray
     status: np.ndarray
+    made_rigid: np.ndarray  # (k,) bool: outside the calibrated range and made rigid by policy "rigid"
 
     @property
     def unreachable(self) -> np.ndarray:
-        return np.isin(self.status, ("snapped", "clamped")) | ((self.status == "rigid") & (self._was_nonrigid))
-
-    _was_nonrigid: np.ndarray = None
+        """Hinges the calibration could not give their design angle (snapped, clamped or made rigid)."""
+        return np.isin(self.status, ("snapped", "clamped")) | self.made_rigid
 
 
 def _field(results, name, n):
@@ -116,4 +116,4 @@ def hinge_widths(cal, angle_rad: np.ndarray, pitch_along_mm: np.ndarray, policy:
     status = np.where(rigid, "rigid", status)
     return HingeWidths(angle_rad=angle_rad, width_mm=width, realized_width_mm=realized_w,
                        realized_angle_rad=sign * realized, n_px=n_px, status=status,
-                       _was_nonrigid=bad & (status == "rigid"))
+                       made_rigid=bad & (status == "rigid"))

@@ -17,12 +17,19 @@ from fab.errors import FabError
 
 LAYER_NAMES = ("body_front", "constraining_front", "body_back", "constraining_back")
 
+class SameAs:
+    """A default that copies another key of the same section."""
+
+    def __init__(self, key: str):
+        self.key = key
+
+
 # key -> (type, lo, hi, default); default None = required. Nested dicts are sub-schemas.
 _LAYER = {
     "thickness_um": (int, 1, 5000, None),
     "slice_um": (int, 1, 1000, None),
     "exposure_s": (float, 0.01, 600.0, None),
-    "exposure_first_s": (float, 0.01, 600.0, "exposure_s"),
+    "exposure_first_s": (float, 0.01, 600.0, SameAs("exposure_s")),
 }
 SCHEMA = {
     "name": (str, None, None, "printer"),
@@ -91,7 +98,7 @@ def _check(data, schema, where: str, source: str) -> dict:
         path = f"{where}.{key}" if where else key
         if isinstance(spec, dict):
             if key not in data:
-                if all(not isinstance(s, dict) and s[3] is not None for s in spec.values()):
+                if all(not isinstance(v, dict) and v[3] is not None for v in spec.values()):
                     out[key] = _check({}, spec, path, source)
                     continue
                 raise FabError(f"{source}: missing section '{path}'")
@@ -101,8 +108,7 @@ def _check(data, schema, where: str, source: str) -> dict:
         if key not in data:
             if default is None:
                 raise FabError(f"{source}: missing key '{path}'")
-            out[key] = out[default] if isinstance(default, str) and default in schema and default != key \
-                and not isinstance(schema[default], dict) and typ is not str else default
+            out[key] = out[default.key] if isinstance(default, SameAs) else default
             continue
         out[key] = _value(data[key], typ, lo, hi, path, source)
     return out
@@ -207,8 +213,6 @@ def profile_from_dict(data: dict, source: str = "printer.yaml") -> PrinterProfil
     layers = []
     for name in LAYER_NAMES:
         d = raw["stack"][name]
-        if d["exposure_first_s"] == "exposure_s":
-            d["exposure_first_s"] = d["exposure_s"]
         if d["slice_um"] > d["thickness_um"]:
             raise FabError(f"{source}: stack.{name}.slice_um ({d['slice_um']}) exceeds its thickness_um "
                            f"({d['thickness_um']})")

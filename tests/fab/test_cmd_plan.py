@@ -224,3 +224,32 @@ def test_bad_bundle_is_a_user_error(cli, tmp_path, small_printer, capsys):
     (tmp_path / "empty").mkdir()
     assert cli(["plan", str(tmp_path / "empty"), "--printer", str(small_printer[0]), "-o", str(tmp_path / "j")]) == 1
     assert "report.json" in capsys.readouterr().err
+
+
+def test_help_lists_plan(cli, capsys):
+    with pytest.raises(SystemExit) as e:
+        cli(["plan", "--help"])
+    assert e.value.code == 0
+    out = capsys.readouterr().out
+    assert "--printer" in out and "--policy" in out and "--calibration" in out
+
+
+def test_stdout_summary(cli, bundle, small_printer, tmp_path, capsys):
+    assert cli(["-q", "plan", str(bundle), "--printer", str(small_printer[0]), "-o", str(tmp_path / "j")]) == 0
+    out = capsys.readouterr().out
+    assert "16 layers" in out and "Hausdorff" in out and "gap error" in out
+
+
+def test_calibration_file_is_used(cli, bundle, small_printer, tmp_path):
+    from calibration import Calibration
+
+    cal = Calibration.paper_default().replace(b=0.2, range_width_mm=(0.1, 3.0))
+    cal.save(tmp_path / "cal.yaml")
+    out = tmp_path / "j"
+    assert cli(["plan", str(bundle), "--printer", str(small_printer[0]), "--calibration", str(tmp_path / "cal.yaml"),
+                "-o", str(out)]) == 0
+    r = json.loads((out / "report.json").read_text())
+    assert r["calibration"]["b"] == 0.2
+    doc = yaml.safe_load((out / "job.yaml").read_text())
+    w = [h["width_mm"] for h in doc["hinges"] if h["width_mm"] > 0]
+    assert max(w) < 1.2  # twice the slope: about half the paper's widths
