@@ -118,6 +118,7 @@ def make_plan(bundle: Bundle, profile: PrinterProfile, cal, policy: str = "error
     timings["masks_s"] = time.perf_counter() - t1
 
     progress("gap check")
+    t_gap = time.perf_counter()
     gap = {}
     cand = np.nonzero(active)[0]
     if len(cand):
@@ -147,6 +148,7 @@ def make_plan(bundle: Bundle, profile: PrinterProfile, cal, policy: str = "error
                    "error_px_mean": float(err_px.mean()), "error_px_rms": float(np.sqrt(np.mean(err_px ** 2))),
                    "method": "gray profile across the gap, isolated stations only"}
 
+    timings["gap_check_s"] = time.perf_counter() - t_gap
     progress("predicted shape")
     t2 = time.perf_counter()
     edge_real = np.zeros(len(emap.edges))
