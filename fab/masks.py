@@ -47,6 +47,7 @@ class MaskGeometry:
     fiducials: np.ndarray
     fiducial_radius_mm: float
     gaps: np.ndarray = field(default_factory=lambda: np.zeros((0, 4, 2)))
+    panel_shared: np.ndarray | None = None  # (m, 3) bool: edge k of face f is joined rigidly to a printed panel
 
 
 def shrunk_panels(Q: np.ndarray, F: np.ndarray, face_edges: np.ndarray, edge_half_width: np.ndarray):
@@ -99,7 +100,12 @@ def render(groups_mm, width_px: int, height_px: int, pitch_mm: tuple[float, floa
            mirror_x: bool = False, mirror_y: bool = False, erase_mm=()) -> np.ndarray:
     """Rasterize polygon groups given in build-plane mm (minus ``erase_mm``); then apply the mirror flags."""
     scale = np.array([1.0 / pitch_mm[0], 1.0 / pitch_mm[1]])
-    img = rasterize([np.asarray(g) * scale for g in groups_mm if len(g)], width_px, height_px, ss,
+
+    def scaled(g):
+        return (np.asarray(g[0]) * scale, g[1]) if isinstance(g, tuple) else np.asarray(g) * scale
+
+    groups_mm = [g for g in groups_mm if len(g[0] if isinstance(g, tuple) else g)]
+    img = rasterize([scaled(g) for g in groups_mm], width_px, height_px, ss,
                     erase=[np.asarray(g) * scale for g in erase_mm if len(g)])
     if mirror_x:
         img = img[:, ::-1]
@@ -114,13 +120,16 @@ def render_layers(geom: MaskGeometry, width_px: int, height_px: int, pitch_mm: t
     image_mm = (width_px * pitch_mm[0], height_px * pitch_mm[1])
     fid = np.concatenate([disc(c, geom.fiducial_radius_mm) for c in geom.fiducials])
     panels = geom.panels[geom.panel_ok]
+    if geom.panel_shared is not None:
+        panels = (panels, geom.panel_shared[geom.panel_ok])
     front = {"body_front": [panels, fid], "constraining_front": [geom.strips_front, fid]}
     back = {"body_back": [panels, fid], "constraining_back": [geom.strips_back, fid]}
     out = {}
     for name, groups in {**front, **back}.items():
         erase = [geom.gaps] if name.startswith("body") else []
         if name.endswith("back"):
-            groups = [mirror(g, flip_axis, image_mm) for g in groups]
+            groups = [(mirror(g[0], flip_axis, image_mm), g[1]) if isinstance(g, tuple) else
+                      mirror(g, flip_axis, image_mm) for g in groups]
             erase = [mirror(g, flip_axis, image_mm) for g in erase]
         out[name] = render(groups, width_px, height_px, pitch_mm, ss, mirror_x, mirror_y, erase)
     return {k: out[k] for k in ("body_front", "constraining_front", "body_back", "constraining_back")}

@@ -51,6 +51,15 @@ def _unit_normals(Q, edges):
     return np.stack([-t[:, 1], t[:, 0]], 1)
 
 
+def _shared_edges(emap: EdgeMap, half: np.ndarray, ok: np.ndarray) -> np.ndarray:
+    """(m, 3) bool: face f's edge k is rigid (no gap) and the face across it is printed too."""
+    fe = emap.face_edges
+    fo = emap.faces_of[fe]                                   # (m, 3, 2)
+    me = np.arange(len(fe))[:, None]
+    other = np.where(fo[..., 0] == me, fo[..., 1], fo[..., 0])
+    return (half[fe] == 0) & (other >= 0) & ok[np.maximum(other, 0)] & ok[:, None]
+
+
 def make_plan(bundle: Bundle, profile: PrinterProfile, cal, policy: str = "error", progress=None,
               measure_max: int = 2000) -> Plan:
     """Compute a job (see module doc).
@@ -108,6 +117,7 @@ def make_plan(bundle: Bundle, profile: PrinterProfile, cal, policy: str = "error
     fl, fh = lo - mk["fiducial_inset_mm"] - r_fid, hi + mk["fiducial_inset_mm"] + r_fid
     geom = MaskGeometry(panels=panels, panel_ok=ok, strips_front=strips_front, strips_back=strips_back,
                         fiducials=fiducial_centres(fl, fh), fiducial_radius_mm=r_fid,
+                        panel_shared=_shared_edges(emap, half, ok),
                         gaps=hinge_strips(Q, emap.edges[hedges[active]], widths.realized_width_mm[active] / 2))
     film_m = max(mk["film_margin_mm"], mk["fiducial_inset_mm"] + 2 * r_fid + 1.0)
 

@@ -54,13 +54,19 @@ def offset_polygons(T: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return out, ok
 
 
-def _bias_corrected(fine: np.ndarray) -> np.ndarray:
-    """Inset polygons on the fine canvas to cancel OpenCV's inclusive span fill (see module doc)."""
+def _bias_corrected(fine: np.ndarray, shared: np.ndarray | None = None) -> np.ndarray:
+    """Inset polygons on the fine canvas to cancel OpenCV's inclusive span fill (see module doc).
+
+    Edges flagged in ``shared`` (k, n) lie against another filled polygon: they are not moved, so the two
+    inclusive fills overlap there and leave no seam (the union's area is unchanged by an internal overlap).
+    """
     sgn = np.sign(signed_area(fine))[:, None, None]
     e = np.roll(fine, -1, 1) - fine
     e = e / np.maximum(np.linalg.norm(e, axis=2, keepdims=True), 1e-300)
     nrm = np.stack([-e[..., 1], e[..., 0]], 2) * sgn
     d = 0.5 * np.maximum(np.abs(nrm[..., 0]), np.abs(nrm[..., 1]))
+    if shared is not None:
+        d = np.where(shared, 0.0, d)
     out, ok = offset_polygons(fine, d)
     return out[ok]
 
@@ -71,7 +77,8 @@ def rasterize(groups, width: int, height: int, ss: int = 4, band_rows: int = 512
     Parameters
     ----------
     groups : iterable of (k, n, 2) float arrays of polygons in projector pixel coordinates (x = column, y = row;
-        pixel (i, j) covers [j, j+1) x [i, i+1)).
+        pixel (i, j) covers [j, j+1) x [i, i+1)), or of pairs (polygons, shared) where ``shared`` (k, n) bool flags
+        edges that lie against another polygon of the fill (see :func:`_bias_corrected`).
     width, height : image size in pixels.
     ss : supersampling factor per axis (coverage resolution 1/ss^2 of a pixel).
     band_rows : output rows rendered at a time.
@@ -81,10 +88,11 @@ def rasterize(groups, width: int, height: int, ss: int = 4, band_rows: int = 512
     def prepared(gs):
         out = []
         for T in gs:
+            T, shared = T if isinstance(T, tuple) else (T, None)
             T = np.asarray(T, float)
             if T.size == 0:
                 continue
-            fine = _bias_corrected(T * ss - 0.5)
+            fine = _bias_corrected(T * ss - 0.5, shared)
             if len(fine):
                 out.append(fine)
         return out

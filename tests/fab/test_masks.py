@@ -201,3 +201,16 @@ def test_anisotropic_pitch_gaps(tmp_path, small_printer):
     n = np.stack([-n[:, 1], n[:, 0]], 1) / np.linalg.norm(n, axis=1)[:, None]
     np.testing.assert_allclose(p_n, pitch_along(n, (0.048, 0.053)))
     assert 0.048 < p_n.min() and p_n.max() < 0.053
+
+
+def test_rigidly_joined_panels_have_no_seam(tmp_path, small_printer):
+    P, F = grid(6, 4, 6.0)
+    P = _rotate(P, 11.0)
+    rng = np.random.default_rng(3)
+    make_bundle(tmp_path / "b", P, F, lambda em: np.where(em.interior & (rng.random(len(em.edges)) < 0.3),
+                                                          np.radians(70.0), 0.0))
+    plan = make_plan(read_bundle(tmp_path / "b"), _profile(small_printer[1]), CAL)
+    a = plan.masks["body_front"]
+    nb = cv2.filter2D((a == 255).astype(np.float32), -1, np.ones((3, 3), np.float32))
+    seam = (a > 0) & (a < 255) & (nb >= 7)  # a gray pixel inside white: a crack between joined faces
+    assert seam.sum() == 0
