@@ -1,6 +1,9 @@
 """Benchmark: all masks for a ~34k-face pattern at 3840x2160.
 
-    PYTHONPATH=. python benchmarks/bench_masks.py [BUNDLE_DIR] [--printer examples/printer.yaml] [--faces 34000]
+    PYTHONPATH=. python benchmarks/bench_masks.py [BUNDLE_DIR [--unit-mm MM]] [--printer examples/printer.yaml]
+        [--faces 34000] [--policy clamp]
+
+(the face_mask_bff bundle spans about 0.21 model units: ``--unit-mm 450`` makes it about 95 x 90 mm)
 
 Without BUNDLE_DIR a planar pattern is synthesized: a triangulated grid over most of the build area, 80 % of its
 hinges nearly flat (rigid) and 20 % folding 35-50 degrees either way (the paper's law then asks 0.4-1.9 mm).
@@ -11,6 +14,7 @@ gap-width error over a sample of hinges.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import pathlib
 import sys
@@ -58,6 +62,8 @@ def main(argv=None):
     ap.add_argument("--printer", default=str(pathlib.Path(__file__).resolve().parents[1] / "examples/printer.yaml"))
     ap.add_argument("--faces", type=int, default=34000)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--unit-mm", type=float, help="override the bundle's units.model_unit_mm (size the pattern)")
+    ap.add_argument("--policy", default="clamp", help="calibration policy for unreachable angles (default clamp)")
     args = ap.parse_args(argv)
     prof = load_profile(args.printer)
     with tempfile.TemporaryDirectory() as tmp:
@@ -68,9 +74,13 @@ def main(argv=None):
         t = time.perf_counter()
         bundle = read_bundle(bdir)
         t_read = time.perf_counter() - t
+        if args.unit_mm:
+            k = args.unit_mm / bundle.model_unit_mm
+            bundle = dataclasses.replace(bundle, pattern_mm=bundle.pattern_mm * k, folded_mm=bundle.folded_mm * k,
+                                         model_unit_mm=args.unit_mm)
         cal = Calibration.paper_default()
         t = time.perf_counter()
-        plan = make_plan(bundle, prof, cal, policy="clamp")
+        plan = make_plan(bundle, prof, cal, policy=args.policy)
         t_plan = time.perf_counter() - t
         g = plan.geometry
         pitch = (prof.pitch_x_mm, prof.pitch_y_mm)

@@ -171,11 +171,11 @@ def make_plan(bundle: Bundle, profile: PrinterProfile, cal, policy: str = "error
     diag = float(np.linalg.norm(np.ptp(target[used], axis=0)))
     tol = 1e-6 * max(diag, 1.0)
 
-    def settle(fold, edge_angle):
+    def settle(fold, edge_angle, iters):
         """The tree fold, or where its loops disagree the least-squares state (rigid panels first)."""
         if fold.closure_error_max <= tol:
             return fold.vertices, "spanning tree"
-        return relax_fold(bundle.pattern_mm, F, edge_angle, emap, fold, iters=60, hinge_weight=0.1), \
+        return relax_fold(bundle.pattern_mm, F, edge_angle, emap, fold, iters=iters, hinge_weight=0.1), \
             "spanning tree + least squares (loops disagree)"
 
     def figures(V, edge_angle):
@@ -190,8 +190,8 @@ def make_plan(bundle: Bundle, profile: PrinterProfile, cal, policy: str = "error
                       "angle_residual_rad_max": float(np.abs(da).max(initial=0.0)),
                       "edge_strain_max": float(strain.max(initial=0.0))}
 
-    Vr, method_r = settle(fold_r, edge_real)
-    Vd, method_d = settle(fold_d, edge_design)
+    Vr, method_r = settle(fold_r, edge_real, 40)
+    Vd, method_d = settle(fold_d, edge_design, 20)
     predicted, h_pred, fit_r = figures(Vr, edge_real)
     _, h_refold, fit_d = figures(Vd, edge_design)
     realized_check = None if fold_r.closure_error_max > tol else fit_r["angle_residual_rad_max"] < 1e-6

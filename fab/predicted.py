@@ -129,12 +129,17 @@ def rigid_align(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     return (A - ca) @ (U @ D @ Vt) + cb
 
 
-def _surface_samples(V, F, max_points=400_000):
-    k = int(max(1, min(8, np.sqrt(2 * max_points / max(len(F), 1)) - 1)))
-    ij = [(i, j) for i in range(k + 1) for j in range(k + 1 - i)]
-    w = np.array([[1 - (i + j) / k, i / k, j / k] for i, j in ij]) if k > 0 else np.array([[1 / 3] * 3])
+def _surface_samples(V, F, max_points=200_000):
+    """Points on every face: a barycentric grid of ``k`` steps per edge (k >= 2: vertices, edge midpoints) plus
+    the centroid; k as large as ``max_points`` allows (at most 8). Returns points and k."""
+    k = int(max(2, min(8, np.sqrt(2 * max_points / max(len(F), 1)) - 1)))
+    if k == 2:  # the same points without the copies of shared vertices and edges: vertices, midpoints, centroids
+        e = edge_map(F).edges
+        used = np.unique(F)
+        return np.concatenate([V[used], 0.5 * (V[e[:, 0]] + V[e[:, 1]]), V[F].mean(1)]), k
+    w = [[1 - (i + j) / k, i / k, j / k] for i in range(k + 1) for j in range(k + 1 - i)] + [[1 / 3] * 3]
     T = V[F]
-    return np.einsum("sk,mkd->msd", w, T).reshape(-1, 3), k
+    return np.einsum("sk,mkd->msd", np.array(w), T).reshape(-1, 3), k
 
 
 def hausdorff(VA, FA, VB, FB) -> dict:
@@ -145,8 +150,8 @@ def hausdorff(VA, FA, VB, FB) -> dict:
     """
     SA, ka = _surface_samples(np.asarray(VA, float), FA)
     SB, kb = _surface_samples(np.asarray(VB, float), FB)
-    dab, _ = cKDTree(SB).query(SA)
-    dba, _ = cKDTree(SA).query(SB)
+    dab, _ = cKDTree(SB).query(SA, workers=-1)
+    dba, _ = cKDTree(SA).query(SB, workers=-1)
     edge = max(float(np.max(np.linalg.norm(VA[FA] - VA[FA[:, [1, 2, 0]]], axis=2))) / ka,
                float(np.max(np.linalg.norm(VB[FB] - VB[FB[:, [1, 2, 0]]], axis=2))) / kb)
     return {"max": float(max(dab.max(), dba.max())), "mean": float(0.5 * (dab.mean() + dba.mean())),
@@ -154,13 +159,14 @@ def hausdorff(VA, FA, VB, FB) -> dict:
 
 
 def relax_fold(P2: np.ndarray, F: np.ndarray, edge_angle: np.ndarray, emap: EdgeMap, start: Folded,
-               iters: int = 40, hinge_weight: float = 10.0) -> np.ndarray:
+               iters: int = 40, hinge_weight: float = 10.0, tol: float = 1e-7) -> np.ndarray:
     """A least-squares folded state for angles whose loops disagree (local/global, ARAP style).
 
     Minimizes, over vertex positions V and one rotation R_f per face,
     ``sum_f sum_(i,j) in f |(V_i - V_j) - R_f (P_i - P_j)|^2 + w * sum_hinges |R_f2 - R_f1 Rot(e, -angle)|^2_F``:
     panels stay rigid and each hinge keeps its angle as far as the loops allow. Starts from the tree fold.
-    ``w = hinge_weight * mean squared edge length``. Returns V (n, 3).
+    ``w = hinge_weight * mean squared edge length``. Stops early when no vertex moves by more than
+    ``tol`` times the pattern's size in an iteration. Returns V (n, 3).
     """
     from scipy.sparse import csc_matrix
     from scipy.sparse.linalg import splu
@@ -179,6 +185,7 @@ def relax_fold(P2: np.ndarray, F: np.ndarray, edge_angle: np.ndarray, emap: Edge
     jj = F[:, [1, 2, 0]].ravel()
     dP = P[ii] - P[jj]  # (3m, 3)
     w = hinge_weight * float(np.mean(np.sum(dP ** 2, axis=1)))
+    scale = float(np.ptp(P2, axis=0).max()) if len(P2) else 1.0
     # global step matrix: the edge Laplacian, with vertex 0 of face 0 pinned (translation is free)
     rows = np.r_[ii, jj, ii, jj]
     cols = np.r_[ii, jj, jj, ii]
@@ -207,8 +214,12 @@ def relax_fold(P2: np.ndarray, F: np.ndarray, edge_angle: np.ndarray, emap: Edge
         np.add.at(B, ii, rhs)
         np.add.at(B, jj, -rhs)
         B[pin] += V[pin]
-        V = lu.solve(B)
-        V[~used] = P[~used]
+        V_new = lu.solve(B)
+        V_new[~used] = P[~used]
+        step = float(np.abs(V_new - V).max())
+        V = V_new
+        if step <= tol * scale:
+            break
     return V
 
 
