@@ -106,6 +106,27 @@ def job_document(plan, layers, name: str, now) -> dict:
     }
 
 
+def _num(x) -> str:
+    """A float YAML 1.1 reads back as a float (never ``1e-06``, which PyYAML takes for a string)."""
+    t = f"{float(x):.6f}".rstrip("0")
+    return t + "0" if t.endswith(".") else t
+
+
+def dump_job(doc: dict) -> str:
+    """job.yaml text: block style, the hinge table one flow mapping per line (as in docs/job-format.md).
+
+    The hinge table of a large design has tens of thousands of rows; written by hand it takes milliseconds and
+    about half the bytes of block style.
+    """
+    Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+    head = {k: v for k, v in doc.items() if k != "hinges"}
+    text = yaml.dump(head, Dumper=Dumper, sort_keys=False, width=120, allow_unicode=True)
+    rows = [f"- {{id: {h['id']}, v0: {h['v0']}, v1: {h['v1']}, angle_rad: {_num(h['angle_rad'])}, "
+            f"width_mm: {_num(h['width_mm'])}, realized_width_mm: {_num(h['realized_width_mm'])}, "
+            f"realized_angle_rad: {_num(h['realized_angle_rad'])}, fold: {h['fold']}}}" for h in doc["hinges"]]
+    return text + ("hinges:\n" + "\n".join(rows) + "\n" if rows else "hinges: []\n")
+
+
 def write_job(plan, out_dir, name: str | None = None, now=None, progress=None) -> dict:
     """Write every job file into ``out_dir`` (an existing, empty directory). Returns the final report dict."""
     progress = progress or (lambda *a, **k: None)
@@ -127,7 +148,7 @@ def write_job(plan, out_dir, name: str | None = None, now=None, progress=None) -
              "operator_step", "slice_um"]
     layers = [{k: lay[k] for k in order} for lay in layers]
     doc = job_document(plan, layers, name, now)
-    (out / "job.yaml").write_text(yaml.safe_dump(doc, sort_keys=False, width=120, allow_unicode=True))
+    (out / "job.yaml").write_text(dump_job(doc))
 
     progress("cut file")
     F = plan.bundle.faces

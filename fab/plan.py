@@ -232,7 +232,7 @@ def make_plan(bundle: Bundle, profile: PrinterProfile, cal, policy: str = "error
         "timings": timings,
     }
     for w in warnings:
-        log.warning(w)
+        log.info(w)  # the CLI shows the warnings once, from the report
     return Plan(bundle=bundle, profile=profile, placement=placement, Q=Q, emap=emap, hinge_edges=hedges,
                 widths=widths, geometry=geom, masks=masks, predicted=predicted, box_mm=(lo, hi),
                 film_box_mm=(lo - film_m, hi + film_m), report=report)

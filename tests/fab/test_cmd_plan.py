@@ -253,3 +253,18 @@ def test_calibration_file_is_used(cli, bundle, small_printer, tmp_path):
     doc = yaml.safe_load((out / "job.yaml").read_text())
     w = [h["width_mm"] for h in doc["hinges"] if h["width_mm"] > 0]
     assert max(w) < 1.2  # twice the slope: about half the paper's widths
+
+
+def test_job_yaml_numbers_read_back_as_numbers():
+    from fab.job import _num, dump_job
+
+    for x in (0.0, 1e-6, -2.5e-6, 1.2345678, 3.0, -0.5):
+        v = yaml.safe_load(_num(x))
+        assert isinstance(v, float) and abs(v - x) < 1e-6
+    doc = {"schema_version": 1, "layers": [], "hinges": [
+        {"id": 0, "v0": 1, "v1": 2, "angle_rad": 1e-6, "width_mm": 0.0, "realized_width_mm": 0.0,
+         "realized_angle_rad": 0.0, "fold": "valley"}]}
+    back = yaml.safe_load(dump_job(doc))
+    assert back["hinges"][0] == {"id": 0, "v0": 1, "v1": 2, "angle_rad": 1e-6, "width_mm": 0.0,
+                                 "realized_width_mm": 0.0, "realized_angle_rad": 0.0, "fold": "valley"}
+    assert yaml.safe_load(dump_job({**doc, "hinges": []}))["hinges"] == []

@@ -185,59 +185,10 @@ layers:
   home_before: false
   operator_step: null
 hinges:
-- id: 0
-  v0: 6
-  v1: 0
-  angle_rad: 0.0
-  width_mm: 0.0
-  realized_width_mm: 0.0
-  realized_angle_rad: 0.0
-  fold: flat
-- id: 1
-  v0: 1
-  v1: 6
-  angle_rad: 0.872665
-  width_mm: 1.237994
-  realized_width_mm: 1.25
-  realized_angle_rad: 0.876667
-  fold: valley
-- id: 2
-  v0: 7
-  v1: 1
-  angle_rad: 0.0
-  width_mm: 0.0
-  realized_width_mm: 0.0
-  realized_angle_rad: 0.0
-  fold: flat
-- id: 3
-  v0: 2
-  v1: 7
-  angle_rad: -1.047198
-  width_mm: 1.761593
-  realized_width_mm: 1.75
-  realized_angle_rad: -1.043333
-  fold: mountain
-- id: 4
-  v0: 8
-  v1: 2
-  angle_rad: 0.0
-  width_mm: 0.0
-  realized_width_mm: 0.0
-  realized_angle_rad: 0.0
-  fold: flat
-- id: 5
-  v0: 3
-  v1: 8
-  angle_rad: 1.22173
-  width_mm: 2.285191
-  realized_width_mm: 2.3
-  realized_angle_rad: 1.226667
-  fold: valley
-- id: 6
-  v0: 9
-  v1: 3
-  angle_rad: 0.0
-  width_mm: 0.0
-  realized_width_mm: 0.0
-  realized_angle_rad: 0.0
-  fold: flat
+- {id: 0, v0: 6, v1: 0, angle_rad: 0.0, width_mm: 0.0, realized_width_mm: 0.0, realized_angle_rad: 0.0, fold: flat}
+- {id: 1, v0: 1, v1: 6, angle_rad: 0.872665, width_mm: 1.237994, realized_width_mm: 1.25, realized_angle_rad: 0.876667, fold: valley}
+- {id: 2, v0: 7, v1: 1, angle_rad: 0.0, width_mm: 0.0, realized_width_mm: 0.0, realized_angle_rad: 0.0, fold: flat}
+- {id: 3, v0: 2, v1: 7, angle_rad: -1.047198, width_mm: 1.761593, realized_width_mm: 1.75, realized_angle_rad: -1.043333, fold: mountain}
+- {id: 4, v0: 8, v1: 2, angle_rad: 0.0, width_mm: 0.0, realized_width_mm: 0.0, realized_angle_rad: 0.0, fold: flat}
+- {id: 5, v0: 3, v1: 8, angle_rad: 1.22173, width_mm: 2.285191, realized_width_mm: 2.3, realized_angle_rad: 1.226667, fold: valley}
+- {id: 6, v0: 9, v1: 3, angle_rad: 0.0, width_mm: 0.0, realized_width_mm: 0.0, realized_angle_rad: 0.0, fold: flat}
