@@ -61,7 +61,7 @@ def _shared_edges(emap: EdgeMap, half: np.ndarray, ok: np.ndarray) -> np.ndarray
 
 
 def make_plan(bundle: Bundle, profile: PrinterProfile, cal, policy: str = "error", progress=None,
-              measure_max: int = 2000) -> Plan:
+              measure_max: int = 600) -> Plan:
     """Compute a job (see module doc).
 
     Raises

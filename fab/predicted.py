@@ -223,9 +223,37 @@ def relax_fold(P2: np.ndarray, F: np.ndarray, edge_angle: np.ndarray, emap: Edge
     return V
 
 
-def _procrustes(M: np.ndarray) -> np.ndarray:
-    """The rotations (m, 3, 3) maximizing tr(R^T M) for each M (m, 3, 3)."""
-    U, _, Vt = np.linalg.svd(M)
-    d = np.sign(np.linalg.det(U @ Vt))
-    U[:, :, 2] *= d[:, None]
-    return U @ Vt
+def _procrustes(M: np.ndarray, iters: int = 8) -> np.ndarray:
+    """The rotations (m, 3, 3) maximizing tr(R^T M) for each M (m, 3, 3).
+
+    The polar factor by Newton's iteration ``X <- (X + X^-T) / 2`` (quadratic, closed-form 3x3 inverses: an order
+    of magnitude faster than a batched SVD); matrices that are near singular or reflect fall back to the SVD.
+    """
+    X = M / np.maximum(np.linalg.norm(M, axis=(1, 2)), 1e-300)[:, None, None] * np.sqrt(3)
+    det0 = _det3(X)
+    good = det0 > 1e-3
+    Xg = X[good]
+    for _ in range(iters):
+        Xg = 0.5 * (Xg + _inv_T3(Xg))
+    out = np.empty_like(M)
+    out[good] = Xg
+    bad = ~good | ~np.all(np.isfinite(out), axis=(1, 2))
+    bad[good] |= np.abs(np.einsum("kij,kil->kjl", Xg, Xg) - np.eye(3)).max(axis=(1, 2)) > 1e-6
+    if np.any(bad):
+        U, _, Vt = np.linalg.svd(M[bad])
+        d = np.sign(np.linalg.det(U @ Vt))
+        U[:, :, 2] *= d[:, None]
+        out[bad] = U @ Vt
+    return out
+
+
+def _det3(A: np.ndarray) -> np.ndarray:
+    return (A[:, 0, 0] * (A[:, 1, 1] * A[:, 2, 2] - A[:, 1, 2] * A[:, 2, 1])
+            - A[:, 0, 1] * (A[:, 1, 0] * A[:, 2, 2] - A[:, 1, 2] * A[:, 2, 0])
+            + A[:, 0, 2] * (A[:, 1, 0] * A[:, 2, 1] - A[:, 1, 1] * A[:, 2, 0]))
+
+
+def _inv_T3(A: np.ndarray) -> np.ndarray:
+    """The inverse transposes of 3x3 matrices: cofactor matrix / determinant."""
+    C = np.cross(A[:, [1, 2, 0], :], A[:, [2, 0, 1], :])  # row i = cross(row i+1, row i+2) = cofactor row i
+    return C / _det3(A)[:, None, None]

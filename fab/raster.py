@@ -51,6 +51,9 @@ def offset_polygons(T: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarra
     # consumed polygons turn inside out: an edge reverses (a uniform over-offset of a triangle is a rotation by
     # 180 degrees, which keeps the orientation, so the area's sign alone would not show it)
     ok = np.all(np.einsum("kni,kni->kn", np.roll(out, -1, 1) - out, e) > 0, axis=1)
+    # degenerate input (zero area, repeated vertices) has no inside to offset
+    span = np.abs(T).max(axis=(1, 2)) + 1.0
+    ok &= (np.abs(signed_area(T)) > 1e-12 * span ** 2) & np.all(np.abs(out) < 1e6 * span[:, None, None], axis=(1, 2))
     return out, ok
 
 
