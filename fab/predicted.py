@@ -201,18 +201,26 @@ def relax_fold(P2: np.ndarray, F: np.ndarray, edge_angle: np.ndarray, emap: Edge
     fv = start.face_vertices
     # initial rotations from the tree fold's faces
     Pc = P[F] - P[F].mean(1, keepdims=True)
+    PcT = Pc  # (m, 3 vertices, 3)
     Vc = fv - fv.mean(1, keepdims=True)
-    R = _procrustes(np.einsum("mki,mkj->mij", Vc, Pc))
+    R = _procrustes(np.matmul(Vc.transpose(0, 2, 1), PcT))
+    # sparse incidence: faces <- hinges (the coupling sums) and vertices <- half-edges (the global right side)
+    H = len(inner)
+    S1 = coo_matrix((np.full(H, w), (f1, np.arange(H))), shape=(m, H)).tocsr()
+    S2 = coo_matrix((np.full(H, w), (f2, np.arange(H))), shape=(m, H)).tocsr()
+    E3 = len(ii)
+    D = coo_matrix((np.r_[np.ones(E3), -np.ones(E3)], (np.r_[ii, jj], np.r_[np.arange(E3), np.arange(E3)])),
+                   shape=(n, E3)).tocsr()
+    half_face = np.repeat(np.arange(m), 3)
+    RlT = Rl.transpose(0, 2, 1)
     for _ in range(iters):
         Vc = V[F] - V[F].mean(1, keepdims=True)
-        M = np.einsum("mki,mkj->mij", Vc, Pc)
-        np.add.at(M, f1, w * np.einsum("kij,klj->kil", R[f2], Rl))          # R_f2 Rl^T
-        np.add.at(M, f2, w * np.einsum("kij,kjl->kil", R[f1], Rl))          # R_f1 Rl
+        M = np.matmul(Vc.transpose(0, 2, 1), PcT)
+        M += (S1 @ np.matmul(R[f2], RlT).reshape(H, 9)).reshape(m, 3, 3)   # R_f2 Rl^T
+        M += (S2 @ np.matmul(R[f1], Rl).reshape(H, 9)).reshape(m, 3, 3)    # R_f1 Rl
         R = _procrustes(M)
-        rhs = np.einsum("eij,ej->ei", np.repeat(R, 3, axis=0), dP)           # R_f (P_i - P_j) per half-edge
-        B = np.zeros((n, 3))
-        np.add.at(B, ii, rhs)
-        np.add.at(B, jj, -rhs)
+        rhs = np.matmul(R[half_face], dP[:, :, None])[:, :, 0]              # R_f (P_i - P_j) per half-edge
+        B = D @ rhs
         B[pin] += V[pin]
         V_new = lu.solve(B)
         V_new[~used] = P[~used]
@@ -223,7 +231,7 @@ def relax_fold(P2: np.ndarray, F: np.ndarray, edge_angle: np.ndarray, emap: Edge
     return V
 
 
-def _procrustes(M: np.ndarray, iters: int = 8) -> np.ndarray:
+def _procrustes(M: np.ndarray, iters: int = 6) -> np.ndarray:
     """The rotations (m, 3, 3) maximizing tr(R^T M) for each M (m, 3, 3).
 
     The polar factor by Newton's iteration ``X <- (X + X^-T) / 2`` (quadratic, closed-form 3x3 inverses: an order
