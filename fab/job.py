@@ -41,9 +41,11 @@ def layer_table(profile) -> list[dict]:
     film = profile.film_thickness_um
     axis = "left-right (about its vertical axis)" if profile.raw["flip_axis"] == "vertical" else \
         "top-bottom (about its horizontal axis)"
-    steps = {"body_front": "Place the film on the build plate, front side down, aligned to the plate's datum.",
-             "body_back": f"Remove the plate, turn the film over {axis}, back side down, and align it to the same "
-                          "datum so the back fiducials cure on top of the front ones."}
+    steps = {"body_front": "Place the film on the build plate, front side down, its cut outline (cut.svg, OUTLINE) "
+                           "on the plate's marks.",
+             "body_back": f"Remove the plate, turn the film over {axis}, back side down, its outline on the same "
+                          "marks (the outline is centred on the flip axis): the back fiducials must cure on top of "
+                          "the front ones."}
     base = {"front": film, "back": film + profile.layer("body_front").thickness_um
             + profile.layer("constraining_front").thickness_um}
     done = {"front": 0, "back": 0}

@@ -32,7 +32,7 @@ layers:
   mask: masks/body_front.png
   mask_sha256: <sha256>
   home_before: true
-  operator_step: Place the film on the build plate, front side down, aligned to the plate's datum.
+  operator_step: Place the film on the build plate, front side down, its cut outline (cut.svg, OUTLINE) on the plate's marks.
 - index: 1
   name: body_front_001
   side: front
@@ -112,8 +112,8 @@ layers:
   mask: masks/body_back.png
   mask_sha256: <sha256>
   home_before: true
-  operator_step: Remove the plate, turn the film over left-right (about its vertical axis), back side down, and align it to
-    the same datum so the back fiducials cure on top of the front ones.
+  operator_step: 'Remove the plate, turn the film over left-right (about its vertical axis), back side down, its outline on
+    the same marks (the outline is centred on the flip axis): the back fiducials must cure on top of the front ones.'
 - index: 9
   name: body_back_001
   side: back
