@@ -26,8 +26,7 @@ class PlannedRun:
     run: Run
     run_path: str
     bundle_dir: str
-    marker_png: str
-    marker_svg: str
+    marker_sheets: tuple[str, ...]  # markers.png, markers.svg[, markers-p2.png, markers-p2.svg ...]
     nominal_angles_rad: tuple[float, ...]
 
 
@@ -40,7 +39,7 @@ def bundle_dir_for(run_path: str | os.PathLike) -> pathlib.Path:
 def plan_run(run_path: str | os.PathLike, *, widths_mm, replicates: int, h_mm: float, d_mm: float,
              directions=DIRECTIONS, marker_side_mm: float = 20.0, panel_mm: float | None = None,
              spacing_mm: float = 6.0, seed: int = 0, law: Calibration | None = None,
-             run_id: str | None = None, overwrite: bool = False) -> PlannedRun:
+             run_id: str | None = None, overwrite: bool = False, meta: dict | None = None) -> PlannedRun:
     """Plan a run: hinge k for each (replicate, width, direction), flaps at shuffled positions.
 
     Parameters
@@ -48,6 +47,7 @@ def plan_run(run_path: str | os.PathLike, *, widths_mm, replicates: int, h_mm: f
     widths_mm : designed hinge widths (mm, > 0). replicates : copies of each (width, direction).
     h_mm, d_mm : film (active) and resin (passive) thickness, recorded in the run and used for nominal angles.
     law : the law for the nominal angles of folded.obj (default: the paper's a, b at this h, d).
+    meta : run-file entries to fill in now (operator, film, resin, d_measures...); None values are skipped.
 
     Raises
     ------
@@ -81,9 +81,9 @@ def plan_run(run_path: str | os.PathLike, *, widths_mm, replicates: int, h_mm: f
     doc = new_run_doc(run_id=run_id or run_path.stem, created=today_utc(), widths_mm=widths,
                       directions=directions, replicates=replicates, h_mm=h_mm, d_mm=d_mm,
                       marker_side_mm=marker_side_mm, slots=slots,
-                      extra={"coupon": {"bundle": bdir.name, "panel_mm": panel_mm, "spacing_mm": spacing_mm,
-                                        "seed": seed, "marker_sheet": [f"{bdir.name}/markers.png",
-                                                                       f"{bdir.name}/markers.svg"]}})
+                      extra={**{k: v for k, v in (meta or {}).items() if v is not None},
+                             "coupon": {"bundle": bdir.name, "panel_mm": panel_mm, "spacing_mm": spacing_mm,
+                                        "seed": seed}})
     hinges = doc["hinges"]
     nominal = []
     for hd in hinges:
@@ -97,6 +97,7 @@ def plan_run(run_path: str | os.PathLike, *, widths_mm, replicates: int, h_mm: f
         raise CalibrationError(f"{run_path}: run file exists; refusing to overwrite measurements (choose a new name)")
     lay = coupon.layout(nominal, slots, panel_mm=panel_mm, spacing_mm=spacing_mm, columns=4)
     meta = {"run_file": run_path.name, "marker_dictionary": "DICT_4X4_50", "marker_side_mm": marker_side_mm,
+            "marker_placement": "centred on its panel, front (+z) side, marker top edge toward +y",
             "panel_mm": panel_mm, "nominal_law": {"a_rad": law.a_rad, "b": law.b, "h_mm": h_mm, "d_mm": d_mm,
                                                   "source": law.label or law.source},
             "note": "print each hinge at coupon.hinges[k].width_mm (hinges.csv row k); the angles in hinges.csv "
@@ -105,10 +106,8 @@ def plan_run(run_path: str | os.PathLike, *, widths_mm, replicates: int, h_mm: f
            "markers": hd["markers"], "slot": hd["slot"], "replicate": hd["replicate"]} for i, hd in enumerate(hinges)]
     coupon.write_bundle(bdir, lay, bh, meta)
     ids = list(range(2 * n))
-    labels = marker_sheet.labels_for(ids, lambda m: m // 2)
-    png, svg = bdir / "markers.png", bdir / "markers.svg"
-    marker_sheet.write_png(png, ids, labels, marker_side_mm)
-    marker_sheet.write_svg(svg, ids, labels, marker_side_mm)
+    sheets = marker_sheet.write_sheets(bdir, ids, marker_sheet.labels_for(ids, lambda m: m // 2), marker_side_mm)
+    doc["coupon"]["marker_sheets"] = [f"{bdir.name}/{pathlib.Path(s).name}" for s in sheets]
     run = write_new_run(run_path, doc, overwrite=overwrite)  # last: a run file means its coupon exists
-    return PlannedRun(run=run, run_path=str(run_path), bundle_dir=str(bdir), marker_png=str(png),
-                      marker_svg=str(svg), nominal_angles_rad=tuple(nominal))
+    return PlannedRun(run=run, run_path=str(run_path), bundle_dir=str(bdir), marker_sheets=tuple(sheets),
+                      nominal_angles_rad=tuple(nominal))

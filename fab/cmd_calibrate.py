@@ -36,6 +36,10 @@ def add_parser(subparsers) -> None:
     sp.add_argument("--seed", type=int, default=0, help="seed of the shuffled flap positions")
     sp.add_argument("--calibration", default=None,
                     help="calibration for the nominal angles of folded.obj (default: the paper's a, b)")
+    sp.add_argument("--operator", help="recorded in the run file (also editable there)")
+    sp.add_argument("--film-name", help="film product/batch, recorded in the run file")
+    sp.add_argument("--resin-name", help="resin product/batch, recorded in the run file")
+    sp.add_argument("--d-measures", help="which layers the resin thickness d counts (recorded with the fit)")
     sp.add_argument("--force", action="store_true", help="overwrite an existing run file")
     sp.add_argument("-o", "--output", required=True, metavar="RUN.yaml")
     sp.set_defaults(run=_plan)
@@ -61,8 +65,8 @@ def add_parser(subparsers) -> None:
     sp.set_defaults(run=_measure)
 
     sp = common(sub.add_parser("camera", help="camera intrinsics from ChArUco board photos"))
-    sp.add_argument("photos", nargs="+", metavar="PHOTO")
-    sp.add_argument("-o", "--output", required=True, metavar="CAMERA.yaml")
+    sp.add_argument("photos", nargs="*", metavar="PHOTO")
+    sp.add_argument("-o", "--output", metavar="CAMERA.yaml", help="the camera file to write (needs photos)")
     sp.add_argument("--squares", default="7x5", help="board squares, COLSxROWS (default 7x5)")
     sp.add_argument("--square-mm", type=float, default=30.0)
     sp.add_argument("--marker-mm", type=float, default=22.0)
@@ -144,14 +148,15 @@ def _plan(args):
     res = plan_run(args.output, widths_mm=_floats(args.widths_mm, "--widths-mm"), replicates=args.replicates,
                    h_mm=args.film_mm, d_mm=args.resin_mm, directions=[d.strip() for d in args.directions.split(",")],
                    marker_side_mm=args.marker_mm, panel_mm=args.panel_mm, seed=args.seed, law=law,
-                   overwrite=args.force)
+                   overwrite=args.force, meta={"operator": args.operator, "film": args.film_name,
+                                               "resin": args.resin_name, "d_measures": args.d_measures})
     hinges = [{"id": h.id, "width_mm": h.width_mm, "direction": h.direction, "markers": list(h.markers),
                "slot": h.slot, "replicate": h.replicate,
                "nominal_angle_deg": math.degrees(res.nominal_angles_rad[h.id])} for h in res.run.hinges]
-    result = {"run_file": res.run_path, "bundle": res.bundle_dir, "marker_sheet": [res.marker_png, res.marker_svg],
+    result = {"run_file": res.run_path, "bundle": res.bundle_dir, "marker_sheets": list(res.marker_sheets),
               "marker_side_mm": res.run.marker_side_mm, "hinges": hinges}
     lines = [f"run file {res.run_path}; coupon bundle {res.bundle_dir}/ (print it like any design); "
-             f"marker sheet {res.marker_png}, {res.marker_svg}",
+             f"marker sheet(s) {', '.join(res.marker_sheets)}",
              "hinge  width_mm  direction  markers  slot"]
     lines += [f"{h['id']:5d}  {h['width_mm']:8.3f}  {h['direction']:9s}  {h['markers'][0]:2d},{h['markers'][1]:2d}"
               f"    {h['slot']:3d}" for h in hinges]
@@ -200,7 +205,8 @@ def _measure(args):
     cam = load_camera(args.camera)
     res = measure_photos(args.run_file, args.photos, cam, out_dir=args.out_dir, record=not args.dry_run)
     rows = [{"hinge": m.hinge, "photo": m.photo, "angle_deg": math.degrees(m.angle_rad), "angle_rad": m.angle_rad,
-             "reprojection_px": m.reprojection_px, "direction_ok": m.direction_ok} for m in res.measurements]
+             "reprojection_px": m.reprojection_px, "marker_side_px": m.side_px, "pose_ambiguity": m.ambiguity,
+             "direction_ok": m.direction_ok} for m in res.measurements]
     _emit(args, {"run_file": args.run_file, "measured": rows, "annotated": list(res.annotated),
                  "recorded": not args.dry_run},
           "\n".join(f"hinge {r['hinge']:3d}: {r['angle_deg']:7.2f} degrees  (reprojection {r['reprojection_px']:.2f} px"
@@ -212,11 +218,20 @@ def _measure(args):
 def _camera(args):
     from calibration.camera import CharucoSpec, calibrate_from_photos, save_camera, write_board_png
 
+    from calibration import CalibrationError
+
     spec = CharucoSpec.parse(args.squares, args.square_mm, args.marker_mm, args.dictionary)
     if args.board_png:
         write_board_png(args.board_png, spec)
+        if not args.photos:
+            _emit(args, {"board_png": args.board_png, "board": spec.as_dict()},
+                  f"wrote {args.board_png}: print it at 100 % and check a square measures {spec.square_mm:g} mm")
+            return
+    if not args.photos or not args.output:
+        raise CalibrationError("camera: give board photos and -o CAMERA.yaml (or --board-png PNG to print a board)")
     cam, info = calibrate_from_photos(args.photos, spec)
-    save_camera(args.output, cam)
+    save_camera(args.output, cam, {"rms_px": info["rms_px"], "photos_used": info["photos_used"],
+                                   "board": info["board"], "date": _now()})
     result = {"camera_file": args.output, "image_width": cam.image_width, "image_height": cam.image_height,
               "camera_matrix": cam.camera_matrix, "dist_coeffs": cam.dist_coeffs, **info}
     _emit(args, result, f"wrote {args.output}: {cam.image_width}x{cam.image_height}, fx {cam.camera_matrix[0][0]:.1f} "
