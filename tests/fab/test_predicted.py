@@ -99,3 +99,26 @@ def test_least_squares_keeps_a_consistent_fold():
     tree = fold_pattern(P, F, ang, em)
     V = relax_fold(P, F, ang, em, tree, iters=10)
     np.testing.assert_allclose(rigid_align(V, tree.vertices), tree.vertices, atol=1e-6)
+
+
+def test_boundary_loop_runs_round_a_cut_slit(tmp_path):
+    from fab.bundle_io import read_bundle
+    from fab.cutfile import write_svg
+    from synth import make_bundle
+
+    P, F = grid(4, 2, 1.0)  # vertex (i, j) is j * 5 + i
+    # slit along y = 1 from the left edge to x = 2: duplicate (0, 1) and (1, 1) for the faces above
+    dup = {5: len(P), 6: len(P) + 1}
+    P = np.vstack([P, P[[5, 6]]])
+    top = P[F].mean(1)[:, 1] > 1
+    F = F.copy()
+    for old, new in dup.items():
+        F[top & np.any(F == old, axis=1)] = np.where(F[top & np.any(F == old, axis=1)] == old, new,
+                                                     F[top & np.any(F == old, axis=1)])
+    em = edge_map(F)
+    loops = boundary_loops(F, em)
+    assert len(loops) == 1 and len(loops[0]) == 12 + 2 + 2  # the outline plus both lips of the slit
+    make_bundle(tmp_path / "b", P, F, lambda e: np.zeros(len(e.edges)))
+    b = read_bundle(tmp_path / "b")
+    write_svg(tmp_path / "c.svg", [b.pattern_mm[loops[0]]], np.zeros((4, 2)), np.zeros((0, 2)), 1.0, (10, 10))
+    assert (tmp_path / "c.svg").read_text().count('class="cut"') == 1
