@@ -44,8 +44,9 @@ def place(P: np.ndarray, usable_mm: tuple[float, float], image_mm: tuple[float, 
           border_mm: float = 0.0) -> Placement:
     """Choose a rotation and offset for pattern ``P`` (n, 2) mm.
 
-    Tries no rotation first (hinges stay as designed), then 90 degrees and every edge direction of the convex
-    hull (the minimum-area rectangle is among them), and keeps the one that fits with the most slack.
+    Tries no rotation first (hinges stay as designed), then 90 degrees, and takes the first that fits; otherwise
+    every edge direction of the convex hull (the minimum-area rectangle is among them), keeping the one that fits
+    with the most slack.
     ``border_mm`` is added on every side (fiducials). The pattern's box is centred in the projected image.
 
     Raises
@@ -70,7 +71,7 @@ def place(P: np.ndarray, usable_mm: tuple[float, float], image_mm: tuple[float, 
         if smallest is None or w * h < smallest[0] * smallest[1]:
             smallest = (w, h)
         slack = min(W - w, Hh - h)
-        if slack >= 0 and i == 0:
+        if slack >= 0 and i < 2:  # no rotation, or a quarter turn, whenever they fit: hinges stay as drawn
             best = th
             break
         if slack > best_slack:
