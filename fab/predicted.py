@@ -1,0 +1,267 @@
+"""The predicted as-printed shape: the pattern folded with the hinge angles the printer will really make.
+
+Folding from dihedral angles (docs/bundle-format.md's sign: positive = valley seen from the front): faces are
+visited breadth-first over a spanning tree of the hinges; a child face takes its parent's rigid transform composed
+with a rotation by ``-angle`` about the shared edge as it runs in the parent. Hinges off the tree close loops
+around interior vertices; where the angles are not those of a real folded surface the loops disagree, and the
+disagreement (``closure_error_max_mm``) is reported. Each vertex takes the mean of its faces' copies.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import breadth_first_order, connected_components
+from scipy.spatial import cKDTree
+
+from fab.topology import EdgeMap, edge_map
+
+
+def _rotations(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rodrigues rotation matrices (k, 3, 3) about unit ``axis`` (k, 3) by ``angle`` (k,)."""
+    x, y, z = axis.T
+    c, s = np.cos(angle), np.sin(angle)
+    C = 1 - c
+    return np.stack([
+        np.stack([c + x * x * C, x * y * C - z * s, x * z * C + y * s], -1),
+        np.stack([y * x * C + z * s, c + y * y * C, y * z * C - x * s], -1),
+        np.stack([z * x * C - y * s, z * y * C + x * s, c + z * z * C], -1),
+    ], 1)
+
+
+@dataclass(frozen=True)
+class Folded:
+    """A folded pattern: vertices (n, 3), per-face copies (m, 3, 3), the closure error over non-tree hinges (mm)."""
+
+    vertices: np.ndarray
+    face_vertices: np.ndarray
+    closure_error_max: float
+    n_components: int
+
+
+def fold_pattern(P2: np.ndarray, F: np.ndarray, edge_angle: np.ndarray, emap: EdgeMap | None = None) -> Folded:
+    """Fold a flat pattern by a signed angle per edge (rad; boundary edges ignored).
+
+    Parameters
+    ----------
+    P2 : (n, 2) float64 pattern vertices.
+    F : (m, 3) int64 counter-clockwise triangles.
+    edge_angle : (E,) float64, the fold angle of each edge of ``emap`` (0 = flat).
+    """
+    F = np.asarray(F, np.int64)
+    emap = emap or edge_map(F)
+    m = len(F)
+    P = np.zeros((len(P2), 3))
+    P[:, :2] = P2
+    inner = np.nonzero(emap.interior)[0]
+    f1, f2 = emap.faces_of[inner, 0], emap.faces_of[inner, 1]
+    G = coo_matrix((np.ones(2 * len(inner)), (np.r_[f1, f2], np.r_[f2, f1])), shape=(m, m)).tocsr()
+    ncomp, labels = connected_components(G, directed=False)
+    R = np.zeros((m, 3, 3))
+    t = np.zeros((m, 3))
+    done = np.zeros(m, bool)
+    depth = np.full(m, -1)
+    parent_edge = np.full(m, -1)
+    pair_edge = {}
+    for k, e in enumerate(inner):
+        pair_edge[(int(f1[k]), int(f2[k]))] = e
+        pair_edge[(int(f2[k]), int(f1[k]))] = e
+    for c in range(ncomp):
+        # root at the face nearest the component's centre: shorter chains accumulate less rounding
+        members = np.nonzero(labels == c)[0]
+        cen = P[F[members]].mean(1)
+        root = int(members[np.argmin(np.linalg.norm(cen - cen.mean(0), axis=1))])
+        order, pred = breadth_first_order(G, root, directed=False, return_predecessors=True)
+        depth[root] = 0
+        R[root] = np.eye(3)
+        for f in order[1:]:
+            depth[f] = depth[pred[f]] + 1
+            parent_edge[f] = pair_edge[(int(pred[f]), int(f))]
+        preds_all = pred
+        for d in range(1, depth[order].max() + 1):
+            fs = order[depth[order] == d]
+            ps = preds_all[fs]
+            es = parent_edge[fs]
+            # the edge as it runs in the parent face
+            a, b = emap.edges[es, 0], emap.edges[es, 1]
+            in_first = emap.faces_of[es, 0] == ps
+            a, b = np.where(in_first, a, b), np.where(in_first, b, a)
+            axis = P[b] - P[a]
+            axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+            Rl = _rotations(axis, -edge_angle[es])
+            R[fs] = R[ps] @ Rl
+            pa = P[a]
+            t[fs] = np.einsum("kij,kj->ki", R[ps], pa - np.einsum("kij,kj->ki", Rl, pa)) + t[ps]
+        done[order] = True
+    fv = np.einsum("mij,mkj->mki", R, P[F]) + t[:, None, :]
+    V = np.zeros((len(P), 3))
+    cnt = np.zeros(len(P))
+    np.add.at(V, F.ravel(), fv.reshape(-1, 3))
+    np.add.at(cnt, F.ravel(), 1)
+    V[cnt > 0] /= cnt[cnt > 0, None]
+    V[cnt == 0] = P[cnt == 0]
+    closure = float(np.max(np.linalg.norm(fv - V[F], axis=2), initial=0.0))
+    return Folded(vertices=V, face_vertices=fv, closure_error_max=closure, n_components=int(ncomp))
+
+
+def dihedral_angles(V: np.ndarray, F: np.ndarray, emap: EdgeMap | None = None) -> np.ndarray:
+    """Signed fold angle of every edge (0 on the boundary), by docs/bundle-format.md's formula."""
+    emap = emap or edge_map(F)
+    V = np.asarray(V, float)
+    N = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    N /= np.linalg.norm(N, axis=1, keepdims=True)
+    out = np.zeros(len(emap.edges))
+    inn = emap.interior
+    n1, n2 = N[emap.faces_of[inn, 0]], N[emap.faces_of[inn, 1]]
+    e = V[emap.edges[inn, 1]] - V[emap.edges[inn, 0]]
+    e /= np.linalg.norm(e, axis=1, keepdims=True)
+    out[inn] = np.arctan2(np.einsum("ij,ij->i", np.cross(n2, n1), e), np.einsum("ij,ij->i", n1, n2))
+    return out
+
+
+def rigid_align(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """A moved by the rotation and translation that best fit it onto B (Kabsch, corresponding rows)."""
+    ca, cb = A.mean(0), B.mean(0)
+    U, _, Vt = np.linalg.svd((A - ca).T @ (B - cb))
+    D = np.diag([1, 1, np.sign(np.linalg.det(U @ Vt))])
+    return (A - ca) @ (U @ D @ Vt) + cb
+
+
+def _surface_samples(V, F, max_points=200_000):
+    """Points on every face: a barycentric grid of ``k`` steps per edge (k >= 2: vertices, edge midpoints) plus
+    the centroid; k as large as ``max_points`` allows (at most 8). Returns points and k."""
+    k = int(max(2, min(8, np.sqrt(2 * max_points / max(len(F), 1)) - 1)))
+    if k == 2:  # the same points without the copies of shared vertices and edges: vertices, midpoints, centroids
+        e = edge_map(F).edges
+        used = np.unique(F)
+        return np.concatenate([V[used], 0.5 * (V[e[:, 0]] + V[e[:, 1]]), V[F].mean(1)]), k
+    w = [[1 - (i + j) / k, i / k, j / k] for i in range(k + 1) for j in range(k + 1 - i)] + [[1 / 3] * 3]
+    T = V[F]
+    return np.einsum("sk,mkd->msd", np.array(w), T).reshape(-1, 3), k
+
+
+def hausdorff(VA, FA, VB, FB) -> dict:
+    """Symmetric Hausdorff distance between two triangle meshes, sampled on barycentric grids.
+
+    Returns ``{"max", "mean", "resolution"}``: max and mean of the two one-sided distances; ``resolution`` is the
+    longest sample spacing, the bound on the sampling error.
+    """
+    SA, ka = _surface_samples(np.asarray(VA, float), FA)
+    SB, kb = _surface_samples(np.asarray(VB, float), FB)
+    dab, _ = cKDTree(SB).query(SA, workers=-1)
+    dba, _ = cKDTree(SA).query(SB, workers=-1)
+    edge = max(float(np.max(np.linalg.norm(VA[FA] - VA[FA[:, [1, 2, 0]]], axis=2))) / ka,
+               float(np.max(np.linalg.norm(VB[FB] - VB[FB[:, [1, 2, 0]]], axis=2))) / kb)
+    return {"max": float(max(dab.max(), dba.max())), "mean": float(0.5 * (dab.mean() + dba.mean())),
+            "resolution": edge}
+
+
+def relax_fold(P2: np.ndarray, F: np.ndarray, edge_angle: np.ndarray, emap: EdgeMap, start: Folded,
+               iters: int = 40, hinge_weight: float = 10.0, tol: float = 1e-7) -> np.ndarray:
+    """A least-squares folded state for angles whose loops disagree (local/global, ARAP style).
+
+    Minimizes, over vertex positions V and one rotation R_f per face,
+    ``sum_f sum_(i,j) in f |(V_i - V_j) - R_f (P_i - P_j)|^2 + w * sum_hinges |R_f2 - R_f1 Rot(e, -angle)|^2_F``:
+    panels stay rigid and each hinge keeps its angle as far as the loops allow. Starts from the tree fold.
+    ``w = hinge_weight * mean squared edge length``. Stops early when no vertex moves by more than
+    ``tol`` times the pattern's size in an iteration. Returns V (n, 3).
+    """
+    from scipy.sparse import csc_matrix
+    from scipy.sparse.linalg import splu
+
+    F = np.asarray(F, np.int64)
+    n, m = len(P2), len(F)
+    P = np.zeros((n, 3))
+    P[:, :2] = P2
+    inner = np.nonzero(emap.interior)[0]
+    f1, f2 = emap.faces_of[inner, 0], emap.faces_of[inner, 1]
+    a, b = emap.edges[inner, 0], emap.edges[inner, 1]  # runs a -> b in f1
+    axis = P[b] - P[a]
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    Rl = _rotations(axis, -edge_angle[inner])
+    ii = F[:, [0, 1, 2]].ravel()
+    jj = F[:, [1, 2, 0]].ravel()
+    dP = P[ii] - P[jj]  # (3m, 3)
+    w = hinge_weight * float(np.mean(np.sum(dP ** 2, axis=1)))
+    scale = float(np.ptp(P2, axis=0).max()) if len(P2) else 1.0
+    # global step matrix: the edge Laplacian, with vertex 0 of face 0 pinned (translation is free)
+    rows = np.r_[ii, jj, ii, jj]
+    cols = np.r_[ii, jj, jj, ii]
+    vals = np.r_[np.ones(len(ii)), np.ones(len(ii)), -np.ones(len(ii)), -np.ones(len(ii))]
+    L = coo_matrix((vals, (rows, cols)), shape=(n, n)).tocsc()
+    used = np.zeros(n, bool)
+    used[F.ravel()] = True
+    pin = int(F[0, 0])
+    L = L + csc_matrix((np.where(~used, 1.0, 0.0) + (np.arange(n) == pin) * 1.0, (np.arange(n), np.arange(n))),
+                       shape=(n, n))
+    lu = splu(L.tocsc())
+    V = start.vertices.copy()
+    fv = start.face_vertices
+    # initial rotations from the tree fold's faces
+    Pc = P[F] - P[F].mean(1, keepdims=True)
+    PcT = Pc  # (m, 3 vertices, 3)
+    Vc = fv - fv.mean(1, keepdims=True)
+    R = _procrustes(np.matmul(Vc.transpose(0, 2, 1), PcT))
+    # sparse incidence: faces <- hinges (the coupling sums) and vertices <- half-edges (the global right side)
+    H = len(inner)
+    S1 = coo_matrix((np.full(H, w), (f1, np.arange(H))), shape=(m, H)).tocsr()
+    S2 = coo_matrix((np.full(H, w), (f2, np.arange(H))), shape=(m, H)).tocsr()
+    E3 = len(ii)
+    D = coo_matrix((np.r_[np.ones(E3), -np.ones(E3)], (np.r_[ii, jj], np.r_[np.arange(E3), np.arange(E3)])),
+                   shape=(n, E3)).tocsr()
+    half_face = np.repeat(np.arange(m), 3)
+    RlT = Rl.transpose(0, 2, 1)
+    for _ in range(iters):
+        Vc = V[F] - V[F].mean(1, keepdims=True)
+        M = np.matmul(Vc.transpose(0, 2, 1), PcT)
+        M += (S1 @ np.matmul(R[f2], RlT).reshape(H, 9)).reshape(m, 3, 3)   # R_f2 Rl^T
+        M += (S2 @ np.matmul(R[f1], Rl).reshape(H, 9)).reshape(m, 3, 3)    # R_f1 Rl
+        R = _procrustes(M)
+        rhs = np.matmul(R[half_face], dP[:, :, None])[:, :, 0]              # R_f (P_i - P_j) per half-edge
+        B = D @ rhs
+        B[pin] += V[pin]
+        V_new = lu.solve(B)
+        V_new[~used] = P[~used]
+        step = float(np.abs(V_new - V).max())
+        V = V_new
+        if step <= tol * scale:
+            break
+    return V
+
+
+def _procrustes(M: np.ndarray, iters: int = 6) -> np.ndarray:
+    """The rotations (m, 3, 3) maximizing tr(R^T M) for each M (m, 3, 3).
+
+    The polar factor by Newton's iteration ``X <- (X + X^-T) / 2`` (quadratic, closed-form 3x3 inverses: an order
+    of magnitude faster than a batched SVD); matrices that are near singular or reflect fall back to the SVD.
+    """
+    X = M / np.maximum(np.linalg.norm(M, axis=(1, 2)), 1e-300)[:, None, None] * np.sqrt(3)
+    det0 = _det3(X)
+    good = det0 > 1e-3
+    Xg = X[good]
+    for _ in range(iters):
+        Xg = 0.5 * (Xg + _inv_T3(Xg))
+    out = np.empty_like(M)
+    out[good] = Xg
+    bad = ~good | ~np.all(np.isfinite(out), axis=(1, 2))
+    bad[good] |= np.abs(np.einsum("kij,kil->kjl", Xg, Xg) - np.eye(3)).max(axis=(1, 2)) > 1e-6
+    if np.any(bad):
+        U, _, Vt = np.linalg.svd(M[bad])
+        d = np.sign(np.linalg.det(U @ Vt))
+        U[:, :, 2] *= d[:, None]
+        out[bad] = U @ Vt
+    return out
+
+
+def _det3(A: np.ndarray) -> np.ndarray:
+    return (A[:, 0, 0] * (A[:, 1, 1] * A[:, 2, 2] - A[:, 1, 2] * A[:, 2, 1])
+            - A[:, 0, 1] * (A[:, 1, 0] * A[:, 2, 2] - A[:, 1, 2] * A[:, 2, 0])
+            + A[:, 0, 2] * (A[:, 1, 0] * A[:, 2, 1] - A[:, 1, 1] * A[:, 2, 0]))
+
+
+def _inv_T3(A: np.ndarray) -> np.ndarray:
+    """The inverse transposes of 3x3 matrices: cofactor matrix / determinant."""
+    C = np.cross(A[:, [1, 2, 0], :], A[:, [2, 0, 1], :])  # row i = cross(row i+1, row i+2) = cofactor row i
+    return C / _det3(A)[:, None, None]
