@@ -13,13 +13,21 @@ OUT = pathlib.Path("demo-out")
 
 def run() -> int:
     mesh = HERE / "meshes" / "cut_torus_inner_saddle.obj"
-    steps = [["design", str(mesh), "-o", str(OUT / "design")]]
+    steps = [
+        ["design", str(mesh), "-o", str(OUT / "design"), "--unit-mm", "40"],
+        # the paper's law cannot fold less than 26 degrees: small folds are printed rigid, and the job's report
+        # shows the predicted as-printed shape that results
+        ["plan", str(OUT / "design"), "--printer", str(HERE / "printer.yaml"), "--policy", "rigid",
+         "-o", str(OUT / "job"), "--force"],
+    ]
     for argv in steps:
         print("$ fab " + " ".join(argv), flush=True)
         rc = main(argv)
         if rc:
             return rc
-    print(f"\noutputs:\n  design bundle: {OUT / 'design'} (pattern.svg, preview.png, report.json)")
+    print(f"\noutputs:\n  design bundle: {OUT / 'design'} (pattern.svg, preview.png, report.json)"
+          f"\n  print job:     {OUT / 'job'} (job.yaml, masks/, cut.svg, cut.dxf, front.sl1, back.sl1, "
+          f"contact_sheet.png, report.json)")
     return 0
 
 
