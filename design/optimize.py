@@ -46,6 +46,7 @@ class DesignParameters:
     max_inner_iterations: int = 20          # flatten/fold rounds of the paper's inner loop at most
     flatten_iterations: int = 100           # local/global iterations per flattening, at most
     fold_iterations: int = 100              # local/global iterations per fold, at most
+    step_rel_tol: float = 1e-6              # stop a flattening or fold when its energy drops less than this
     continuation_lams: tuple = (100.0, 1000.0, 10000.0)
     projection_iterations: int = 40
     projection_tol_rad: float = 1e-10
@@ -96,14 +97,14 @@ def inner_loop(V0: np.ndarray, F: np.ndarray, target: np.ndarray, P0: np.ndarray
     """The paper's iterated flatten/fold from pattern P0: returns (first fold, best fold, best pattern, rounds)."""
     P = P0
     fold = Folder(P, F, target, params.lam)
-    X, _ = fold.run(V0, params.fold_iterations)
+    X, _ = fold.run(V0, params.fold_iterations, params.step_rel_tol)
     first = X.copy()
     best = (fold.energies(X), X, P)
     rounds = 1
     for rounds in range(2, params.max_inner_iterations + 1):
-        P, _ = Flattener(X, F).run(P, params.flatten_iterations)
+        P, _ = Flattener(X, F).run(P, params.flatten_iterations, params.step_rel_tol)
         fold = Folder(P, F, target, params.lam)
-        Xn, _ = fold.run(X, params.fold_iterations)
+        Xn, _ = fold.run(X, params.fold_iterations, params.step_rel_tol)
         ea, er = fold.energies(Xn)
         if progress:
             progress("shape optimization", rounds / params.max_inner_iterations, f"round {rounds}: E_apx {ea:.4g} "
@@ -129,9 +130,9 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     """
     t0 = time.perf_counter()
     for lam in params.continuation_lams:
-        P, _ = Flattener(X, F).run(P, params.flatten_iterations)
+        P, _ = Flattener(X, F).run(P, params.flatten_iterations, params.step_rel_tol)
         target = tree.query(X)[1]
-        X, _ = Folder(P, F, target, lam).run(X, params.fold_iterations)
+        X, _ = Folder(P, F, target, lam).run(X, params.fold_iterations, params.step_rel_tol)
         if progress:
             progress("isometry", None, f"continuation lambda {lam:g}")
     t1 = time.perf_counter()
