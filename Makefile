@@ -19,8 +19,8 @@ test: $(STAMP)
 	$(PY) -m pytest -q tests
 
 bench: $(STAMP)
-	$(PY) -m pip install -q -e '.[bench]'
-	$(PY) -m benchmarks.run
+	$(PY) -m benchmarks.bench_flatten
+	$(PY) -m benchmarks.bench_masks
 
 clean:
 	rm -rf $(VENV) demo-out
