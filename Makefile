@@ -21,6 +21,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m benchmarks.bench_flatten
 	$(PY) -m benchmarks.bench_masks
+	$(PY) -m benchmarks.bench_design
 
 clean:
 	rm -rf $(VENV) demo-out

@@ -1,0 +1,69 @@
+"""`fab design` time and memory against size, and where the time goes.
+
+    python -m benchmarks.bench_design [MESH ...]
+
+Default: meshes of about 1k, 10k, 34k and 200k faces from ../shared/meshes. Each runs in its own process so the
+peak resident memory is that mesh's. The paper's Table 1 is the reference: 41 faces in 0.86 s, 884 in 7.06 s (an
+i7-4790, C++); the targets here are under 0.5 s of solver time below 1k faces and under 60 s and 4 GB at 200k.
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import resource
+import subprocess
+import sys
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+SHARED = ROOT.parent / "shared" / "meshes"
+DEFAULT = ["face_mask_mediapipe", "cut_sphere_cap", "disk_flat", "head_open_f10000", "face_mask_bff",
+           "sub_mountain_loop1"]
+PAPER = {"Face (paper)": (41, 0.86), "Wave (paper)": (884, 7.06)}
+
+
+def one(path: str) -> dict:
+    from design.intake import load_mesh
+    from design.optimize import design_surface
+
+    t0 = time.perf_counter()
+    mesh, _ = load_mesh(path)
+    t1 = time.perf_counter()
+    d = design_surface(mesh)
+    t2 = time.perf_counter()
+    f = d.metrics["final"]
+    return dict(faces=len(mesh.F), load_s=t1 - t0, total_s=t2 - t1, timings=d.timings,
+                solver_s=sum(v for k, v in d.timings.items() if k != "metrics_s"),
+                iso_rel_max=f["iso_rel_max"], hausdorff_mean_rel=f["hausdorff_mean_rel"],
+                m1_mean_rel=d.metrics["M1"]["hausdorff_mean_rel"], method=d.iterations["exact_final"]["method"],
+                rounds=d.iterations["inner_rounds"],
+                peak_rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+
+
+def main(argv=None) -> None:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] == "--one":
+        print(json.dumps(one(argv[1])))
+        return
+    names = argv or DEFAULT
+    print(f"{'mesh':24s}{'faces':>8s}{'solver s':>10s}{'total s':>9s}{'peak MB':>9s}{'iso max':>9s}"
+          f"{'H mean %':>9s}{'M1 %':>8s}  where the time goes")
+    for label, (faces, secs) in PAPER.items():
+        print(f"{label:24s}{faces:8d}{secs:10.2f}{'':9s}{'':9s}{'':9s}{'':9s}{'':8s}  C++, i7-4790 (reference)")
+    for name in names:
+        path = name if name.endswith(".obj") else str(SHARED / f"{name}.obj")
+        out = subprocess.run([sys.executable, "-m", "benchmarks.bench_design", "--one", path], cwd=ROOT,
+                             capture_output=True, text=True)
+        if out.returncode:
+            print(f"{name:24s} failed: {out.stderr.strip().splitlines()[-1] if out.stderr else out.returncode}")
+            continue
+        r = json.loads(out.stdout.strip().splitlines()[-1])
+        where = ", ".join(f"{k[:-2]} {v:.1f}" for k, v in r["timings"].items())
+        print(f"{pathlib.Path(path).stem:24s}{r['faces']:8d}{r['solver_s']:10.2f}{r['total_s']:9.2f}"
+              f"{r['peak_rss_mb']:9.0f}{r['iso_rel_max']:9.1e}{100 * r['hausdorff_mean_rel']:9.3f}"
+              f"{100 * r['m1_mean_rel']:8.3f}  {where}")
+
+
+if __name__ == "__main__":
+    main()
