@@ -1,0 +1,478 @@
+"""A G-code client for Marlin-dialect firmware over pyserial: one line in flight, numbered and checksummed.
+
+The client is a small state machine (:class:`State`) over the pure functions of :mod:`drivers.gcode`:
+
+- ``connect``: wait for the boot banner to settle, then the ``M110 N0`` handshake resets the line counter.
+- ``command``: send one numbered line and wait for its ``ok`` before a deadline derived from the command's
+  expected duration; ``busy:`` keep-alives extend the deadline. On expiry the client sends ``M105`` to provoke a
+  reply (a lost ``ok`` is then recovered, a dead link is not) and finally raises :class:`PrinterTimeout`.
+- ``Resend: n`` is served from a history of sent lines, after the firmware's trailing ``ok`` (or after a short
+  grace when an old firmware forgets it); more than ``resend_limit`` requests for one line raise
+  :class:`ResendLoop`.
+- ``start`` after the handshake means the board reset (:class:`BoardReset`); ``Error:Printer halted``,
+  ``fatal:`` and ``!!`` raise :class:`PrinterHalted`; a port error raises :class:`PortError`.
+- ``emergency_stop`` writes ``M112`` out of band (firmware with EMERGENCY_PARSER acts on it at once).
+
+The port is anything with pyserial's ``read``/``readline``/``write``/``timeout``; :func:`open_port` makes one from a
+URL (a device path, ``spy://...``, ``sim://...``) with :func:`serial.serial_for_url`.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import re
+from collections import OrderedDict
+from dataclasses import dataclass, field
+
+from drivers import gcode
+from drivers.clock import Clock
+from drivers.errors import BoardReset, PortError, PrinterError, PrinterHalted, PrinterTimeout, ResendLoop
+from drivers.gcode import Kind, Reply
+
+log = logging.getLogger(__name__)
+
+
+class State(enum.Enum):
+    DISCONNECTED = "disconnected"
+    CONNECTING = "connecting"
+    IDLE = "idle"  # handshake done, nothing in flight
+    AWAITING_OK = "awaiting_ok"  # one line in flight
+    RESEND_PENDING = "resend_pending"  # a resend was asked for; waiting for the trailing ok before sending it
+    PROBING = "probing"  # the deadline passed; an M105 is out to provoke a reply
+    FAILED = "failed"  # halted, reset, disconnected or unresponsive: only emergency_stop and close are allowed
+
+
+def open_port(url: str, baud: int, *, timeout_s: float = 0.1):
+    """Open ``url`` with :func:`serial.serial_for_url`, without asserting DTR where the platform allows.
+
+    Raises
+    ------
+    PortError
+        If the port cannot be opened; the message says what to check (permissions, device path).
+    """
+    import serial  # pyserial; imported here so that the pure parts of drivers need no serial stack
+
+    try:
+        port = serial.serial_for_url(url, baudrate=baud, timeout=timeout_s, write_timeout=5.0, do_not_open=True)
+        try:
+            port.dtr = False  # many boards reset on DTR; resume depends on not resetting (see docs/printing.md)
+        except (AttributeError, ValueError, serial.SerialException):
+            pass
+        port.open()
+    except serial.SerialException as exc:
+        hint = ""
+        text = str(exc)
+        if "Permission denied" in text or "Errno 13" in text:
+            hint = " (add yourself to the dialout group: sudo usermod -aG dialout $USER, then log in again)"
+        elif "No such file" in text or "Errno 2" in text:
+            hint = " (is the printer plugged in and powered? ls /dev/ttyACM* /dev/ttyUSB*)"
+        raise PortError(f"cannot open serial port {url}: {exc}{hint}") from None
+    except ValueError as exc:
+        raise PortError(f"cannot open serial port {url}: {exc}") from None
+    return port
+
+
+@dataclass
+class Response:
+    """What came back for one command: its ``ok`` line and the data lines before it (``M114``'s position...)."""
+
+    command: str
+    line_number: int
+    ok: str = ""
+    lines: list[str] = field(default_factory=list)
+    elapsed_s: float = 0.0
+
+
+@dataclass
+class Stats:
+    sent: int = 0
+    resends: int = 0
+    lost_oks_recovered: int = 0
+    busy: int = 0
+    probes: int = 0
+    stale_oks: int = 0
+
+
+class GcodeClient:
+    """A Marlin-dialect G-code client over one serial port.
+
+    Parameters
+    ----------
+    port
+        An open pyserial port (or anything with ``readline``, ``write``, ``timeout``, ``close``).
+    clock : Clock
+        Read for deadlines and waited on for idle reads; the simulator's virtual clock in dry runs.
+    margin_s : float
+        Added to every command's expected duration to make its deadline.
+    keepalive_s : float
+        How far a ``busy:`` keep-alive pushes the deadline out.
+    resend_limit : int
+        Resend requests of one line tolerated before :class:`ResendLoop`.
+    probes : int
+        ``M105`` probes sent after a deadline passes before :class:`PrinterTimeout`.
+    probe_timeout_s : float
+        Deadline of each probe.
+    resend_grace_s : float
+        How long to wait for the ``ok`` that follows a ``Resend:`` before resending anyway.
+    transcript : callable(direction: str, text: str, t: float) or None
+        Called with ``">"`` for every line written and ``"<"`` for every line read (the run's serial log).
+    """
+
+    def __init__(self, port, clock: Clock, *, margin_s: float = 5.0, keepalive_s: float = 10.0,
+                 resend_limit: int = 10, probes: int = 2, probe_timeout_s: float = 5.0,
+                 resend_grace_s: float = 1.0, history: int = 64, transcript=None):
+        self.port = port
+        self.clock = clock
+        self.margin_s = margin_s
+        self.keepalive_s = keepalive_s
+        self.resend_limit = resend_limit
+        self.probes = probes
+        self.probe_timeout_s = probe_timeout_s
+        self.resend_grace_s = resend_grace_s
+        self.transcript = transcript
+        self.state = State.DISCONNECTED
+        self.stats = Stats()
+        self.capabilities: dict[str, str] = {}
+        self.temperature: str = ""
+        self._history: OrderedDict[int, str] = OrderedDict()
+        self._history_size = history
+        self._next = 0
+        self._partial = b""
+        self._last_heard = ("", None)
+        self._failure: PrinterError | None = None
+
+    # ---------------------------------------------------------------- wire
+    def _write(self, text: str) -> None:
+        try:
+            self.port.write(text.encode("ascii") + b"\n")
+            flush = getattr(self.port, "flush", None)
+            if flush:
+                flush()
+        except Exception as exc:  # noqa: BLE001 - SerialException, OSError, write timeouts
+            raise self._fail(PortError(f"serial write failed ({exc}) while sending {text!r}")) from None
+        if self.transcript:
+            self.transcript(">", text, self.clock.monotonic())
+        log.debug("> %s", text)
+
+    def _read_line(self) -> str | None:
+        """One line, or None when the port's timeout passed first (pyserial's silent ``b''``)."""
+        before = self.clock.monotonic()
+        try:
+            chunk = self.port.readline()
+        except Exception as exc:  # noqa: BLE001 - SerialException, OSError when the cable goes
+            raise self._fail(PortError(f"serial read failed ({exc}); last heard {self._heard()}")) from None
+        if chunk:
+            self._partial += chunk
+        if not self._partial.endswith(b"\n"):
+            if not chunk:
+                # The read timed out. A virtual clock does not move while we block on a port, so wait the
+                # port's timeout on the clock when it did not pass: deadlines then hold on either clock.
+                timeout = getattr(self.port, "timeout", None) or 0.05
+                rest = timeout - (self.clock.monotonic() - before)
+                if rest > 0:
+                    self.clock.sleep(rest)
+            return None
+        raw, self._partial = self._partial, b""
+        text = raw.decode("ascii", errors="replace").strip()
+        now = self.clock.monotonic()
+        self._last_heard = (text, now)
+        if self.transcript:
+            self.transcript("<", text, now)
+        log.debug("< %s", text)
+        return text
+
+    def _heard(self) -> str:
+        text, t = self._last_heard
+        if t is None:
+            return "nothing yet"
+        return f"{text!r} {self.clock.monotonic() - t:.1f} s ago"
+
+    def _fail(self, error: PrinterError) -> PrinterError:
+        self.state = State.FAILED
+        self._failure = error
+        return error
+
+    def _remember(self, number: int, command: str) -> str:
+        line = gcode.format_line(number, command)
+        self._history[number] = command
+        while len(self._history) > self._history_size:
+            self._history.popitem(last=False)
+        return line
+
+    def _transmit(self, number: int) -> None:
+        if number not in self._history:
+            raise self._fail(PrinterError(f"firmware asked for line {number}, which is no longer in the history"))
+        self._write(gcode.format_line(number, self._history[number]))
+        self.stats.sent += 1
+
+    # ---------------------------------------------------------------- connection
+    def connect(self, *, boot_wait_s: float = 2.0, settle_s: float = 0.5, max_wait_s: float = 10.0,
+                query_capabilities: bool = True) -> dict[str, str]:
+        """Wait for the boot banner to end, reset the line counter with ``M110 N0`` and read ``M115``.
+
+        Opening the port resets many boards: the banner (``start``, ``echo:...``) is read and dropped until the
+        line goes quiet for ``settle_s`` (at most ``max_wait_s``); with no banner at all, ``boot_wait_s`` of
+        silence is enough.
+
+        Returns
+        -------
+        dict
+            The firmware's ``M115`` capabilities (may be empty).
+
+        Raises
+        ------
+        PrinterError
+            If the firmware does not answer the handshake.
+        """
+        self.state = State.CONNECTING
+        self.booted = False
+        start = self.clock.monotonic()
+        quiet_since = start
+        while True:
+            now = self.clock.monotonic()
+            text = self._read_line()
+            now = self.clock.monotonic()
+            if text is not None:
+                reply = gcode.parse_reply(text)
+                if reply.kind is Kind.START:
+                    self.booted = True
+                elif reply.kind is Kind.FATAL:
+                    raise self._fail(PrinterHalted(f"the printer is halted: {text!r} (reset it, or send M999)"))
+                quiet_since = now
+                continue
+            quiet = now - quiet_since
+            if (self.booted and quiet >= settle_s) or quiet >= boot_wait_s or now - start >= max_wait_s:
+                break
+        self._history.clear()
+        self._next = 0
+        self.state = State.IDLE
+        self.command("M110 N0", timeout_s=self.probe_timeout_s)
+        if query_capabilities:
+            response = self.command("M115", timeout_s=self.probe_timeout_s)
+            self.capabilities = gcode.parse_capabilities(response.lines + [response.ok])
+        return self.capabilities
+
+    def close(self) -> None:
+        try:
+            self.port.close()
+        except Exception:  # noqa: BLE001 - closing a dead port must not hide the first error
+            pass
+        if self.state is not State.FAILED:
+            self.state = State.DISCONNECTED
+
+    def emergency_stop(self) -> None:
+        """Write ``M112`` out of band: firmware with EMERGENCY_PARSER stops at once, without waiting its turn.
+
+        Never raises: this is the last resort of a failing run.
+        """
+        try:
+            self.port.write(b"M112\n")
+            if self.transcript:
+                self.transcript(">", "M112", self.clock.monotonic())
+        except Exception as exc:  # noqa: BLE001
+            log.error("could not send M112: %s", exc)
+        self.state = State.FAILED
+
+    @property
+    def usable(self) -> bool:
+        return self.state in (State.IDLE,)
+
+    # ---------------------------------------------------------------- commands
+    def command(self, command: str, *, duration_s: float = 0.0, timeout_s: float | None = None,
+                expect: str | None = None) -> Response:
+        """Send one command and wait for its acknowledgement.
+
+        Parameters
+        ----------
+        command : str
+            One G-code command (no line number, no checksum).
+        duration_s : float
+            How long the command is expected to take (a move's distance / feed, a dwell): the deadline is
+            ``duration_s + margin_s`` unless ``timeout_s`` is given.
+        timeout_s : float or None
+            An explicit deadline, instead of ``duration_s + margin_s``.
+        expect : str or None
+            A regular expression a data line must match before the ``ok`` counts (``M114``'s ``Z:``): an
+            ``ok`` before it is a stale one (a late acknowledgement of an earlier line) and is skipped.
+
+        Returns
+        -------
+        Response
+
+        Raises
+        ------
+        PrinterTimeout, BoardReset, PrinterHalted, ResendLoop, PortError
+        """
+        if self.state is State.FAILED:
+            raise PrinterError(f"the printer link failed earlier ({self._failure}); not sending {command!r}")
+        if self.state is not State.IDLE:
+            raise PrinterError(f"cannot send {command!r} in state {self.state.value} (one line in flight)")
+        command = gcode.strip_comment(command)
+        number = self._next
+        self._next += 1
+        if command.split()[0].upper() == "M110":
+            number = 0  # M110 N0 is sent as line 0 and sets the next line to 1
+            self._next = 1
+        self._remember(number, command)
+        deadline_s = timeout_s if timeout_s is not None else duration_s + self.margin_s
+        response = Response(command, number)
+        t0 = self.clock.monotonic()
+        self._transmit(number)
+        self.state = State.AWAITING_OK
+        try:
+            self._await(number, response, deadline_s, re.compile(expect) if expect else None)
+        except PrinterError as exc:
+            if self.state is not State.FAILED:
+                self._fail(exc)
+            raise
+        self.state = State.IDLE
+        response.elapsed_s = self.clock.monotonic() - t0
+        return response
+
+    def _await(self, number: int, response: Response, deadline_s: float, expect) -> None:
+        """The state machine of one line in flight; returns once ``number`` (and any probe after it) is acked.
+
+        ``cursor`` is the line whose ``ok`` is awaited, ``last`` the highest line sent: they differ from
+        ``number`` after a resend to an earlier line (replayed one by one) or once an ``M105`` probe is out.
+        """
+        clock = self.clock
+        start = clock.monotonic()
+        deadline = start + deadline_s
+        cursor = last = number
+        resend_to: int | None = None  # set by Resend:, served on the trailing ok
+        resend_hint: int | None = None  # set by a line error, in case no Resend: follows it
+        resend_at = 0.0
+        resend_counts: dict[int, int] = {}
+        probes_sent = 0
+        own_acked = False  # in PROBING: line `number` is known to be done
+        own_late_ok = False  # ... because its own (late) ok came
+        seen_expected = expect is None
+
+        def what():
+            return f"line N{number} {self._history.get(number, '?')!r}"
+
+        def send(n):
+            nonlocal cursor
+            cursor = n
+            self._transmit(n)
+            self.state = State.PROBING if n > number else State.AWAITING_OK
+
+        while True:
+            text = self._read_line()
+            now = clock.monotonic()
+            if text is None:
+                if self.state is State.RESEND_PENDING and now - resend_at >= self.resend_grace_s:
+                    log.warning("no ok after Resend: %d; resending anyway (old firmware quirk)", resend_to)
+                    target, resend_to = resend_to, None
+                    send(target)
+                    continue
+                if now < deadline:
+                    continue
+                if probes_sent >= self.probes:
+                    raise PrinterTimeout(
+                        f"no reply to {what()} within {now - start:.1f} s (expected at most {deadline_s:.1f} s; "
+                        f"{probes_sent} M105 probe(s) unanswered); last heard {self._heard()}")
+                # Provoke a reply. A numbered M105 after a lost line makes Marlin ask for what it missed
+                # (Resend:); when only the ok was lost it answers "ok T:..." once everything before it is done.
+                probes_sent += 1
+                self.stats.probes += 1
+                last = self._next
+                self._next += 1
+                self._remember(last, "M105")
+                log.warning("no reply to %s within %.1f s; probing with M105 (N%d)", what(), now - start, last)
+                send(last)
+                deadline = now + self.probe_timeout_s
+                continue
+
+            reply = gcode.parse_reply(text)
+            kind = reply.kind
+            if kind is Kind.OK or kind is Kind.ERROR_AS_OK:
+                if kind is Kind.ERROR_AS_OK:
+                    log.warning("firmware: %s (no resend follows; carrying on as if ok)", text)
+                if resend_to is not None or resend_hint is not None:
+                    # The ok that trails an error report: now serve the resend.
+                    target = resend_to if resend_to is not None else resend_hint
+                    resend_to = resend_hint = None
+                    if target > last:
+                        response.ok = text  # the firmware already has every line sent
+                        return
+                    if target > number:
+                        own_acked = True
+                    send(target)
+                    continue
+                if reply.line is not None and reply.data.startswith("N") and reply.line < cursor:
+                    self.stats.stale_oks += 1  # ADVANCED_OK names the line: a late ok of an older one
+                    continue
+                if self.state is State.PROBING and cursor == last:
+                    if own_acked or "T:" in reply.data or reply.line == last:
+                        if not own_late_ok:
+                            self.stats.lost_oks_recovered += 1
+                            log.warning("recovered a lost ok of %s with M105", what())
+                        if "T:" in reply.data:
+                            self.temperature = reply.data
+                        response.ok = text
+                        return
+                    own_acked = own_late_ok = True  # the slow line's own late ok; the probe's is still due
+                    continue
+                if cursor == number and not seen_expected:
+                    self.stats.stale_oks += 1
+                    log.warning("an ok before the expected reply to %s: taken as a stale ok", what())
+                    continue
+                if cursor < last:
+                    if cursor >= number:
+                        own_acked = True
+                    send(cursor + 1)  # replaying after a resend to an earlier line
+                    continue
+                response.ok = text
+                return
+            if kind is Kind.RESEND:
+                n = reply.line
+                resend_counts[n] = resend_counts.get(n, 0) + 1
+                self.stats.resends += 1
+                if resend_counts[n] > self.resend_limit:
+                    raise ResendLoop(f"the firmware asked for line {n} {resend_counts[n]} times; the link is too "
+                                     f"noisy (check the cable, lower the baud rate); last heard {self._heard()}")
+                if n > last + 1 or (n <= last and n not in self._history):
+                    raise PrinterError(f"the firmware asked to resend line {n}, but the last line sent was {last}")
+                resend_to, resend_hint = n, None
+                resend_at = now
+                self.state = State.RESEND_PENDING
+                deadline = max(deadline, now + self.probe_timeout_s)
+                continue
+            if kind is Kind.LINE_ERROR:
+                log.warning("firmware: %s", text)
+                if reply.line is not None:
+                    resend_hint = reply.line
+                continue
+            if kind is Kind.BUSY:
+                self.stats.busy += 1
+                # A keep-alive: the command is still running. Push the deadline out, but never past a hard
+                # limit, except while the firmware waits for its user.
+                if "paused" in reply.data.lower():
+                    deadline = max(deadline, now + self.keepalive_s)
+                else:
+                    hard = start + 4 * deadline_s + 300.0
+                    deadline = max(deadline, min(now + self.keepalive_s, hard))
+                continue
+            if kind is Kind.START:
+                raise BoardReset(f"the printer reset (it sent 'start') while waiting for {what()}: its position "
+                                 "and state are lost; the job cannot continue")
+            if kind is Kind.FATAL:
+                raise PrinterHalted(f"the printer halted: {text!r} (while waiting for {what()})")
+            if kind is Kind.ERROR:
+                log.warning("firmware error: %s", text)
+                response.lines.append(text)
+                continue
+            if kind is Kind.TEMPERATURE:
+                self.temperature = text
+                continue
+            if kind is Kind.INFO:
+                log.info("firmware: %s", reply.data)
+                continue
+            if kind in (Kind.WAIT, Kind.EMPTY):
+                continue
+            response.lines.append(text)  # DATA: the command's output
+            if not seen_expected and expect.search(text):
+                seen_expected = True
+

@@ -1,0 +1,373 @@
+"""Load and check a print job (``JOB_DIR/job.yaml``, docs/job-format.md) before the first byte reaches the port.
+
+Every check runs and every problem is reported at once: unknown keys (with a did-you-mean), types, Z within the
+stage's travel, each mask present, its sha256 matching, exactly the projector's size, 8-bit grayscale, exposures
+within the limits. The result is a tree of frozen dataclasses; masks are read again (and their hash re-checked)
+only when printed, see :meth:`Job.load_mask`.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import io
+import math
+import pathlib
+from dataclasses import dataclass
+
+import numpy as np
+import yaml
+from PIL import Image
+
+from drivers.errors import JobError
+
+SCHEMA_VERSION = 1
+JOB_FILE = "job.yaml"
+SIDES = ("front", "back")
+KINDS = ("body", "constraining")
+LIGHT_MODES = ("gcode", "projector")
+
+
+@dataclass(frozen=True)
+class ProjectorSpec:
+    width_px: int
+    height_px: int
+    pitch_x_um: float
+    pitch_y_um: float
+    mirror_x: bool
+    mirror_y: bool
+
+
+@dataclass(frozen=True)
+class ZStageSpec:
+    min_um: int
+    max_um: int
+    feed_mm_min: float
+    home_gcode: str
+
+
+@dataclass(frozen=True)
+class LightSpec:
+    mode: str  # "gcode": the host switches the light with on/off G-code; "projector": the image is the light
+    on_gcode: str | None
+    off_gcode: str | None
+
+
+@dataclass(frozen=True)
+class Layer:
+    index: int
+    name: str
+    side: str
+    kind: str
+    z_um: int
+    exposure_s: float
+    mask: str  # relative to the job directory
+    mask_sha256: str
+    home_before: bool
+    operator_step: str | None
+
+
+@dataclass(frozen=True)
+class Job:
+    """A checked job. ``sha256`` is the hash of job.yaml's bytes (the masks are pinned by their own hashes)."""
+
+    directory: pathlib.Path
+    sha256: str
+    schema_version: int
+    name: str
+    created_utc: str
+    software_version: str
+    projector: ProjectorSpec
+    z_stage: ZStageSpec
+    light: LightSpec
+    baud: int
+    max_exposure_s: float
+    layers: tuple[Layer, ...]
+    hinges: tuple
+
+    @property
+    def total_exposure_s(self) -> float:
+        return sum(layer.exposure_s for layer in self.layers)
+
+    def mask_path(self, layer: Layer) -> pathlib.Path:
+        return self.directory / layer.mask
+
+    def load_mask(self, layer: Layer) -> np.ndarray:
+        """The layer's mask as a read-only ``(height_px, width_px) uint8`` array, white = cure.
+
+        Raises
+        ------
+        JobError
+            If the file changed since the job was checked (hash, size or format).
+        """
+        path = self.mask_path(layer)
+        try:
+            data = path.read_bytes()
+        except OSError as exc:
+            raise JobError(f"{path}: cannot read mask of layer {layer.index}: {exc.strerror}") from None
+        problem, frame = _check_mask_bytes(data, layer.mask_sha256, self.projector)
+        if problem:
+            raise JobError(f"{path}: layer {layer.index}: {problem}")
+        return frame
+
+
+def _check_mask_bytes(data: bytes, sha256: str, projector: ProjectorSpec):
+    digest = hashlib.sha256(data).hexdigest()
+    if digest != sha256.lower():
+        return (f"sha256 mismatch: the file hashes to {digest}, job.yaml says {sha256} "
+                "(the mask changed after the job was planned: plan the job again)"), None
+    try:
+        with Image.open(io.BytesIO(data)) as img:
+            img.load()
+            fmt, mode, size = img.format, img.mode, img.size
+            frame = np.array(img) if mode == "L" else None
+    except Exception as exc:  # noqa: BLE001 - PIL raises many types for a broken file
+        return f"not a readable image ({exc})", None
+    if fmt != "PNG":
+        return f"must be a PNG, is {fmt}", None
+    if mode != "L":
+        return f"must be 8-bit grayscale (PIL mode 'L'), is mode {mode!r}", None
+    if size != (projector.width_px, projector.height_px):
+        return (f"is {size[0]}x{size[1]} px, the projector is {projector.width_px}x{projector.height_px} px "
+                "(masks are rendered at the native mode, never scaled)"), None
+    frame.setflags(write=False)
+    return None, frame
+
+
+class _Checker:
+    """Collects every problem of a job file, each with its key path."""
+
+    def __init__(self, path: pathlib.Path):
+        self.path = path
+        self.problems: list[str] = []
+
+    def fail(self, where: str, message: str) -> None:
+        self.problems.append(f"{where}: {message}" if where else message)
+
+    def mapping(self, value, where: str, required: dict, optional: tuple = ()) -> dict | None:
+        """Check a mapping's keys: the required ones present, nothing unknown (with a did-you-mean)."""
+        if not isinstance(value, dict):
+            self.fail(where, f"must be a mapping, got {type(value).__name__}")
+            return None
+        known = list(required) + list(optional)
+        for key in value:
+            if key not in known:
+                close = difflib.get_close_matches(str(key), known, n=1, cutoff=0.6)
+                hint = f"; did you mean '{close[0]}'?" if close else f" (known keys: {', '.join(known)})"
+                self.fail(_join(where, key), f"unknown key '{key}'{hint}")
+        for key in required:
+            if key not in value:
+                self.fail(_join(where, key), "missing")
+        return value
+
+    def get(self, mapping, key, where, types, *, check=None, explain="", default=...):
+        if mapping is None:
+            return None
+        if key not in mapping:
+            return None if default is ... else default
+        value = mapping[key]
+        at = _join(where, key)
+        if isinstance(value, bool) and bool not in types:
+            self.fail(at, f"must be {_names(types)}, got {value!r}")
+            return None
+        if not isinstance(value, types):
+            self.fail(at, f"must be {_names(types)}, got {type(value).__name__} {value!r}")
+            return None
+        if isinstance(value, float) and not math.isfinite(value):
+            self.fail(at, f"must be finite, got {value!r}")
+            return None
+        if check is not None and not check(value):
+            self.fail(at, f"{explain}, got {value!r}")
+            return None
+        return float(value) if float in types and int in types and not isinstance(value, bool) else value
+
+
+def _join(where, key):
+    return f"{where}.{key}" if where else str(key)
+
+
+def _names(types):
+    names = {int: "an integer", float: "a number", str: "a string", bool: "true or false", type(None): "null",
+             list: "a list", dict: "a mapping"}
+    return " or ".join(names.get(t, t.__name__) for t in types)
+
+
+NUM = (int, float)
+
+
+def load_job(job_dir: str | pathlib.Path, *, check_masks: bool = True) -> Job:
+    """Read ``job_dir/job.yaml`` and check all of it, masks included.
+
+    Parameters
+    ----------
+    job_dir : path
+        The job directory; mask paths are relative to it.
+    check_masks : bool
+        Read every mask and check hash, size and format (the default, and what ``fab print`` does).
+
+    Returns
+    -------
+    Job
+
+    Raises
+    ------
+    JobError
+        Listing every problem found, each with its key path (``layers[3].exposure_s``) and a hint.
+    """
+    directory = pathlib.Path(job_dir)
+    path = directory / JOB_FILE
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise JobError(f"{path}: no such file (is {directory} a job directory written by `fab plan`?)") from None
+    except OSError as exc:
+        raise JobError(f"{path}: cannot read: {exc.strerror}") from None
+    try:
+        doc = yaml.safe_load(raw)
+    except yaml.YAMLError as exc:
+        raise JobError(f"{path}: not valid YAML: {exc}") from None
+
+    c = _Checker(path)
+    top = c.mapping(doc, "", {"schema_version": 0, "projector": 0, "z_stage": 0, "light": 0, "serial": 0,
+                              "limits": 0, "layers": 0},
+                    ("name", "created_utc", "software_version", "hinges"))
+    if top is None:
+        raise JobError(f"{path}: {c.problems[0]}")
+    version = c.get(top, "schema_version", "", (int,))
+    if version is not None and version != SCHEMA_VERSION:
+        c.fail("schema_version", f"this fab reads schema_version {SCHEMA_VERSION}, the job has {version} "
+               "(use the fab that planned it, or plan the job again)")
+    name = c.get(top, "name", "", (str,), default="")
+    created = c.get(top, "created_utc", "", (str,), default="")
+    software = c.get(top, "software_version", "", (str,), default="")
+
+    pos = lambda v: v > 0  # noqa: E731
+    p = c.mapping(top.get("projector"), "projector",
+                  dict.fromkeys(["width_px", "height_px", "pitch_x_um", "pitch_y_um", "mirror_x", "mirror_y"]))
+    projector = ProjectorSpec(
+        c.get(p, "width_px", "projector", (int,), check=pos, explain="must be > 0"),
+        c.get(p, "height_px", "projector", (int,), check=pos, explain="must be > 0"),
+        c.get(p, "pitch_x_um", "projector", NUM, check=pos, explain="must be > 0"),
+        c.get(p, "pitch_y_um", "projector", NUM, check=pos, explain="must be > 0"),
+        c.get(p, "mirror_x", "projector", (bool,)),
+        c.get(p, "mirror_y", "projector", (bool,)),
+    )
+
+    z = c.mapping(top.get("z_stage"), "z_stage", dict.fromkeys(["min_um", "max_um", "feed_mm_min", "home_gcode"]))
+    z_stage = ZStageSpec(
+        c.get(z, "min_um", "z_stage", (int,), check=lambda v: v >= 0, explain="must be >= 0"),
+        c.get(z, "max_um", "z_stage", (int,), check=pos, explain="must be > 0"),
+        c.get(z, "feed_mm_min", "z_stage", NUM, check=pos, explain="must be > 0"),
+        c.get(z, "home_gcode", "z_stage", (str,), check=lambda s: bool(s.strip()), explain="must not be empty"),
+    )
+    if None not in (z_stage.min_um, z_stage.max_um) and z_stage.min_um >= z_stage.max_um:
+        c.fail("z_stage", f"min_um ({z_stage.min_um}) must be below max_um ({z_stage.max_um})")
+
+    li = c.mapping(top.get("light"), "light", {"mode": 0}, ("on_gcode", "off_gcode"))
+    mode = c.get(li, "mode", "light", (str,), check=lambda m: m in LIGHT_MODES,
+                 explain=f"must be one of {', '.join(LIGHT_MODES)}")
+    on = c.get(li, "on_gcode", "light", (str, type(None)), default=None)
+    off = c.get(li, "off_gcode", "light", (str, type(None)), default=None)
+    if mode == "gcode":
+        for key, value in (("on_gcode", on), ("off_gcode", off)):
+            if li is not None and key in li and not (value or "").strip():
+                c.fail(f"light.{key}", "must be a G-code command when light.mode is gcode")
+            elif li is not None and key not in li:
+                c.fail(f"light.{key}", "missing (light.mode is gcode)")
+    light = LightSpec(mode, on, off)
+
+    s = c.mapping(top.get("serial"), "serial", {"baud": 0})
+    baud = c.get(s, "baud", "serial", (int,), check=pos, explain="must be > 0")
+    lim = c.mapping(top.get("limits"), "limits", {"max_exposure_s": 0})
+    max_exposure = c.get(lim, "max_exposure_s", "limits", NUM, check=pos, explain="must be > 0")
+
+    hinges = top.get("hinges", [])
+    if not isinstance(hinges, list):
+        c.fail("hinges", f"must be a list, got {type(hinges).__name__}")
+        hinges = []
+
+    layers = _check_layers(c, top.get("layers"), z_stage, max_exposure)
+    if c.problems:
+        raise JobError(_report(path, c.problems))
+
+    job = Job(directory, hashlib.sha256(raw).hexdigest(), version, name, created, software, projector, z_stage,
+              light, baud, float(max_exposure), tuple(layers), tuple(hinges))
+    if check_masks:
+        _check_masks(c, job)
+        if c.problems:
+            raise JobError(_report(path, c.problems))
+    return job
+
+
+def _report(path, problems, limit=25):
+    shown = problems[:limit]
+    more = f"\n  ... and {len(problems) - limit} more" if len(problems) > limit else ""
+    head = f"{path}: {len(problems)} problem{'s' if len(problems) != 1 else ''}"
+    return head + ":\n  " + "\n  ".join(shown) + more if len(problems) > 1 else f"{path}: {problems[0]}"
+
+
+LAYER_KEYS = ["index", "name", "side", "kind", "z_um", "exposure_s", "mask", "mask_sha256", "home_before",
+              "operator_step"]
+
+
+def _check_layers(c: _Checker, value, z_stage: ZStageSpec, max_exposure) -> list[Layer]:
+    if not isinstance(value, list) or not value:
+        c.fail("layers", "must be a non-empty list")
+        return []
+    layers = []
+    for i, item in enumerate(value):
+        at = f"layers[{i}]"
+        m = c.mapping(item, at, dict.fromkeys(LAYER_KEYS[:-1]), ("operator_step",))
+        if m is None:
+            continue
+        n_before = len(c.problems)
+        index = c.get(m, "index", at, (int,))
+        if index is not None and index != i:
+            c.fail(f"{at}.index", f"must be {i} (layers are listed in print order, indexed 0..n-1), got {index}")
+        z_um = c.get(m, "z_um", at, (int,), check=lambda v: v > 0, explain="must be an integer > 0 (micrometres)")
+        if z_um is not None and None not in (z_stage.min_um, z_stage.max_um) \
+                and not z_stage.min_um <= z_um <= z_stage.max_um:
+            c.fail(f"{at}.z_um", f"{z_um} um is outside the Z travel {z_stage.min_um}..{z_stage.max_um} um")
+        exposure = c.get(m, "exposure_s", at, NUM, check=lambda v: v > 0, explain="must be > 0")
+        if exposure is not None and max_exposure is not None and exposure > max_exposure:
+            c.fail(f"{at}.exposure_s", f"{exposure} s exceeds limits.max_exposure_s = {max_exposure} s")
+        mask = c.get(m, "mask", at, (str,), check=_safe_relative,
+                     explain="must be a relative path inside the job directory")
+        sha = c.get(m, "mask_sha256", at, (str,), check=_is_sha256, explain="must be 64 hex digits")
+        side = c.get(m, "side", at, (str,), check=lambda v: v in SIDES, explain=f"must be one of {', '.join(SIDES)}")
+        kind = c.get(m, "kind", at, (str,), check=lambda v: v in KINDS, explain=f"must be one of {', '.join(KINDS)}")
+        home = c.get(m, "home_before", at, (bool,))
+        if i == 0 and home is False:
+            c.fail(f"{at}.home_before", "the first layer must home Z (nothing is known of the stage before it)")
+        step = c.get(m, "operator_step", at, (str, type(None)), default=None)
+        name = c.get(m, "name", at, (str,))
+        if len(c.problems) == n_before:
+            layers.append(Layer(index, name, side, kind, z_um, float(exposure), mask, sha.lower(), home, step))
+    return layers
+
+
+def _safe_relative(text: str) -> bool:
+    p = pathlib.PurePosixPath(text)
+    return bool(text) and not p.is_absolute() and ".." not in p.parts and "\\" not in text
+
+
+def _is_sha256(text: str) -> bool:
+    return len(text) == 64 and all(ch in "0123456789abcdefABCDEF" for ch in text)
+
+
+def _check_masks(c: _Checker, job: Job) -> None:
+    checked: dict[tuple, str | None] = {}
+    for layer in job.layers:
+        key = (layer.mask, layer.mask_sha256)
+        if key not in checked:
+            path = job.mask_path(layer)
+            try:
+                data = path.read_bytes()
+            except FileNotFoundError:
+                checked[key] = "mask file not found"
+            except OSError as exc:
+                checked[key] = f"cannot read mask: {exc.strerror}"
+            else:
+                checked[key] = _check_mask_bytes(data, layer.mask_sha256, job.projector)[0]
+        if checked[key]:
+            c.fail(f"layers[{layer.index}].mask", f"{layer.mask}: {checked[key]}")
