@@ -44,3 +44,13 @@ class PortError(PrinterError):
 
 class ProjectorError(PrinterError):
     """The projector output could not be opened or could not show a frame."""
+
+
+class RunAborted(Exception):
+    """The operator stopped the run (Ctrl-C, the abort key, or no to a prompt); the safe stop ran."""
+
+    exit_code = 130
+
+
+class ResumeRefused(PrinterError):
+    """``--resume`` is not safe: the message says why (a reset, an interrupted exposure, a moved stage...)."""

@@ -1,0 +1,338 @@
+"""The job runner: a checked job, layer by layer, with a safe stop on every exit path and a journal to resume from.
+
+One layer: (home when asked,) move, barrier, verify the position, show the mask, light on, expose for
+``exposure_s`` on the injected clock, light off, black. Operator steps are prompts; pause takes effect between
+layers, abort at once. :class:`Safety` makes the shutdown rule true on any failure or interruption: the projector
+goes black first, then the light off, then motion stops, then the journal records where the run stopped.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from dataclasses import dataclass
+
+from drivers.client import State
+from drivers.errors import PrinterError, ResumeRefused, RunAborted
+from drivers.job import Job, Layer
+
+log = logging.getLogger(__name__)
+
+EXPOSURE_SLICE_S = 0.25  # how often an exposure looks at the abort flag
+
+
+class Controls:
+    """Pause, resume and abort requests from another thread (the keyboard) or a signal handler."""
+
+    def __init__(self):
+        self._pause = threading.Event()
+        self._abort = threading.Event()
+        self.abort_reason = ""
+
+    def pause(self):
+        self._pause.set()
+
+    def resume(self):
+        self._pause.clear()
+
+    def toggle_pause(self):
+        (self.resume if self.paused else self.pause)()
+
+    def abort(self, reason="abort requested"):
+        self.abort_reason = reason
+        self._abort.set()
+
+    @property
+    def paused(self):
+        return self._pause.is_set()
+
+    @property
+    def aborted(self):
+        return self._abort.is_set()
+
+
+class Light:
+    """The curing light: switched by G-code (``light.mode: gcode``) or the image itself (``projector``)."""
+
+    def __init__(self, job: Job, client):
+        self.mode = job.light.mode
+        self.on_gcode = job.light.on_gcode
+        self.off_gcode = job.light.off_gcode
+        self.client = client
+        self.on_ = False
+
+    def on(self):
+        if self.mode == "gcode":
+            self.on_ = True  # assume on from the moment the command may have reached the firmware
+            self.client.command(self.on_gcode)
+        self.on_ = True
+
+    def off(self, timeout_s=None):
+        if self.mode == "gcode":
+            self.client.command(self.off_gcode, timeout_s=timeout_s)
+        self.on_ = False
+
+
+def planned_layer_s(job: Job, layer: Layer, z_before: int | None) -> float:
+    """The planned seconds of one layer: exposure, the move to its Z, homing when asked."""
+    feed = job.z_stage.feed_mm_min
+    t = layer.exposure_s
+    if layer.home_before:
+        start = z_before if z_before is not None else job.z_stage.max_um
+        t += abs(start - job.z_stage.min_um) / 1000.0 / feed * 60.0
+        z_before = job.z_stage.min_um
+    if z_before is not None:
+        t += abs(layer.z_um - z_before) / 1000.0 / feed * 60.0
+    return t
+
+
+class Runner:
+    """Runs a checked job on a connected client, a Z stage and a projector.
+
+    Parameters
+    ----------
+    job : Job
+    client : GcodeClient
+    zstage : ZStage
+    projector : Projector
+    clock : Clock
+    journal : Journal
+    prompt : callable(str) -> bool
+        Asks the operator; False aborts. Not called when ``yes`` is True.
+    yes : bool
+        Answer every operator step with yes (dry runs, CI).
+    controls : Controls or None
+    progress : callable(done: int, total: int, eta_s: float | None, detail: str) or None
+    """
+
+    def __init__(self, job, client, zstage, projector, clock, journal, *, prompt=None, yes=False, controls=None,
+                 progress=None):
+        self.job = job
+        self.client = client
+        self.zstage = zstage
+        self.projector = projector
+        self.clock = clock
+        self.journal = journal
+        self.prompt = prompt
+        self.yes = yes
+        self.controls = controls or Controls()
+        self.progress = progress
+        self.light = Light(job, client)
+        self.phase = "idle"
+        self.layer: Layer | None = None
+        self.exposure_started: float | None = None
+        self.exposed_s: dict[int, float] = {}
+
+    # ------------------------------------------------------------ the run
+    def run(self, start_index: int = 0) -> dict:
+        """Print layers ``start_index..n-1``; returns a summary. Raises what stopped it, after the safe stop."""
+        layers = self.job.layers[start_index:]
+        t0 = self.clock.monotonic()
+        planned = []
+        z = self.zstage.z_um
+        for layer in layers:
+            planned.append(planned_layer_s(self.job, layer, z))
+            z = layer.z_um
+        with Safety(self):
+            for k, layer in enumerate(layers):
+                self._between_layers(layer)
+                self._layer(layer)
+                self._report(k + 1, len(layers), planned, t0, layer)
+            self.phase = "done"
+            self.layer = None
+            self.journal.append("completed", layers=len(self.job.layers))
+        return {"layers": len(layers), "elapsed_s": self.clock.monotonic() - t0, "stats": vars(self.client.stats)}
+
+    def _report(self, done, total, planned, t0, layer):
+        if not self.progress:
+            return
+        elapsed = self.clock.monotonic() - t0
+        planned_done = sum(planned[:done])
+        rest = sum(planned[done:])
+        overhead = (elapsed - planned_done) / done if done else 0.0
+        eta = rest + max(0.0, overhead) * (total - done)
+        self.progress(done, total, eta, f"layer {layer.index} {layer.name} z={layer.z_um} um")
+
+    def _check_controls(self):
+        if self.controls.aborted:
+            raise RunAborted(f"aborted by the operator ({self.controls.abort_reason})")
+
+    def _between_layers(self, layer: Layer):
+        self.layer = layer
+        self._check_controls()
+        if self.controls.paused:
+            self.phase = "paused"
+            self.journal.append("paused", before_layer=layer.index)
+            log.warning("paused before layer %d (resume with r, abort with q)", layer.index)
+            while self.controls.paused:
+                self._check_controls()
+                self.clock.sleep(0.2)
+            self.journal.append("resumed", before_layer=layer.index)
+        if layer.operator_step:
+            self.phase = "operator"
+            self.journal.append("operator_step", layer=layer.index, text=layer.operator_step,
+                                answer="yes (--yes)" if self.yes else "asked")
+            if not self.yes:
+                if self.prompt is None or not self.prompt(layer.operator_step):
+                    raise RunAborted(f"the operator declined the step before layer {layer.index}: "
+                                     f"{layer.operator_step!r}")
+                self.journal.append("operator_done", layer=layer.index)
+
+    def _layer(self, layer: Layer):
+        j = self.journal
+        mask = self.job.load_mask(layer)  # before any motion: a changed file stops the run here
+        j.append("layer_begin", layer=layer.index, z_um=layer.z_um, exposure_s=layer.exposure_s, mask=layer.mask)
+        if layer.home_before:
+            self.phase = "homing"
+            j.append("home_start", layer=layer.index)
+            z = self.zstage.home()
+            j.append("homed", layer=layer.index, z_um=z)
+        self.phase = "moving"
+        j.append("move", layer=layer.index, z_um=layer.z_um)
+        self.zstage.move_to(layer.z_um)
+        self.zstage.wait()
+        self.phase = "verifying"
+        reported = self.zstage.verify(layer.z_um)
+        j.append("at_z", layer=layer.index, z_um=layer.z_um, reported_um=reported)
+        self.phase = "showing"
+        self.projector.show(mask)  # returns once the frame is on the output
+        self._check_controls()
+        self.phase = "exposing"
+        j.append("exposure_start", layer=layer.index)  # on disk before the light can be on
+        self.light.on()
+        t_on = self.exposure_started = self.clock.monotonic()
+        end = t_on + layer.exposure_s
+        while True:
+            now = self.clock.monotonic()
+            if now >= end:
+                break
+            self._check_controls()
+            self.clock.sleep(min(EXPOSURE_SLICE_S, end - now))
+        self.light.off()
+        exposed = self.clock.monotonic() - t_on
+        self.exposure_started = None
+        self.projector.black()
+        self.exposed_s[layer.index] = exposed
+        self.phase = "layer_done"
+        j.append("layer_done", layer=layer.index, exposed_s=round(exposed, 6))
+
+
+class Safety:
+    """On any exception out of the run: projector black, light off, motion stopped, journal ``stopped``.
+
+    Each step is attempted even when an earlier one failed; the journal says which succeeded.
+    """
+
+    def __init__(self, runner: Runner):
+        self.r = runner
+
+    def __enter__(self):
+        self.r.projector.black()
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is None:
+            return False
+        r = self.r
+        done = {"projector_black": False, "light_off": False, "emergency_stop": False}
+        try:
+            r.projector.black()
+            done["projector_black"] = True
+        except BaseException as e:  # noqa: BLE001 - the safe stop must run to its end
+            log.error("safe stop: projector black failed: %s", e)
+        client = r.client
+        emergency = False
+        if r.light.mode == "projector":
+            done["light_off"] = done["projector_black"]
+        elif client.state is State.IDLE:
+            try:
+                r.light.off(timeout_s=5.0)
+                done["light_off"] = True
+            except BaseException as e:  # noqa: BLE001
+                log.error("safe stop: light off failed: %s", e)
+                emergency = True
+        else:
+            emergency = True  # a command in flight or a dead link: only the emergency stop can reach the light
+        if r.zstage.moving or r.phase in ("homing", "moving"):
+            emergency = True  # stop the motion
+        if emergency:
+            client.emergency_stop()
+            done["emergency_stop"] = True
+        exposed = None
+        if r.exposure_started is not None:
+            exposed = round(r.clock.monotonic() - r.exposure_started, 6)
+        layer = r.layer.index if r.layer is not None else None
+        try:
+            r.journal.append("stopped", layer=layer, phase=r.phase, reason=str(exc) or exc_type.__name__,
+                             error=exc_type.__name__, partial_exposure_s=exposed, **done)
+        except BaseException as e:  # noqa: BLE001
+            log.error("safe stop: could not write the journal: %s", e)
+        log.error("stopped at layer %s (%s): %s", layer, r.phase, exc)
+        return False
+
+
+@dataclass(frozen=True)
+class ResumePlan:
+    next_index: int
+    expected_z_um: tuple[int, ...]  # the positions the stage may be at (the last layer's, or a move's target)
+
+
+def plan_resume(records: list[dict], job: Job) -> ResumePlan:
+    """Decide from a run's journal whether it can continue, and from which layer.
+
+    Raises
+    ------
+    ResumeRefused
+        With the reason: another job, already complete, a board reset or emergency stop, an exposure that was
+        interrupted (continuing would expose that layer twice or leave it short), a homing that never finished.
+    """
+    if not records or records[0].get("event") != "run_start":
+        raise ResumeRefused("the journal has no run_start record: not a run folder of fab print")
+    if records[0].get("job_sha256") != job.sha256:
+        raise ResumeRefused("job.yaml changed since the run started (its sha256 differs): resuming would mix "
+                            "two jobs")
+    done, started = set(), {}
+    last_z = None
+    in_move = None
+    homing = None
+    for rec in records:
+        ev = rec["event"]
+        if ev == "completed":
+            raise ResumeRefused("the run already completed: nothing to resume")
+        if ev == "board_reset" or (ev == "stopped" and rec.get("error") == "BoardReset"):
+            raise ResumeRefused("the printer reset during the run: the stage's position is lost "
+                                "(home and start a new run)")
+        if ev == "stopped" and rec.get("emergency_stop"):
+            raise ResumeRefused(f"the run ended with an emergency stop (M112) at layer {rec.get('layer')} "
+                                f"({rec.get('phase')}): the firmware must restart and the position is lost")
+        if ev == "exposure_start":
+            started[rec["layer"]] = rec
+        elif ev == "layer_done":
+            done.add(rec["layer"])
+            last_z = job.layers[rec["layer"]].z_um
+            in_move = None
+        elif ev == "home_start":
+            homing = rec["layer"]
+        elif ev == "homed":
+            homing = None
+            last_z = rec["z_um"]
+        elif ev == "move":
+            in_move = rec["z_um"]
+        elif ev == "at_z":
+            last_z, in_move = rec["z_um"], None
+    for index in sorted(started):
+        if index not in done:
+            raise ResumeRefused(f"layer {index} was interrupted during its exposure: exposing it again would "
+                                "expose it twice, skipping it would leave it short; start a new run")
+    next_index = max(done) + 1 if done else 0
+    if done != set(range(next_index)):
+        raise ResumeRefused(f"the journal's finished layers are not 0..{next_index - 1}: {sorted(done)}")
+    if next_index >= len(job.layers):
+        raise ResumeRefused("every layer is done: nothing to resume")
+    nxt = job.layers[next_index]
+    if homing is not None and not nxt.home_before:
+        raise ResumeRefused(f"homing before layer {homing} never finished, and layer {next_index} does not home")
+    if last_z is None and not nxt.home_before:
+        raise ResumeRefused("the stage was never homed in this run")
+    candidates = tuple(z for z in (last_z, in_move) if z is not None)
+    return ResumePlan(next_index, candidates)

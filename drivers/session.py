@@ -1,0 +1,218 @@
+"""A print run from end to end: check the job, make the run folder, open projector and port, run, clean up.
+
+The run folder (``--run-dir``) holds everything needed to understand or resume a run:
+
+- ``run.json``: job directory and hash, port, projector, baud, the configuration and versions (machine-read by
+  ``--resume``);
+- ``run.log``: begins with the versions, configuration and the job's hash, then every log message of the run;
+- ``journal.jsonl``: the per-layer journal (:mod:`drivers.journal`);
+- ``serial.log``: every line written to and read from the printer, with clock times;
+- ``frames/``: for a ``record:`` projector given as ``record:@run``, the frames shown.
+"""
+
+from __future__ import annotations
+
+import datetime
+import importlib.metadata
+import json
+import logging
+import pathlib
+import platform
+import sys
+
+from drivers.client import GcodeClient, open_port
+from drivers.errors import JobError, ResumeRefused
+from drivers.job import load_job
+from drivers.journal import JOURNAL_FILE, Journal, read_journal
+from drivers.projector import open_projector
+from drivers.runner import Controls, Runner, plan_resume
+from drivers.zstage import ZStage
+
+log = logging.getLogger(__name__)
+
+RUN_FILE = "run.json"
+
+
+def versions() -> dict[str, str]:
+    """Versions of Python and of the libraries a run depends on."""
+    out = {"python": platform.python_version(), "platform": platform.platform()}
+    for dist in ("fab4d", "pyserial", "numpy", "pillow", "PyYAML"):
+        try:
+            out[dist] = importlib.metadata.version(dist)
+        except importlib.metadata.PackageNotFoundError:
+            out[dist] = "not installed"
+    return out
+
+
+def _utc():
+    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+
+
+class _RunLog:
+    """``run.log`` (header + log records of the run) and ``serial.log`` (the wire), open for the run's length."""
+
+    def __init__(self, run_dir: pathlib.Path, header: dict):
+        self.path = run_dir / "run.log"
+        with open(self.path, "a", encoding="utf-8") as f:
+            f.write(f"# fab print run log, {_utc()}\n")
+            for key, value in header.items():
+                f.write(f"# {key}: {json.dumps(value) if not isinstance(value, str) else value}\n")
+        self.handler = logging.FileHandler(self.path, encoding="utf-8")
+        self.handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+        self.handler.setLevel(logging.INFO)
+        self._logger = logging.getLogger("drivers")
+        self._old_level = self._logger.level
+        if self._logger.getEffectiveLevel() > logging.INFO:
+            self._logger.setLevel(logging.INFO)
+        self._logger.addHandler(self.handler)
+        self.serial = open(run_dir / "serial.log", "a", encoding="utf-8")
+
+    def transcript(self, direction, text, t):
+        self.serial.write(f"{t:12.3f} {direction} {text}\n")
+
+    def close(self):
+        self._logger.removeHandler(self.handler)
+        self._logger.setLevel(self._old_level)
+        self.handler.close()
+        self.serial.close()
+
+
+def default_run_dir(job_name: str, base=".") -> pathlib.Path:
+    stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    return pathlib.Path(base) / "runs" / f"{job_name or 'job'}-{stamp}"
+
+
+def _resolve_projector_spec(spec: str, run_dir: pathlib.Path) -> str:
+    if spec == "record:@run":
+        return f"record:{run_dir / 'frames'}"
+    return spec
+
+
+def print_job(job_dir, *, port_url: str, projector_spec: str, clock, run_dir=None, yes=False, prompt=None,
+              controls: Controls | None = None, progress=None, baud: int | None = None, config: dict | None = None,
+              client_options: dict | None = None, connect_options: dict | None = None):
+    """Check the job, then print it; returns ``(run_dir, summary)``.
+
+    Parameters
+    ----------
+    job_dir : path
+    port_url : str
+        For :func:`serial.serial_for_url`: ``/dev/ttyACM0``, ``spy:///dev/ttyACM0``, ``sim://...``.
+    projector_spec : str
+        ``record:DIR``, ``record:@run`` (``RUN_DIR/frames``), ``fb:/dev/fbN``, ``window:N``.
+    clock : Clock
+    run_dir : path or None
+        Where the run folder goes (created; must not hold a journal yet); ``./runs/<job>-<utc>`` when None.
+
+    Raises
+    ------
+    JobError
+        The job fails its checks (nothing was sent to the printer).
+    PrinterError
+        The printer, port or projector failed; the run folder's journal says where it stopped.
+    """
+    job = load_job(job_dir)  # every check, before the port is opened
+    run_dir = pathlib.Path(run_dir) if run_dir else default_run_dir(job.name)
+    if (run_dir / JOURNAL_FILE).exists():
+        raise JobError(f"{run_dir} already holds a run (journal.jsonl): choose a new --run-dir, or --resume it")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    projector_spec = _resolve_projector_spec(projector_spec, run_dir)
+    baud = baud or job.baud
+    meta = {"job_dir": str(pathlib.Path(job_dir).resolve()), "job_name": job.name, "job_sha256": job.sha256,
+            "port": port_url, "projector": projector_spec, "baud": baud, "started_utc": _utc(),
+            "config": config or {}, "versions": versions()}
+    (run_dir / RUN_FILE).write_text(json.dumps(meta, indent=1))
+    return run_dir, _run(job, run_dir, meta, 0, None, clock=clock, yes=yes, prompt=prompt, controls=controls,
+                         progress=progress, client_options=client_options, connect_options=connect_options)
+
+
+def resume_job(run_dir, *, clock, port_url: str | None = None, projector_spec: str | None = None, yes=False,
+               prompt=None, controls=None, progress=None, client_options=None, connect_options=None):
+    """Continue a run that stopped, when its journal and the printer say that is safe; returns ``(run_dir, summary)``.
+
+    Raises
+    ------
+    ResumeRefused
+        Saying why it is not safe (see :func:`drivers.runner.plan_resume`, plus: the printer rebooted when the
+        port was opened, or it reports another Z than the journal).
+    """
+    run_dir = pathlib.Path(run_dir)
+    try:
+        meta = json.loads((run_dir / RUN_FILE).read_text())
+        records = read_journal(run_dir / JOURNAL_FILE)
+    except FileNotFoundError as exc:
+        raise ResumeRefused(f"{run_dir} is not a run folder ({exc.filename} is missing)") from None
+    job = load_job(meta["job_dir"])
+    plan = plan_resume(records, job)
+    if port_url:
+        meta["port"] = port_url
+    if projector_spec:
+        meta["projector"] = _resolve_projector_spec(projector_spec, run_dir)
+    return run_dir, _run(job, run_dir, meta, plan.next_index, plan, clock=clock, yes=yes, prompt=prompt,
+                         controls=controls, progress=progress, client_options=client_options,
+                         connect_options=connect_options)
+
+
+def _run(job, run_dir, meta, start_index, plan, *, clock, yes, prompt, controls, progress, client_options,
+         connect_options):
+    header = {"versions": meta["versions"], "job": meta["job_dir"], "job_sha256": job.sha256, "port": meta["port"],
+              "projector": meta["projector"], "baud": meta["baud"], "config": meta["config"],
+              "mode": "resume from layer %d" % start_index if plan else "new run"}
+    runlog = _RunLog(run_dir, header)
+    journal = Journal(run_dir / JOURNAL_FILE, clock)
+    projector = client = None
+    try:
+        size = (job.projector.width_px, job.projector.height_px)
+        projector = open_projector(meta["projector"], clock=clock, size=size)
+        if plan is None:
+            journal.append("run_start", job_sha256=job.sha256, layers=len(job.layers), port=meta["port"],
+                           projector=meta["projector"])
+        else:
+            journal.append("resume", from_layer=start_index, expected_z_um=list(plan.expected_z_um),
+                           port=meta["port"], projector=meta["projector"])
+        port = open_port(meta["port"], meta["baud"])
+        client = GcodeClient(port, clock, transcript=runlog.transcript, **(client_options or {}))
+        caps = client.connect(**(connect_options or {}))
+        journal.append("connected", booted=client.booted, firmware=caps.get("FIRMWARE_NAME", ""))
+        z = job.z_stage
+        zstage = ZStage(client, min_um=z.min_um, max_um=z.max_um, feed_mm_min=z.feed_mm_min, home_gcode=z.home_gcode)
+        zstage.prepare()
+        if plan is not None:
+            _adopt(zstage, client, plan, job, journal)
+        runner = Runner(job, client, zstage, projector, clock, journal, prompt=prompt, yes=yes, controls=controls,
+                        progress=progress)
+        summary = runner.run(start_index)
+        summary["run_dir"] = str(run_dir)
+        return summary
+    finally:
+        if projector is not None:
+            try:
+                projector.black()
+            finally:
+                projector.close()
+        if client is not None:
+            client.close()
+        journal.close()
+        runlog.close()
+
+
+def _adopt(zstage, client, plan, job, journal):
+    """On resume: the printer must not have rebooted, and must still be where the journal left it."""
+    nxt = job.layers[plan.next_index]
+    if client.booted:
+        journal.append("refused", reason="board reset on connect")
+        raise ResumeRefused("the printer rebooted when the port was opened (it sent 'start'): its position is "
+                            "lost; start a new run (see docs/printing.md on DTR resets)")
+    if nxt.home_before:
+        return  # the next layer homes anyway
+    reported = zstage.position()
+    if reported.z_um not in plan.expected_z_um and not any(
+            abs(reported.z_mm * 1000 - z) <= max(zstage.tolerance_um, reported.resolution_um + 0.5)
+            for z in plan.expected_z_um):
+        journal.append("refused", reason="position", reported_um=reported.z_um)
+        raise ResumeRefused(f"the printer reports Z = {reported.z_mm} mm but the journal expects "
+                            f"{' or '.join(f'{z / 1000:.3f}' for z in plan.expected_z_um)} mm: "
+                            "the stage moved or was re-homed since")
+    zstage.homed = True
+    zstage.z_um = min(plan.expected_z_um, key=lambda z: abs(z - reported.z_mm * 1000))
+    journal.append("adopted", z_um=zstage.z_um, reported_um=reported.z_um)
