@@ -132,6 +132,7 @@ class GcodeClient:
         self.resend_grace_s = resend_grace_s
         self.transcript = transcript
         self.state = State.DISCONNECTED
+        self.booted = False  # the board printed 'start' while connecting
         self.stats = Stats()
         self.capabilities: dict[str, str] = {}
         self.temperature: str = ""

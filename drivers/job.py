@@ -317,10 +317,10 @@ def _check_layers(c: _Checker, value, z_stage: ZStageSpec, max_exposure) -> list
     layers = []
     for i, item in enumerate(value):
         at = f"layers[{i}]"
+        n_before = len(c.problems)
         m = c.mapping(item, at, dict.fromkeys(LAYER_KEYS[:-1]), ("operator_step",))
         if m is None:
             continue
-        n_before = len(c.problems)
         index = c.get(m, "index", at, (int,))
         if index is not None and index != i:
             c.fail(f"{at}.index", f"must be {i} (layers are listed in print order, indexed 0..n-1), got {index}")

@@ -90,12 +90,14 @@ def _resolve_projector_spec(spec: str, run_dir: pathlib.Path) -> str:
 
 def print_job(job_dir, *, port_url: str, projector_spec: str, clock, run_dir=None, yes=False, prompt=None,
               controls: Controls | None = None, progress=None, baud: int | None = None, config: dict | None = None,
-              client_options: dict | None = None, connect_options: dict | None = None):
+              client_options: dict | None = None, connect_options: dict | None = None, port_opener=open_port):
     """Check the job, then print it; returns ``(run_dir, summary)``.
 
     Parameters
     ----------
     job_dir : path
+    port_opener : callable(url, baud) -> port
+        :func:`drivers.client.open_port` unless a caller (a test, an embedding) supplies its own port.
     port_url : str
         For :func:`serial.serial_for_url`: ``/dev/ttyACM0``, ``spy:///dev/ttyACM0``, ``sim://...``.
     projector_spec : str
@@ -123,11 +125,13 @@ def print_job(job_dir, *, port_url: str, projector_spec: str, clock, run_dir=Non
             "config": config or {}, "versions": versions()}
     (run_dir / RUN_FILE).write_text(json.dumps(meta, indent=1))
     return run_dir, _run(job, run_dir, meta, 0, None, clock=clock, yes=yes, prompt=prompt, controls=controls,
-                         progress=progress, client_options=client_options, connect_options=connect_options)
+                         progress=progress, client_options=client_options, connect_options=connect_options,
+                         port_opener=port_opener)
 
 
 def resume_job(run_dir, *, clock, port_url: str | None = None, projector_spec: str | None = None, yes=False,
-               prompt=None, controls=None, progress=None, client_options=None, connect_options=None):
+               prompt=None, controls=None, progress=None, client_options=None, connect_options=None,
+               port_opener=open_port):
     """Continue a run that stopped, when its journal and the printer say that is safe; returns ``(run_dir, summary)``.
 
     Raises
@@ -150,11 +154,11 @@ def resume_job(run_dir, *, clock, port_url: str | None = None, projector_spec: s
         meta["projector"] = _resolve_projector_spec(projector_spec, run_dir)
     return run_dir, _run(job, run_dir, meta, plan.next_index, plan, clock=clock, yes=yes, prompt=prompt,
                          controls=controls, progress=progress, client_options=client_options,
-                         connect_options=connect_options)
+                         connect_options=connect_options, port_opener=port_opener)
 
 
 def _run(job, run_dir, meta, start_index, plan, *, clock, yes, prompt, controls, progress, client_options,
-         connect_options):
+         connect_options, port_opener):
     header = {"versions": meta["versions"], "job": meta["job_dir"], "job_sha256": job.sha256, "port": meta["port"],
               "projector": meta["projector"], "baud": meta["baud"], "config": meta["config"],
               "mode": "resume from layer %d" % start_index if plan else "new run"}
@@ -170,7 +174,7 @@ def _run(job, run_dir, meta, start_index, plan, *, clock, yes, prompt, controls,
         else:
             journal.append("resume", from_layer=start_index, expected_z_um=list(plan.expected_z_um),
                            port=meta["port"], projector=meta["projector"])
-        port = open_port(meta["port"], meta["baud"])
+        port = port_opener(meta["port"], meta["baud"])
         client = GcodeClient(port, clock, transcript=runlog.transcript, **(client_options or {}))
         caps = client.connect(**(connect_options or {}))
         journal.append("connected", booted=client.booted, firmware=caps.get("FIRMWARE_NAME", ""))

@@ -76,6 +76,10 @@ class MiniMarlin:
         n, cmd, cs = int(m.group(1)), m.group(2), int(m.group(3))
         word = cmd.split()[0]
         fault = self.script.pop(self.count, None) or self.script.pop(word, None)
+        if callable(fault):
+            if fault(self, n, cmd):
+                return
+            fault = None
         if fault == "drop":
             return
         if fault == "silence":
@@ -109,7 +113,7 @@ class MiniMarlin:
         if fault and fault.startswith("busy:"):
             k = int(fault.split(":")[1])
             for i in range(k):
-                self.say("echo:busy: processing", delay=duration + 2.0 * (i + 1) if i == 0 else 2.0)
+                self.say("echo:busy: processing", delay=2.0 * (i + 1))
             duration = 0.5
         if fault == "lose_ok":
             self.say(*replies, delay=duration)

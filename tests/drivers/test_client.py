@@ -1,0 +1,229 @@
+"""The client's state machine against a scripted firmware: handshake, lost oks, resends, storms, resets, drops."""
+
+import pytest
+
+from driver_fakes import FakeClock, FakePort, MiniMarlin
+from drivers.client import GcodeClient, State
+from drivers.errors import BoardReset, PortError, PrinterError, PrinterHalted, PrinterTimeout, ResendLoop
+
+
+def connected(script=None, **kw):
+    clock = FakeClock()
+    fw = MiniMarlin(clock, script=script, **{k: kw.pop(k) for k in ("advanced_ok",) if k in kw})
+    port = FakePort(fw, disconnect_after_writes=kw.pop("disconnect_after_writes", None))
+    client = GcodeClient(port, clock, **kw)
+    client.connect()
+    return client, fw, port, clock
+
+
+def test_handshake_resets_the_line_counter_and_reads_capabilities():
+    client, fw, port, clock = connected()
+    assert port.writes[:2] == ["N0 M110 N0*125", "N1 M115*39"]
+    assert client.booted and client.state is State.IDLE
+    assert client.capabilities["EMERGENCY_PARSER"] == "1"
+    r = client.command("M105")
+    assert port.writes[-1] == "N2 M105*37" and r.ok.startswith("ok T:")
+
+
+def test_connect_without_a_banner_waits_for_silence_then_handshakes():
+    clock = FakeClock()
+    fw = MiniMarlin(clock, boot=False)
+    client = GcodeClient(FakePort(fw), clock)
+    client.connect(boot_wait_s=1.0)
+    assert not client.booted and fw.raw[0] == "N0 M110 N0*125"
+
+
+def test_a_command_waits_its_expected_duration_without_probing():
+    client, fw, port, clock = connected()
+    client.command("G28 Z", duration_s=5)
+    client.command("G1 Z30.000 F60", duration_s=30)
+    t0 = clock.t
+    client.command("M400", duration_s=30)
+    assert clock.t - t0 == pytest.approx(30, abs=0.2)
+    assert client.stats.probes == 0 and "M105" not in fw.received
+
+
+def test_lost_ok_is_recovered_with_m105():
+    client, fw, port, clock = connected({"M400": "lose_ok"})
+    client.command("G28 Z", duration_s=5)
+    client.command("M400", duration_s=1)
+    assert client.stats.probes == 1 and client.stats.lost_oks_recovered == 1
+    assert fw.received.count("M400") == 1
+    client.command("M114", expect="Z:")  # the link is in step again
+
+
+def test_a_dropped_line_is_resent_after_the_probe_asks_for_it():
+    client, fw, port, clock = connected({"G1": "drop"})
+    client.command("G28 Z", duration_s=5)
+    client.command("G1 Z1.000 F60", duration_s=1)
+    assert fw.received.count("G1 Z1.000 F60") == 1
+    assert client.stats.resends == 1
+    client.command("M400", duration_s=1)
+    r = client.command("M114", expect="Z:")
+    assert "Z:1.00" in r.lines[0]
+
+
+def test_checksum_error_resends_once_and_the_command_runs_once():
+    client, fw, port, clock = connected({"G1": "corrupt"})
+    client.command("G28 Z", duration_s=5)
+    client.command("G1 Z2.000 F60", duration_s=2)
+    assert fw.received.count("G1 Z2.000 F60") == 1
+    assert port.writes.count(port.writes[-1]) == 2  # sent, resent
+    assert client.stats.resends == 1
+
+
+def test_resend_without_the_trailing_ok_is_served_after_a_grace():
+    client, fw, port, clock = connected({"G1": "resend_no_ok"})
+    client.command("G28 Z", duration_s=5)
+    t0 = clock.t
+    client.command("G1 Z2.000 F60", duration_s=2)
+    assert fw.received.count("G1 Z2.000 F60") == 1
+    assert 1.0 <= clock.t - t0 < 3.0
+
+
+def test_a_resend_storm_stops_with_resend_loop():
+    client, fw, port, clock = connected(resend_limit=10)
+    fw.script.update({k: "corrupt" for k in range(fw.count + 1, fw.count + 50)})
+    with pytest.raises(ResendLoop, match="11 times"):
+        client.command("G1 Z2.000 F60", duration_s=2)
+    assert client.state is State.FAILED
+    with pytest.raises(PrinterError, match="failed earlier"):
+        client.command("M105")
+
+
+def test_busy_keepalives_extend_the_deadline():
+    client, fw, port, clock = connected({"G4": "busy:10"}, margin_s=2, keepalive_s=5)
+    client.command("G4 P1000", duration_s=1)  # 1 s planned, ~21 s taken, kept alive every 2 s
+    assert client.stats.busy == 10 and client.stats.probes == 0
+
+
+def test_silence_fails_with_a_timeout_that_says_what_and_when():
+    client, fw, port, clock = connected({"G1": "silence"}, margin_s=2, probe_timeout_s=3, probes=2)
+    with pytest.raises(PrinterTimeout) as e:
+        client.command("G1 Z2.000 F60", duration_s=2)
+    msg = str(e.value)
+    assert "G1 Z2.000 F60" in msg and "2 M105 probe(s) unanswered" in msg and "last heard" in msg
+    assert [w for w in port.writes if "M105" in w].__len__() == 2
+
+
+def test_start_mid_job_is_a_board_reset():
+    client, fw, port, clock = connected({"M400": "reset"})
+    with pytest.raises(BoardReset, match="position"):
+        client.command("M400", duration_s=1)
+
+
+def test_fatal_error_halts():
+    client, fw, port, clock = connected({"G28": "halt"})
+    with pytest.raises(PrinterHalted, match="kill"):
+        client.command("G28 Z", duration_s=5)
+
+
+def test_klipper_style_error_is_fatal():
+    def klipper(fw, n, cmd):
+        fw.say("!! Move out of range: 0.000 0.000 999.000 [0.000]", "ok")
+        return True
+    client, fw, port, clock = connected({"G1": klipper})
+    with pytest.raises(PrinterHalted, match="Move out of range"):
+        client.command("G1 Z999 F60")
+
+
+def test_a_disconnect_is_a_port_error_with_context():
+    client, fw, port, clock = connected()
+    port.disconnect_after_writes = len(port.writes)
+    with pytest.raises(PortError, match="serial write failed"):
+        client.command("M105")
+
+
+def test_read_error_is_a_port_error():
+    client, fw, port, clock = connected()
+
+    def boom():
+        raise OSError(5, "Input/output error")
+    port.readline = boom
+    with pytest.raises(PortError, match="serial read failed"):
+        client.command("M105")
+
+
+def test_no_line_number_error_is_taken_as_ok():
+    def garble(fw, n, cmd):
+        fw.received.append(cmd)
+        fw.expected += 1
+        fw.say("Error:No Line Number with checksum, Last Line: 11")
+        return True
+    client, fw, port, clock = connected({"G90": garble})
+    client.command("G90")
+    assert client.stats.probes == 0
+    client.command("M105")
+
+
+def test_expected_line_error_without_resend_is_served_on_the_ok():
+    def other_dialect(fw, n, cmd):
+        fw.say(f"Error:expected line {fw.expected} got {n + 1}", "ok")  # no Resend: follows
+        return True
+    client, fw, port, clock = connected({"G90": other_dialect})
+    client.command("G90")
+    assert fw.received.count("G90") == 1 and client.stats.probes == 0
+
+
+def test_a_stale_ok_before_the_expected_data_is_skipped():
+    def double_ok(fw, n, cmd):
+        fw.expected += 1
+        fw.received.append(cmd)
+        fw.say("ok", "ok")  # a duplicated acknowledgement: the second would ack the next line early
+        return True
+    client, fw, port, clock = connected({"M400": double_ok})
+    client.command("M400")
+    r = client.command("M114", expect=r"Z:")
+    assert r.lines and "Z:" in r.lines[0] and client.stats.stale_oks == 1
+
+
+def test_advanced_ok_names_the_line():
+    client, fw, port, clock = connected(advanced_ok=True)
+    r = client.command("G90")
+    assert r.ok.startswith(f"ok N{r.line_number} ")
+
+
+def test_temperature_reports_and_info_are_not_acknowledgements():
+    def chatty(fw, n, cmd):
+        fw.expected += 1
+        fw.say(" T:21.0 /0.0 B:21.0 /0.0 @:0", "echo:busy: processing", "// action:notification hi", "wait",
+               delay=0.5)
+        fw.say("ok", delay=1.0)
+        return True
+    client, fw, port, clock = connected({"G90": chatty})
+    t0 = clock.t
+    client.command("G90")
+    assert clock.t - t0 >= 1.0 and "T:21.0" in client.temperature
+
+
+def test_emergency_stop_is_written_out_of_band():
+    client, fw, port, clock = connected()
+    client.emergency_stop()
+    assert port.writes[-1] == "M112" and client.state is State.FAILED
+
+
+def test_one_line_in_flight():
+    client, fw, port, clock = connected()
+    client.state = State.AWAITING_OK
+    with pytest.raises(PrinterError, match="one line in flight"):
+        client.command("M105")
+
+
+def test_open_port_reports_a_missing_device():
+    from drivers.client import open_port
+    with pytest.raises(PortError, match="cannot open serial port"):
+        open_port("/dev/does-not-exist-ttyACM9", 115200)
+
+
+def test_open_port_opens_a_real_pty():
+    import os
+    from drivers.client import open_port
+    master, slave = os.openpty()
+    try:
+        port = open_port(os.ttyname(slave), 115200, timeout_s=0.01)
+        port.write(b"M105\n")
+        assert os.read(master, 100) == b"M105\n"
+        port.close()
+    finally:
+        os.close(master)
+        os.close(slave)
