@@ -277,7 +277,35 @@ class GcodeClient:
 
     @property
     def usable(self) -> bool:
-        return self.state in (State.IDLE,)
+        return self.state is State.IDLE
+
+    def settle(self, timeout_s: float = 5.0) -> bool:
+        """After an interruption mid-command (Ctrl-C): wait for the outstanding ``ok`` and return to IDLE.
+
+        Returns True when the link is idle again; False when it is not (nothing came, a resend was asked for,
+        the board reset or halted): then only :meth:`emergency_stop` can be trusted to reach the firmware.
+        Never raises.
+        """
+        if self.state is State.IDLE:
+            return True
+        if self.state in (State.FAILED, State.DISCONNECTED, State.CONNECTING):
+            return False
+        deadline = self.clock.monotonic() + timeout_s
+        try:
+            while self.clock.monotonic() < deadline:
+                text = self._read_line()
+                if text is None:
+                    continue
+                kind = gcode.parse_reply(text).kind
+                if kind in (Kind.OK, Kind.ERROR_AS_OK):
+                    self.state = State.IDLE
+                    return True
+                if kind in (Kind.RESEND, Kind.START, Kind.FATAL):
+                    break
+        except BaseException as exc:  # noqa: BLE001 - settling is part of a safe stop
+            log.error("could not settle the link: %s", exc)
+        self._fail(PrinterError("the link did not settle after an interruption"))
+        return False
 
     # ---------------------------------------------------------------- commands
     def command(self, command: str, *, duration_s: float = 0.0, timeout_s: float | None = None,

@@ -19,6 +19,7 @@ from drivers.job import Job, Layer
 log = logging.getLogger(__name__)
 
 EXPOSURE_SLICE_S = 0.25  # how often an exposure looks at the abort flag
+STOP_WAIT_MAX_S = 10.0  # a safe stop waits for a move shorter than this; longer ones get M112
 
 
 class Controls:
@@ -234,7 +235,7 @@ class Safety:
         if exc_type is None:
             return False
         r = self.r
-        done = {"projector_black": False, "light_off": False, "emergency_stop": False}
+        done = {"projector_black": False, "light_off": False, "motion_stopped": False, "emergency_stop": False}
         try:
             r.projector.black()
             done["projector_black"] = True
@@ -242,6 +243,9 @@ class Safety:
             log.error("safe stop: projector black failed: %s", e)
         client = r.client
         emergency = False
+        if client.state is not State.IDLE and client.state is not State.FAILED:
+            # Interrupted mid-command (Ctrl-C): let the command in flight finish so the link is usable.
+            client.settle(timeout_s=r.zstage.pending_s + 5.0 if r.phase in ("moving", "homing") else 5.0)
         if r.light.mode == "projector":
             done["light_off"] = done["projector_black"]
         elif client.state is State.IDLE:
@@ -252,12 +256,23 @@ class Safety:
                 log.error("safe stop: light off failed: %s", e)
                 emergency = True
         else:
-            emergency = True  # a command in flight or a dead link: only the emergency stop can reach the light
-        if r.zstage.moving or r.phase in ("homing", "moving"):
-            emergency = True  # stop the motion
+            emergency = True  # a dead link: only the emergency stop can reach the light
+        if not emergency and (r.zstage.moving or r.phase in ("homing", "moving")):
+            # Stop motion. A layer move is short: waiting for it keeps the position (and a resume) valid;
+            # anything longer, or a link that fails now, gets the emergency stop.
+            if r.zstage.pending_s <= STOP_WAIT_MAX_S and client.state is State.IDLE:
+                try:
+                    r.zstage.wait()
+                    done["motion_stopped"] = True
+                except BaseException as e:  # noqa: BLE001
+                    log.error("safe stop: waiting for the move failed: %s", e)
+                    emergency = True
+            else:
+                emergency = True
         if emergency:
             client.emergency_stop()
             done["emergency_stop"] = True
+            done["motion_stopped"] = True
         exposed = None
         if r.exposure_started is not None:
             exposed = round(r.clock.monotonic() - r.exposure_started, 6)
