@@ -18,6 +18,7 @@ from fab.exitcodes import OK, USAGE, exit_code_of
 # name -> module; the order is the order of `fab --help`
 COMMANDS = {
     "design": "fab.cmd_design",
+    "print": "fab.cmd_print",
 }
 
 EPILOG = """exit codes: 0 ok, 1 a problem you can fix (input, configuration), 2 usage,

@@ -1,0 +1,233 @@
+"""``fab print``: print a job on the printer, or dry-run it against the simulated printer.
+
+    fab print JOB_DIR --port PORT --projector SPEC [--yes] [--run-dir DIR]
+    fab print --resume RUN_DIR [--port PORT] [--projector SPEC] [--yes]
+    fab print JOB_DIR --sim [--faults SPEC] [--seed N] [--yes] [--run-dir DIR]
+
+The dry run is the same code as a real print: only the port URL (``sim://``), the clock (the simulator's virtual
+clock) and the projector (``record:RUN_DIR/frames``) differ. At its end the simulator's ledger (what the board
+physically did) is compared with the job and written to the run folder.
+
+Keys while printing (on a terminal): ``p`` + Enter pauses before the next layer, ``r`` + Enter resumes, ``q`` +
+Enter aborts safely; Ctrl-C aborts safely; Ctrl-Z pauses (it never suspends a print with the light on).
+The run folder's path is printed on stdout.
+"""
+
+from __future__ import annotations
+
+import logging
+import signal
+import sys
+import threading
+
+from drivers.clock import RealClock
+from drivers.errors import JobError
+from drivers.runner import Controls
+from fab.progress import Progress
+
+log = logging.getLogger(__name__)
+
+HELP = "print a job (or dry-run it on the simulated printer)"
+EPILOG = """projector SPEC: record:DIR | fb:/dev/fbN | window:N (display index; needs pygame)
+port: a device (/dev/ttyACM0), spy:///dev/ttyACM0 to log the wire, or a sim:// URL
+keys while printing: p pause, r resume, q abort (each + Enter); Ctrl-C aborts safely; Ctrl-Z pauses
+exit codes: 0 ok, 1 bad job or options, 2 usage, 3 printer or hardware, 130 interrupted or aborted"""
+
+
+def add_parser(sub):
+    import argparse
+
+    p = sub.add_parser("print", help=HELP, description=HELP + ".", epilog=EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("job_dir", nargs="?", metavar="JOB_DIR", help="a job directory (job.yaml and masks/)")
+    p.add_argument("--port", help="serial port or URL of the printer")
+    p.add_argument("--projector", metavar="SPEC", help="record:DIR, fb:/dev/fbN or window:N")
+    p.add_argument("--baud", type=int, help="baud rate (default: the job's serial.baud)")
+    p.add_argument("--yes", action="store_true", help="answer every operator step with yes (dry runs, CI)")
+    p.add_argument("--run-dir", metavar="DIR", help="the run folder (default ./runs/<job>-<utc time>)")
+    p.add_argument("--resume", metavar="RUN_DIR", help="continue a stopped run, when that is safe")
+    p.add_argument("--sim", action="store_true", help="dry run against the simulated printer (virtual clock)")
+    p.add_argument("--faults", default="", metavar="SPEC", help="simulated faults, e.g. 'checksum:0.05' (--sim)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the simulated faults (--sim)")
+    p.add_argument("--dialect", default="marlin", help="simulated firmware dialect (--sim)")
+    p.set_defaults(run=run)
+    return p
+
+
+def _check_args(args):
+    if args.resume and args.job_dir:
+        raise JobError("give either JOB_DIR or --resume RUN_DIR, not both (the run folder knows its job)")
+    if not args.resume and not args.job_dir:
+        raise JobError("JOB_DIR is required (or --resume RUN_DIR)")
+    if args.sim:
+        if args.port:
+            raise JobError("--sim and --port exclude each other: --sim is the port")
+        if args.resume:
+            raise JobError("--resume cannot use --sim: the simulated printer ends with its process; to drill a "
+                           "crash and resume, serve it with `python -m sim --pty` and use --port")
+    else:
+        if args.faults or args.seed:
+            raise JobError("--faults and --seed only apply with --sim")
+        if not args.resume and not (args.port and args.projector):
+            raise JobError("a real print needs --port PORT and --projector SPEC (or --sim for a dry run)")
+
+
+def _prompt(text: str) -> bool:
+    sys.stderr.write(f"\n>>> {text}\n    Enter to continue, q + Enter to abort: ")
+    sys.stderr.flush()
+    try:
+        answer = sys.stdin.readline()
+    except (OSError, ValueError):
+        return False
+    return answer != "" and answer.strip().lower() not in ("q", "n", "no", "abort")
+
+
+class _Keyboard:
+    """p/r/q + Enter on a terminal, and Ctrl-Z as pause, for the length of a run."""
+
+    def __init__(self, controls: Controls, prompting: bool):
+        self.controls = controls
+        self._old = None
+        if hasattr(signal, "SIGTSTP") and threading.current_thread() is threading.main_thread():
+            self._old = signal.signal(signal.SIGTSTP, self._on_tstp)
+        if not prompting and sys.stdin is not None and sys.stdin.isatty():
+            threading.Thread(target=self._read_keys, daemon=True, name="fab-print-keys").start()
+
+    def _on_tstp(self, signum, frame):
+        self.controls.toggle_pause()
+        state = "pausing before the next layer (r + Enter or Ctrl-Z resumes)" if self.controls.paused else "resuming"
+        sys.stderr.write(f"\nfab print: {state}\n")
+
+    def _read_keys(self):
+        for line in sys.stdin:
+            key = line.strip().lower()
+            if key == "p":
+                self.controls.pause()
+                sys.stderr.write("fab print: pausing before the next layer\n")
+            elif key in ("r", "c"):
+                self.controls.resume()
+                sys.stderr.write("fab print: resuming\n")
+            elif key == "q":
+                self.controls.abort("q pressed")
+
+    def close(self):
+        if self._old is not None:
+            signal.signal(signal.SIGTSTP, self._old)
+
+
+def _progress_callback(args):
+    bar = Progress(enabled=not getattr(args, "quiet", False))
+
+    def progress(done, total, eta_s, detail):
+        eta = f" ETA {_hms(eta_s)}" if eta_s is not None else ""
+        bar("printing", done / total if total else None, f"{done}/{total} layers{eta} ({detail})")
+    return bar, progress
+
+
+def _hms(seconds):
+    seconds = int(round(seconds))
+    return f"{seconds // 3600:d}:{seconds // 60 % 60:02d}:{seconds % 60:02d}"
+
+
+def run(args) -> int:
+    _check_args(args)
+    import pathlib
+
+    from drivers import session
+
+    if args.resume:
+        run_dir = pathlib.Path(args.resume)
+    else:
+        run_dir = pathlib.Path(args.run_dir) if args.run_dir else \
+            session.default_run_dir(pathlib.Path(args.job_dir).resolve().name)
+    controls = Controls()
+    # Operator steps are read from stdin, so the key reader only runs when nothing will be asked.
+    keyboard = _Keyboard(controls, prompting=not args.yes)
+    bar, progress = _progress_callback(args)
+    common = dict(yes=args.yes, prompt=_prompt, controls=controls, progress=progress)
+    simulator = None
+    try:
+        if args.sim:
+            simulator, url, clock = _simulator(args)
+            _, summary = session.print_job(args.job_dir, port_url=url, projector_spec="record:@run", clock=clock,
+                                           run_dir=run_dir, baud=args.baud,
+                                           config={"sim": True, "faults": args.faults, "seed": args.seed,
+                                                   "dialect": args.dialect}, **common)
+        elif args.resume:
+            _, summary = session.resume_job(run_dir, clock=RealClock(), port_url=args.port,
+                                            projector_spec=args.projector, **common)
+        else:
+            _, summary = session.print_job(args.job_dir, port_url=args.port, projector_spec=args.projector,
+                                           clock=RealClock(), run_dir=run_dir, baud=args.baud,
+                                           config={"sim": False}, **common)
+    except BaseException as exc:
+        bar.done()
+        if simulator is not None and run_dir.is_dir():
+            simulator.ledger.save(run_dir / "ledger.json")
+        if (run_dir / "journal.jsonl").exists() and not isinstance(exc, JobError):
+            sys.stderr.write(f"fab print: the run stopped; its folder (journal, logs) is {run_dir}\n")
+        raise
+    finally:
+        keyboard.close()
+    bar.done()
+    stats = summary.get("stats", {})
+    sys.stderr.write(f"fab print: {summary['layers']} layer(s) in {_hms(summary['elapsed_s'])} "
+                     f"({'virtual' if args.sim else 'wall'} time); resends {stats.get('resends', 0)}, "
+                     f"lost oks recovered {stats.get('lost_oks_recovered', 0)}, probes {stats.get('probes', 0)}\n")
+    if simulator is not None:
+        simulator.ledger.save(run_dir / "ledger.json")
+        problems = ledger_problems(run_dir, simulator.ledger.exposures())
+        if problems:
+            sys.stderr.write("fab print: the simulator's ledger differs from the job:\n  " + "\n  ".join(problems)
+                             + "\n")
+            print(run_dir)
+            return 3
+        sys.stderr.write("fab print: the ledger matches the job: each layer exposed once, at its Z, with its mask, "
+                         "for its time\n")
+    print(run_dir)
+    return 0
+
+
+def _simulator(args):
+    import sim
+
+    try:
+        simulator = sim.Simulator(dialect=args.dialect, faults=args.faults, seed=args.seed)
+    except sim.SimError as exc:
+        raise JobError(f"--faults/--dialect: {exc}") from None
+    return simulator, sim.open_url(simulator), simulator.clock
+
+
+def ledger_problems(run_dir, exposures, tolerance_s: float = 0.05) -> list[str]:
+    """How what the board did (the simulator's exposures) differs from the job; empty when they agree.
+
+    Each layer must be exposed exactly once, at its Z, for its time, while the record projector showed its mask.
+    """
+    import hashlib
+    import json
+    import pathlib
+
+    from drivers.job import load_job
+    from drivers.projector import read_record
+
+    run_dir = pathlib.Path(run_dir)
+    meta = json.loads((run_dir / "run.json").read_text())
+    job = load_job(meta["job_dir"], check_masks=False)
+    frames = read_record(run_dir / "frames") if (run_dir / "frames" / "index.csv").exists() else []
+    problems = []
+    if len(exposures) != len(job.layers):
+        problems.append(f"{len(exposures)} exposures for {len(job.layers)} layers")
+    for layer, exp in zip(job.layers, exposures):
+        if exp.z_um != layer.z_um:
+            problems.append(f"layer {layer.index}: exposed at Z {exp.z_um} um, planned {layer.z_um} um")
+        if exp.t_off is None:
+            problems.append(f"layer {layer.index}: the light never went off")
+            continue
+        if abs((exp.t_off - exp.t_on) - layer.exposure_s) > tolerance_s:
+            problems.append(f"layer {layer.index}: exposed {exp.t_off - exp.t_on:.3f} s, planned {layer.exposure_s} s")
+        digest = hashlib.sha256(job.load_mask(layer).tobytes()).hexdigest()
+        shown = [f for f in frames if f["start_s"] <= exp.t_on + 1e-9 and
+                 (f["end_s"] is None or f["end_s"] >= exp.t_off - 1e-9)]
+        if frames and not (shown and shown[0]["sha256"] == digest):
+            problems.append(f"layer {layer.index}: its mask was not on the projector for the whole exposure")
+    return problems
