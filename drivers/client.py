@@ -82,6 +82,8 @@ class Response:
     ok: str = ""
     lines: list[str] = field(default_factory=list)
     elapsed_s: float = 0.0
+    sent_s: float = 0.0  # clock time of the line's last transmission: when the firmware (last) received it
+    overtake_sent_s: float | None = None  # when the overtaking command went out, if it had to
 
 
 @dataclass
@@ -156,21 +158,32 @@ class GcodeClient:
             self.transcript(">", text, self.clock.monotonic())
         log.debug("> %s", text)
 
-    def _read_line(self) -> str | None:
-        """One line, or None when the port's timeout passed first (pyserial's silent ``b''``)."""
+    def _read_line(self, max_wait_s: float | None = None) -> str | None:
+        """One line, or None when the port's timeout passed first (pyserial's silent ``b''``).
+
+        ``max_wait_s`` shortens the port's timeout for this read (an overtaking command is due soon).
+        """
         before = self.clock.monotonic()
+        timeout = getattr(self.port, "timeout", None) or 0.05
+        short = max_wait_s is not None and max_wait_s < timeout
         try:
-            chunk = self.port.readline()
+            if short:
+                self.port.timeout = max(max_wait_s, 0.0)
+            try:
+                chunk = self.port.readline()
+            finally:
+                if short:
+                    self.port.timeout = timeout
         except Exception as exc:  # noqa: BLE001 - SerialException, OSError when the cable goes
             raise self._fail(PortError(f"serial read failed ({exc}); last heard {self._heard()}")) from None
         if chunk:
             self._partial += chunk
         if not self._partial.endswith(b"\n"):
             if not chunk:
-                # The read timed out. A virtual clock does not move while we block on a port, so wait the
+                # The read timed out. A virtual clock need not move while we block on a port, so wait the
                 # port's timeout on the clock when it did not pass: deadlines then hold on either clock.
-                timeout = getattr(self.port, "timeout", None) or 0.05
-                rest = timeout - (self.clock.monotonic() - before)
+                waited = min(timeout, max(max_wait_s, 0.0)) if short else timeout
+                rest = waited - (self.clock.monotonic() - before)
                 if rest > 0:
                     self.clock.sleep(rest)
             return None
@@ -309,7 +322,7 @@ class GcodeClient:
 
     # ---------------------------------------------------------------- commands
     def command(self, command: str, *, duration_s: float = 0.0, timeout_s: float | None = None,
-                expect: str | None = None) -> Response:
+                expect: str | None = None, overtake=None) -> Response:
         """Send one command and wait for its acknowledgement.
 
         Parameters
@@ -324,6 +337,11 @@ class GcodeClient:
         expect : str or None
             A regular expression a data line must match before the ``ok`` counts (``M114``'s ``Z:``): an
             ``ok`` before it is a stale one (a late acknowledgement of an earlier line) and is skipped.
+        overtake : (float, str) or None
+            ``(delay_s, command2)``: if ``command`` is still unacknowledged ``delay_s`` after its (last)
+            transmission, send ``command2``
+            anyway (the one exception to one line in flight: the light-off that ends a timed exposure must
+            not wait for a busy light-on to be acknowledged). ``Response.overtake_sent_s`` then says when.
 
         Returns
         -------
@@ -348,9 +366,10 @@ class GcodeClient:
         response = Response(command, number)
         t0 = self.clock.monotonic()
         self._transmit(number)
+        response.sent_s = self.clock.monotonic()
         self.state = State.AWAITING_OK
         try:
-            self._await(number, response, deadline_s, re.compile(expect) if expect else None)
+            self._await(number, response, deadline_s, re.compile(expect) if expect else None, overtake)
         except PrinterError as exc:
             if self.state is not State.FAILED:
                 self._fail(exc)
@@ -359,58 +378,99 @@ class GcodeClient:
         response.elapsed_s = self.clock.monotonic() - t0
         return response
 
-    def _await(self, number: int, response: Response, deadline_s: float, expect) -> None:
-        """The state machine of one line in flight; returns once ``number`` (and any probe after it) is acked.
+    def _await(self, number: int, response: Response, deadline_s: float, expect, overtake) -> None:
+        """The state machine of one command; returns once every line sent for it is acknowledged.
 
-        ``cursor`` is the line whose ``ok`` is awaited, ``last`` the highest line sent: they differ from
-        ``number`` after a resend to an earlier line (replayed one by one) or once an ``M105`` probe is out.
+        ``outstanding`` holds the lines on the wire not yet acknowledged, oldest first: normally just
+        ``number``; also an ``M105`` probe once the deadline passed, or the overtaking command. After a
+        ``Resend: r`` the lines from ``r`` on are replayed one at a time from ``replay``.
         """
         clock = self.clock
         start = clock.monotonic()
         deadline = start + deadline_s
-        cursor = last = number
+        outstanding = [number]
+        replay: list[int] = []
+        probe_lines: list[int] = []
+        overtake_line = None
         resend_to: int | None = None  # set by Resend:, served on the trailing ok
         resend_hint: int | None = None  # set by a line error, in case no Resend: follows it
         resend_at = 0.0
         resend_counts: dict[int, int] = {}
-        probes_sent = 0
-        own_acked = False  # in PROBING: line `number` is known to be done
-        own_late_ok = False  # ... because its own (late) ok came
         seen_expected = expect is None
+        heard_own_ok = False
 
         def what():
             return f"line N{number} {self._history.get(number, '?')!r}"
 
         def send(n):
-            nonlocal cursor
-            cursor = n
             self._transmit(n)
-            self.state = State.PROBING if n > number else State.AWAITING_OK
+            now = clock.monotonic()
+            if n == number:
+                response.sent_s = now
+            outstanding.append(n)
+            self.state = State.PROBING if probe_lines else State.AWAITING_OK
+
+        def new_line(cmd):
+            n = self._next
+            self._next += 1
+            self._remember(n, cmd)
+            return n
+
+        def ack_through(k, direct=True):
+            nonlocal heard_own_ok
+            while outstanding and outstanding[0] <= k:
+                if outstanding.pop(0) == number and direct and k == number:
+                    heard_own_ok = True
+
+        def serve_resend(r):
+            last = max([number] + probe_lines + ([overtake_line] if (overtake_line or 0) > 0 else []))
+            ack_through(r - 1, direct=False)  # the firmware has everything before r
+            outstanding.clear()
+            replay[:] = [n for n in range(r, last + 1)]
+            if replay:
+                send(replay.pop(0))
 
         while True:
-            text = self._read_line()
+            if not outstanding and not replay:
+                if not heard_own_ok and probe_lines:
+                    self.stats.lost_oks_recovered += 1
+                    log.warning("recovered a lost ok of %s with M105", what())
+                return
+            overtake_at = response.sent_s + overtake[0] if overtake is not None and overtake_line is None else None
+            text = self._read_line(None if overtake_at is None else overtake_at - clock.monotonic())
             now = clock.monotonic()
+            if overtake_at is not None and now >= overtake_at - 1e-9:
+                log.warning("%s still unacknowledged at the end of its time: acting now", what())
+                response.overtake_sent_s = now
+                follow = overtake[1]()
+                overtake_line = -1
+                if follow:
+                    overtake_line = new_line(follow)
+                    send(overtake_line)
+                    response.overtake_sent_s = clock.monotonic()
+                deadline = max(deadline, now + self.probe_timeout_s)
             if text is None:
-                if self.state is State.RESEND_PENDING and now - resend_at >= self.resend_grace_s:
+                if resend_to is not None and now - resend_at >= self.resend_grace_s:
                     log.warning("no ok after Resend: %d; resending anyway (old firmware quirk)", resend_to)
                     target, resend_to = resend_to, None
-                    send(target)
+                    serve_resend(target)
                     continue
                 if now < deadline:
                     continue
-                if probes_sent >= self.probes:
+                if len(probe_lines) >= self.probes:
                     raise PrinterTimeout(
                         f"no reply to {what()} within {now - start:.1f} s (expected at most {deadline_s:.1f} s; "
-                        f"{probes_sent} M105 probe(s) unanswered); last heard {self._heard()}")
+                        f"{len(probe_lines)} M105 probe(s) unanswered); last heard {self._heard()}")
                 # Provoke a reply. A numbered M105 after a lost line makes Marlin ask for what it missed
                 # (Resend:); when only the ok was lost it answers "ok T:..." once everything before it is done.
-                probes_sent += 1
                 self.stats.probes += 1
-                last = self._next
-                self._next += 1
-                self._remember(last, "M105")
-                log.warning("no reply to %s within %.1f s; probing with M105 (N%d)", what(), now - start, last)
-                send(last)
+                probe = new_line("M105")
+                probe_lines.append(probe)
+                log.warning("no reply to %s within %.1f s; probing with M105 (N%d)", what(), now - start, probe)
+                if replay:
+                    replay.append(probe)
+                else:
+                    send(probe)
                 deadline = now + self.probe_timeout_s
                 continue
 
@@ -420,41 +480,34 @@ class GcodeClient:
                 if kind is Kind.ERROR_AS_OK:
                     log.warning("firmware: %s (no resend follows; carrying on as if ok)", text)
                 if resend_to is not None or resend_hint is not None:
-                    # The ok that trails an error report: now serve the resend.
+                    # The ok that trails an error report acknowledges nothing: now serve the resend.
                     target = resend_to if resend_to is not None else resend_hint
                     resend_to = resend_hint = None
-                    if target > last:
-                        response.ok = text  # the firmware already has every line sent
-                        return
-                    if target > number:
-                        own_acked = True
-                    send(target)
+                    serve_resend(target)
                     continue
-                if reply.line is not None and reply.data.startswith("N") and reply.line < cursor:
+                if not outstanding:
+                    self.stats.stale_oks += 1
+                    continue
+                numbered = reply.line is not None and reply.data.startswith("N")
+                if numbered and reply.line < outstanding[0]:
                     self.stats.stale_oks += 1  # ADVANCED_OK names the line: a late ok of an older one
                     continue
-                if self.state is State.PROBING and cursor == last:
-                    if own_acked or "T:" in reply.data or reply.line == last:
-                        if not own_late_ok:
-                            self.stats.lost_oks_recovered += 1
-                            log.warning("recovered a lost ok of %s with M105", what())
-                        if "T:" in reply.data:
-                            self.temperature = reply.data
-                        response.ok = text
-                        return
-                    own_acked = own_late_ok = True  # the slow line's own late ok; the probe's is still due
-                    continue
-                if cursor == number and not seen_expected:
+                if numbered:
+                    ack_through(reply.line)
+                elif "T:" in reply.data and probe_lines and probe_lines[-1] in outstanding:
+                    ack_through(probe_lines[-1], direct=False)  # M105's answer: all before the probe is done
+                    self.temperature = reply.data
+                elif outstanding[0] == number and not seen_expected:
                     self.stats.stale_oks += 1
                     log.warning("an ok before the expected reply to %s: taken as a stale ok", what())
                     continue
-                if cursor < last:
-                    if cursor >= number:
-                        own_acked = True
-                    send(cursor + 1)  # replaying after a resend to an earlier line
-                    continue
-                response.ok = text
-                return
+                else:
+                    ack_through(outstanding[0])
+                if number not in outstanding and number not in replay and not response.ok:
+                    response.ok = text
+                if replay and not outstanding:
+                    send(replay.pop(0))
+                continue
             if kind is Kind.RESEND:
                 n = reply.line
                 resend_counts[n] = resend_counts.get(n, 0) + 1
@@ -462,6 +515,7 @@ class GcodeClient:
                 if resend_counts[n] > self.resend_limit:
                     raise ResendLoop(f"the firmware asked for line {n} {resend_counts[n]} times; the link is too "
                                      f"noisy (check the cable, lower the baud rate); last heard {self._heard()}")
+                last = max([number] + probe_lines + ([overtake_line] if (overtake_line or 0) > 0 else []))
                 if n > last + 1 or (n <= last and n not in self._history):
                     raise PrinterError(f"the firmware asked to resend line {n}, but the last line sent was {last}")
                 resend_to, resend_hint = n, None

@@ -176,14 +176,14 @@ def run(args) -> int:
                      f"lost oks recovered {stats.get('lost_oks_recovered', 0)}, probes {stats.get('probes', 0)}\n")
     if simulator is not None:
         simulator.ledger.save(run_dir / "ledger.json")
-        problems = ledger_problems(run_dir, simulator.ledger.exposures())
+        problems = ledger_problems(run_dir, simulator.ledger)
         if problems:
             sys.stderr.write("fab print: the simulator's ledger differs from the job:\n  " + "\n  ".join(problems)
                              + "\n")
             print(run_dir)
             return 3
-        sys.stderr.write("fab print: the ledger matches the job: each layer exposed once, at its Z, with its mask, "
-                         "for its time\n")
+        sys.stderr.write("fab print: the simulator's ledger matches the job: each layer exposed once, at its Z, "
+                         "through its mask, for its time\n")
     print(run_dir)
     return 0
 
@@ -198,10 +198,40 @@ def _simulator(args):
     return simulator, sim.open_url(simulator), simulator.clock
 
 
-def ledger_problems(run_dir, exposures, tolerance_s: float = 0.05) -> list[str]:
-    """How what the board did (the simulator's exposures) differs from the job; empty when they agree.
+def doses(light_intervals, frames) -> list[dict]:
+    """What the resin received: each overlap of a light-on interval with a lit (non-black) projector frame.
 
-    Each layer must be exposed exactly once, at its Z, for its time, while the record projector showed its mask.
+    Parameters
+    ----------
+    light_intervals : list of sim.LightInterval
+        From the simulator's ledger (``t_on``, ``t_off`` or None, ``z_on_um``, ``moved``).
+    frames : list of dict
+        From :func:`drivers.projector.read_record` (``kind``, ``sha256``, ``start_s``, ``end_s`` or None).
+
+    Returns
+    -------
+    list of dict
+        ``{"sha256", "z_um", "seconds", "moved"}`` in time order; a light on behind a black frame gives none.
+    """
+    out = []
+    for light in light_intervals:
+        l_end = light.t_off if light.t_off is not None else float("inf")
+        for frame in frames:
+            if frame["kind"] != "frame":
+                continue
+            f_end = frame["end_s"] if frame["end_s"] is not None else float("inf")
+            overlap = min(l_end, f_end) - max(light.t_on, frame["start_s"])
+            if overlap > 1e-6:
+                out.append({"sha256": frame["sha256"], "z_um": light.z_on_um, "seconds": overlap,
+                            "moved": light.moved})
+    return out
+
+
+def ledger_problems(run_dir, ledger, tolerance_s: float = 0.01) -> list[str]:
+    """How what the board did (the simulator's ledger) differs from the job; empty when they agree.
+
+    The dose of a layer is the time its mask was on the projector while the light was on (:func:`doses`):
+    each layer must receive exactly one, at its Z, without motion, for its exposure time.
     """
     import hashlib
     import json
@@ -213,21 +243,20 @@ def ledger_problems(run_dir, exposures, tolerance_s: float = 0.05) -> list[str]:
     run_dir = pathlib.Path(run_dir)
     meta = json.loads((run_dir / "run.json").read_text())
     job = load_job(meta["job_dir"], check_masks=False)
-    frames = read_record(run_dir / "frames") if (run_dir / "frames" / "index.csv").exists() else []
+    frames = read_record(run_dir / "frames")
+    received = doses(ledger.light_intervals(), frames)
     problems = []
-    if len(exposures) != len(job.layers):
-        problems.append(f"{len(exposures)} exposures for {len(job.layers)} layers")
-    for layer, exp in zip(job.layers, exposures):
-        if exp.z_um != layer.z_um:
-            problems.append(f"layer {layer.index}: exposed at Z {exp.z_um} um, planned {layer.z_um} um")
-        if exp.t_off is None:
-            problems.append(f"layer {layer.index}: the light never went off")
-            continue
-        if abs((exp.t_off - exp.t_on) - layer.exposure_s) > tolerance_s:
-            problems.append(f"layer {layer.index}: exposed {exp.t_off - exp.t_on:.3f} s, planned {layer.exposure_s} s")
-        digest = hashlib.sha256(job.load_mask(layer).tobytes()).hexdigest()
-        shown = [f for f in frames if f["start_s"] <= exp.t_on + 1e-9 and
-                 (f["end_s"] is None or f["end_s"] >= exp.t_off - 1e-9)]
-        if frames and not (shown and shown[0]["sha256"] == digest):
-            problems.append(f"layer {layer.index}: its mask was not on the projector for the whole exposure")
+    if ledger.light_is_on():
+        problems.append("the light is still on")
+    if len(received) != len(job.layers):
+        problems.append(f"{len(received)} doses for {len(job.layers)} layers")
+    for layer, dose in zip(job.layers, received):
+        if dose["sha256"] != hashlib.sha256(job.load_mask(layer).tobytes()).hexdigest():
+            problems.append(f"layer {layer.index}: dose {layer.index} was given through another mask")
+        if dose["z_um"] != layer.z_um:
+            problems.append(f"layer {layer.index}: exposed at Z {dose['z_um']} um, planned {layer.z_um} um")
+        if dose["moved"]:
+            problems.append(f"layer {layer.index}: the plate moved while the light was on")
+        if abs(dose["seconds"] - layer.exposure_s) > tolerance_s:
+            problems.append(f"layer {layer.index}: exposed {dose['seconds']:.4f} s, planned {layer.exposure_s} s")
     return problems

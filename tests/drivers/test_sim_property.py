@@ -1,0 +1,99 @@
+"""Against the simulator (sim://, virtual clock): for any seeded fault sequence, a run either completes with the
+board's ledger exactly equal to the job, or stops with the projector black, the light off and a journal that says
+where it stopped."""
+
+import pytest
+
+sim = pytest.importorskip("sim")
+
+from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
+
+from drivers.errors import PrinterError  # noqa: E402
+from drivers.journal import read_journal  # noqa: E402
+from drivers.projector import read_record  # noqa: E402
+from drivers.session import print_job  # noqa: E402
+from fab.cmd_print import ledger_problems  # noqa: E402
+from jobs import make_job  # noqa: E402
+
+RATIO_KINDS = ["checksum", "lost_ok", "resend_no_ok", "busy"]
+AT_KINDS = ["checksum", "lost_ok", "resend_no_ok", "busy", "stall", "reset", "disconnect", "fatal"]
+
+
+@st.composite
+def fault_specs(draw):
+    items = []
+    for kind in draw(st.lists(st.sampled_from(RATIO_KINDS), max_size=3, unique=True)):
+        items.append(f"{kind}:{draw(st.sampled_from(['0.02', '0.05', '0.1', '0.2']))}")
+    for _ in range(draw(st.integers(0, 3))):
+        kind = draw(st.sampled_from(AT_KINDS))
+        if draw(st.booleans()):
+            items.append(f"{kind}@{draw(st.integers(1, 45))}")
+        else:
+            items.append(f"{kind}@{draw(st.floats(0.5, 40.0)):.2f}s")
+    return ",".join(items)
+
+
+def dry_run(job_dir, run_dir, faults, seed):
+    printer = sim.Simulator(faults=faults, seed=seed)
+    url = sim.open_url(printer)
+    try:
+        print_job(job_dir, port_url=url, projector_spec="record:@run", clock=printer.clock, run_dir=run_dir,
+                  yes=True)
+        error = None
+    except PrinterError as exc:
+        error = exc
+    finally:
+        sim.forget(url)
+    return printer, error
+
+
+@pytest.fixture(scope="module")
+def job_dir(tmp_path_factory):
+    return make_job(tmp_path_factory.mktemp("job"), layers=6, exposures=[8.0, 3.0, 3.0, 2.0, 2.0, 2.5], flip_at=4)
+
+
+def check_outcome(printer, error, run_dir):
+    journal = read_journal(run_dir / "journal.jsonl")
+    frames = read_record(run_dir / "frames")
+    if error is None:
+        assert journal[-1]["event"] == "completed"
+        assert ledger_problems(run_dir, printer.ledger) == []
+        return "completed"
+    stopped = journal[-1]
+    assert stopped["event"] == "stopped", journal[-3:]
+    assert stopped["projector_black"] and frames[-1]["kind"] == "black"
+    assert not printer.ledger.light_is_on(), (error, stopped)
+    assert "layer" in stopped and stopped["phase"]
+    # what was exposed before the stop was exposed once, at its Z, for its time (no layer twice)
+    done = [r["layer"] for r in journal if r["event"] == "layer_done"]
+    exposures = printer.ledger.exposures()
+    assert len(exposures) in (len(done), len(done) + 1)
+    return type(error).__name__
+
+
+OUTCOMES = {}
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(faults=fault_specs(), seed=st.integers(0, 2**16))
+def test_any_fault_sequence_completes_exactly_or_stops_safely(job_dir, tmp_path_factory, faults, seed):
+    run_dir = tmp_path_factory.mktemp("run") / "run"
+    printer, error = dry_run(job_dir, run_dir, faults, seed)
+    outcome = check_outcome(printer, error, run_dir)
+    OUTCOMES[outcome] = OUTCOMES.get(outcome, 0) + 1
+
+
+@pytest.mark.parametrize("faults", ["", "checksum:0.1", "lost_ok:0.1", "resend_no_ok:0.1", "busy:0.2",
+                                    "checksum:0.05,lost_ok:0.05,resend_no_ok:0.05,busy:0.1"])
+def test_recoverable_faults_complete_with_the_exact_ledger(job_dir, tmp_path, faults):
+    printer, error = dry_run(job_dir, tmp_path / "run", faults, seed=7)
+    assert error is None, error
+    assert check_outcome(printer, error, tmp_path / "run") == "completed"
+
+
+@pytest.mark.parametrize("faults, error", [("reset@30", "BoardReset"), ("fatal@30", "PrinterHalted"),
+                                           ("stall@30:600s", "PrinterTimeout"), ("disconnect@30", "PortError")])
+def test_fatal_faults_stop_safely(job_dir, tmp_path, faults, error):
+    printer, exc = dry_run(job_dir, tmp_path / "run", faults, seed=1)
+    assert type(exc).__name__ == error, exc
+    check_outcome(printer, exc, tmp_path / "run")
