@@ -119,11 +119,13 @@ class GcodeClient:
         How long to wait for the ``ok`` that follows a ``Resend:`` before resending anyway.
     transcript : callable(direction: str, text: str, t: float) or None
         Called with ``">"`` for every line written and ``"<"`` for every line read (the run's serial log).
+    reopen : callable() -> port, or None
+        Opens the port again; :meth:`rescue` uses it to reach the firmware after the link failed.
     """
 
     def __init__(self, port, clock: Clock, *, margin_s: float = 5.0, keepalive_s: float = 10.0,
                  resend_limit: int = 10, probes: int = 2, probe_timeout_s: float = 5.0,
-                 resend_grace_s: float = 1.0, history: int = 64, transcript=None):
+                 resend_grace_s: float = 1.0, history: int = 64, transcript=None, reopen=None):
         self.port = port
         self.clock = clock
         self.margin_s = margin_s
@@ -133,6 +135,7 @@ class GcodeClient:
         self.probe_timeout_s = probe_timeout_s
         self.resend_grace_s = resend_grace_s
         self.transcript = transcript
+        self.reopen = reopen
         self.state = State.DISCONNECTED
         self.booted = False  # the board printed 'start' while connecting
         self.stats = Stats()
@@ -287,6 +290,44 @@ class GcodeClient:
         except Exception as exc:  # noqa: BLE001
             log.error("could not send M112: %s", exc)
         self.state = State.FAILED
+
+    def rescue(self, commands: list[str], *, timeout_s: float = 3.0) -> bool:
+        """After the link failed (a disconnect): open the port again and send ``commands`` unnumbered.
+
+        For the safe stop only (the light off, an emergency stop): Marlin accepts a line without number and
+        checksum. A board that resets on the reopen (DTR) comes up with the light off, which is as good.
+        Returns True when the commands were acknowledged, or the board rebooted. Never raises.
+        """
+        if self.reopen is None:
+            return False
+        try:
+            try:
+                self.port.close()
+            except Exception:  # noqa: BLE001
+                pass
+            self.port = self.reopen()
+            self._partial = b""
+            acked = 0
+            for command in commands:
+                self.port.write(command.encode("ascii") + b"\n")
+                if self.transcript:
+                    self.transcript(">", command, self.clock.monotonic())
+            deadline = self.clock.monotonic() + timeout_s
+            while self.clock.monotonic() < deadline:
+                text = self._read_line()
+                if text is None:
+                    continue
+                kind = gcode.parse_reply(text).kind
+                if kind is Kind.START:
+                    return True
+                if kind in (Kind.OK, Kind.FATAL):
+                    acked += 1
+                    if acked >= len(commands):
+                        return True
+            return False
+        except Exception as exc:  # noqa: BLE001 - the link is gone for good
+            log.error("could not reach the printer again: %s", exc)
+            return False
 
     @property
     def usable(self) -> bool:

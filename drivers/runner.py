@@ -13,7 +13,7 @@ import threading
 from dataclasses import dataclass
 
 from drivers.client import State
-from drivers.errors import PrinterError, ResumeRefused, RunAborted
+from drivers.errors import PortError, PrinterError, ResumeRefused, RunAborted
 from drivers.job import Job, Layer
 
 log = logging.getLogger(__name__)
@@ -297,7 +297,17 @@ class Safety:
                     emergency = True
             else:
                 emergency = True
-        if emergency:
+        moving = r.zstage.moving or r.phase in ("homing", "moving")
+        if emergency and isinstance(getattr(client, "_failure", None), PortError):
+            # The link dropped: open it again and send the light-off (and, if a move may be running, the
+            # emergency stop) as unnumbered lines. A stage at rest keeps its position: resume stays possible.
+            commands = ([r.light.off_gcode] if r.light.mode == "gcode" else []) + (["M112"] if moving else [])
+            done["rescued"] = bool(commands) and client.rescue(commands)
+            done["light_off"] = done["light_off"] or done["rescued"] or r.light.mode == "projector"
+            done["emergency_stop"] = done["motion_stopped"] = moving
+            if not moving:
+                done["motion_stopped"] = True
+        elif emergency:
             client.emergency_stop()
             done["emergency_stop"] = True
             done["motion_stopped"] = True

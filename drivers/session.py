@@ -174,15 +174,28 @@ def _run(job, run_dir, meta, start_index, plan, *, clock, yes, prompt, controls,
         else:
             journal.append("resume", from_layer=start_index, expected_z_um=list(plan.expected_z_um),
                            port=meta["port"], projector=meta["projector"])
-        port = port_opener(meta["port"], meta["baud"])
-        client = GcodeClient(port, clock, transcript=runlog.transcript, **(client_options or {}))
-        caps = client.connect(**(connect_options or {}))
-        journal.append("connected", booted=client.booted, firmware=caps.get("FIRMWARE_NAME", ""))
-        z = job.z_stage
-        zstage = ZStage(client, min_um=z.min_um, max_um=z.max_um, feed_mm_min=z.feed_mm_min, home_gcode=z.home_gcode)
-        zstage.prepare()
-        if plan is not None:
-            _adopt(zstage, client, plan, job, journal)
+        phase = "connecting"
+        try:
+            port = port_opener(meta["port"], meta["baud"])
+            client = GcodeClient(port, clock, transcript=runlog.transcript,
+                                 reopen=lambda: port_opener(meta["port"], meta["baud"]), **(client_options or {}))
+            caps = client.connect(**(connect_options or {}))
+            journal.append("connected", booted=client.booted, firmware=caps.get("FIRMWARE_NAME", ""))
+            phase = "preparing"
+            z = job.z_stage
+            zstage = ZStage(client, min_um=z.min_um, max_um=z.max_um, feed_mm_min=z.feed_mm_min,
+                            home_gcode=z.home_gcode)
+            zstage.prepare()
+            if plan is not None:
+                phase = "checking resume"
+                _adopt(zstage, client, plan, job, journal)
+        except BaseException as exc:
+            # Nothing was lit or moved yet: the projector is black, the light was never switched on.
+            projector.black()
+            journal.append("stopped", layer=None, phase=phase, reason=str(exc) or type(exc).__name__,
+                           error=type(exc).__name__, partial_exposure_s=None, projector_black=True,
+                           light_off=True, motion_stopped=True, emergency_stop=False)
+            raise
         runner = Runner(job, client, zstage, projector, clock, journal, prompt=prompt, yes=yes, controls=controls,
                         progress=progress)
         summary = runner.run(start_index)
@@ -204,7 +217,7 @@ def _adopt(zstage, client, plan, job, journal):
     """On resume: the printer must not have rebooted, and must still be where the journal left it."""
     nxt = job.layers[plan.next_index]
     if client.booted:
-        journal.append("refused", reason="board reset on connect")
+        journal.append("board_reset", detail="the board sent start when the port was opened for resume")
         raise ResumeRefused("the printer rebooted when the port was opened (it sent 'start'): its position is "
                             "lost; start a new run (see docs/printing.md on DTR resets)")
     if nxt.home_before:

@@ -6,7 +6,9 @@ import pytest
 
 sim = pytest.importorskip("sim")
 
-from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
+import os  # noqa: E402
+
+from hypothesis import HealthCheck, event, given, settings, strategies as st  # noqa: E402
 
 from drivers.errors import PrinterError  # noqa: E402
 from drivers.journal import read_journal  # noqa: E402
@@ -17,6 +19,7 @@ from jobs import make_job  # noqa: E402
 
 RATIO_KINDS = ["checksum", "lost_ok", "resend_no_ok", "busy"]
 AT_KINDS = ["checksum", "lost_ok", "resend_no_ok", "busy", "stall", "reset", "disconnect", "fatal"]
+TIMED_KINDS = ["stall", "reset", "disconnect", "fatal"]  # the kinds that may also be timed in seconds
 
 
 @st.composite
@@ -26,7 +29,7 @@ def fault_specs(draw):
         items.append(f"{kind}:{draw(st.sampled_from(['0.02', '0.05', '0.1', '0.2']))}")
     for _ in range(draw(st.integers(0, 3))):
         kind = draw(st.sampled_from(AT_KINDS))
-        if draw(st.booleans()):
+        if kind not in TIMED_KINDS or draw(st.booleans()):
             items.append(f"{kind}@{draw(st.integers(1, 45))}")
         else:
             items.append(f"{kind}@{draw(st.floats(0.5, 40.0)):.2f}s")
@@ -71,16 +74,15 @@ def check_outcome(printer, error, run_dir):
     return type(error).__name__
 
 
-OUTCOMES = {}
+EXAMPLES = int(os.environ.get("FAB_PROPERTY_EXAMPLES", "100"))
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(faults=fault_specs(), seed=st.integers(0, 2**16))
 def test_any_fault_sequence_completes_exactly_or_stops_safely(job_dir, tmp_path_factory, faults, seed):
     run_dir = tmp_path_factory.mktemp("run") / "run"
     printer, error = dry_run(job_dir, run_dir, faults, seed)
-    outcome = check_outcome(printer, error, run_dir)
-    OUTCOMES[outcome] = OUTCOMES.get(outcome, 0) + 1
+    event(check_outcome(printer, error, run_dir))
 
 
 @pytest.mark.parametrize("faults", ["", "checksum:0.1", "lost_ok:0.1", "resend_no_ok:0.1", "busy:0.2",
