@@ -557,6 +557,10 @@ class GcodeClient:
                     raise ResendLoop(f"the firmware asked for line {n} {resend_counts[n]} times; the link is too "
                                      f"noisy (check the cable, lower the baud rate); last heard {self._heard()}")
                 last = max([number] + probe_lines + ([overtake_line] if (overtake_line or 0) > 0 else []))
+                if number == 0 and (n > last + 1 or n not in self._history):
+                    # A resend asked for during the M110 handshake counts the firmware's old lines: what it
+                    # missed is our M110 itself (Marlin takes M110 with any line number).
+                    n = 0
                 if n > last + 1 or (n <= last and n not in self._history):
                     raise PrinterError(f"the firmware asked to resend line {n}, but the last line sent was {last}")
                 resend_to, resend_hint = n, None
@@ -567,7 +571,7 @@ class GcodeClient:
             if kind is Kind.LINE_ERROR:
                 log.warning("firmware: %s", text)
                 if reply.line is not None:
-                    resend_hint = reply.line
+                    resend_hint = 0 if number == 0 and reply.line not in self._history else reply.line
                 continue
             if kind is Kind.BUSY:
                 self.stats.busy += 1

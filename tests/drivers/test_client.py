@@ -227,3 +227,14 @@ def test_open_port_opens_a_real_pty():
     finally:
         os.close(master)
         os.close(slave)
+
+
+def test_a_corrupted_handshake_is_resent_even_though_the_firmware_counts_old_lines():
+    clock = FakeClock()
+    fw = MiniMarlin(clock, script={"M110": "corrupt"}, boot=False)
+    fw.expected = 22  # a firmware still counting the lines of an earlier session (a host restart)
+    client = GcodeClient(FakePort(fw), clock)
+    client.connect(boot_wait_s=0.5)
+    assert [w for w in fw.raw if "M110" in w] == ["N0 M110 N0*125"] * 2
+    assert fw.expected == 3  # M110 N0, then M115 as N1, next is 2
+    client.command("G90")
