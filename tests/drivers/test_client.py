@@ -236,5 +236,5 @@ def test_a_corrupted_handshake_is_resent_even_though_the_firmware_counts_old_lin
     client = GcodeClient(FakePort(fw), clock)
     client.connect(boot_wait_s=0.5)
     assert [w for w in fw.raw if "M110" in w] == ["N0 M110 N0*125"] * 2
-    assert fw.expected == 3  # M110 N0, then M115 as N1, next is 2
+    assert fw.expected == 2  # M110 N0, then M115 as N1: next is 2
     client.command("G90")
