@@ -189,10 +189,20 @@ def run(args) -> int:
 
 
 def _simulator(args):
+    """A simulated board built like the job's machine: its Z travel and its light commands."""
     import sim
 
+    from drivers.job import load_job
+
+    job = load_job(args.job_dir, check_masks=False)
+    z = job.z_stage
+    machine = {"z_min_mm": z.min_um / 1000.0, "z_max_mm": z.max_um / 1000.0}
+    if job.light.mode == "gcode":
+        machine["light_on"] = (job.light.on_gcode.split()[0].upper(),)
+        machine["light_off"] = (job.light.off_gcode.split()[0].upper(),)
     try:
-        simulator = sim.Simulator(dialect=args.dialect, faults=args.faults, seed=args.seed)
+        config = sim.FirmwareConfig(**machine)
+        simulator = sim.Simulator(dialect=args.dialect, faults=args.faults, seed=args.seed, config=config)
     except sim.SimError as exc:
         raise JobError(f"--faults/--dialect: {exc}") from None
     return simulator, sim.open_url(simulator), simulator.clock
