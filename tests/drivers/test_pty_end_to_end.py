@@ -1,0 +1,123 @@
+"""`fab print` over a real pty against `python -m sim --pty` in another process, with faults switched on;
+and a hard host crash (the process dies mid-job) followed by `fab print --resume`."""
+
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+
+import pytest
+
+sim = pytest.importorskip("sim")
+
+from drivers.journal import read_journal  # noqa: E402
+from jobs import make_job  # noqa: E402
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
+# Only this branch's subcommand is registered: the CLI skeleton lists modules other branches provide.
+FAB = ("import sys, fab.cli as c; c.COMMANDS = {'print': 'fab.cmd_print'}; sys.exit(c.main(sys.argv[1:]))")
+# The host dies hard (no safe stop, no cleanup) once `layers` layers are done.
+CRASHING_HOST = """
+import os, sys
+from drivers.clock import RealClock
+from drivers.session import print_job
+def progress(done, total, eta, detail):
+    if done == int(sys.argv[5]):
+        os._exit(137)
+print_job(sys.argv[1], port_url=sys.argv[2], projector_spec=sys.argv[3], run_dir=sys.argv[4],
+          clock=RealClock(), yes=True, progress=progress)
+"""
+
+
+@pytest.fixture
+def pty_printer(tmp_path):
+    servers = []
+
+    def start(faults="", seed=0):
+        ledger = tmp_path / f"ledger{len(servers)}.json"
+        proc = subprocess.Popen([sys.executable, "-m", "sim", "--pty", "--faults", faults, "--seed", str(seed),
+                                 "--ledger", str(ledger), "--start-z-mm", "1"], env=ENV, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        servers.append(proc)
+        path = proc.stdout.readline().strip()
+        assert path.startswith("/dev/"), proc.stderr.read()
+        return proc, path, ledger
+
+    yield start
+    for proc in servers:
+        if proc.poll() is None:
+            proc.terminate()
+            proc.wait(timeout=10)
+
+
+def stop(proc, ledger_path):
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=10)
+    return sim.Ledger.from_json(ledger_path.read_text())
+
+
+def check_ledger(ledger, job_dir, exposures_s, tolerance_s=0.08):
+    import yaml
+    layers = yaml.safe_load((job_dir / "job.yaml").read_text())["layers"]
+    intervals = ledger.light_intervals()
+    assert len(intervals) == len(layers)  # each layer exposed once
+    for layer, iv, planned in zip(layers, intervals, exposures_s):
+        assert iv.z_on_um == layer["z_um"] and not iv.moved
+        assert abs((iv.t_off - iv.t_on) - planned) < tolerance_s, (iv, planned)
+
+
+def test_fab_print_over_a_real_pty_with_faults(pty_printer, tmp_path):
+    job = make_job(tmp_path / "job", layers=3, exposure_s=0.4, feed_mm_min=600.0)
+    proc, path, ledger_path = pty_printer(faults="checksum:0.1,lost_ok@14,resend_no_ok@20,busy@9", seed=2)
+    run_dir = tmp_path / "run"
+    out = subprocess.run([sys.executable, "-c", FAB, "print", str(job), "--port", path, "--projector",
+                          f"record:{tmp_path / 'frames'}", "--yes", "--run-dir", str(run_dir)],
+                         env=ENV, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == str(run_dir)
+    ledger = stop(proc, ledger_path)
+    check_ledger(ledger, job, [0.4] * 3)
+    assert read_journal(run_dir / "journal.jsonl")[-1]["event"] == "completed"
+    serial_log = (run_dir / "serial.log").read_text()
+    assert "Resend" in serial_log  # the faults did happen
+
+
+def test_a_hard_host_crash_resumes_with_no_layer_exposed_twice(pty_printer, tmp_path):
+    job = make_job(tmp_path / "job", layers=4, exposure_s=0.3, feed_mm_min=600.0)
+    proc, path, ledger_path = pty_printer(faults="checksum:0.05", seed=5)
+    run_dir = tmp_path / "run"
+    crashed = subprocess.run([sys.executable, "-c", CRASHING_HOST, str(job), path,
+                              f"record:{tmp_path / 'frames'}", str(run_dir), "2"],
+                             env=ENV, capture_output=True, text=True, timeout=120)
+    assert crashed.returncode == 137, crashed.stderr
+    journal = read_journal(run_dir / "journal.jsonl")
+    assert [r["layer"] for r in journal if r["event"] == "layer_done"] == [0, 1]
+    assert journal[-1]["event"] == "layer_done"  # no safe stop ran: the host just died
+    resumed = subprocess.run([sys.executable, "-c", FAB, "print", "--resume", str(run_dir), "--port", path,
+                              "--yes"], env=ENV, capture_output=True, text=True, timeout=120)
+    assert resumed.returncode == 0, resumed.stderr
+    ledger = stop(proc, ledger_path)
+    check_ledger(ledger, job, [0.3] * 4)
+    journal = read_journal(run_dir / "journal.jsonl")
+    assert [r["layer"] for r in journal if r["event"] == "layer_done"] == [0, 1, 2, 3]
+    assert json.loads((run_dir / "run.json").read_text())["port"] == path
+    assert len(ledger.homings()) == 1  # resumed without homing again
+
+
+def test_resume_is_refused_when_the_printer_was_restarted(pty_printer, tmp_path):
+    job = make_job(tmp_path / "job", layers=3, exposure_s=0.3, feed_mm_min=600.0)
+    proc, path, ledger_path = pty_printer()
+    run_dir = tmp_path / "run"
+    crashed = subprocess.run([sys.executable, "-c", CRASHING_HOST, str(job), path,
+                              f"record:{tmp_path / 'frames'}", str(run_dir), "1"],
+                             env=ENV, capture_output=True, text=True, timeout=120)
+    assert crashed.returncode == 137
+    stop(proc, ledger_path)
+    proc2, path2, _ = pty_printer()  # a new board: powered on again, its plate somewhere else
+    resumed = subprocess.run([sys.executable, "-c", FAB, "print", "--resume", str(run_dir), "--port", path2,
+                              "--yes"], env=ENV, capture_output=True, text=True, timeout=120)
+    assert resumed.returncode == 3
+    assert "rebooted" in resumed.stderr or "reports Z" in resumed.stderr, resumed.stderr
