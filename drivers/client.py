@@ -43,6 +43,10 @@ class State(enum.Enum):
     FAILED = "failed"  # halted, reset, disconnected or unresponsive: only emergency_stop and close are allowed
 
 
+def _drops_bad_lines(firmware: str) -> bool:
+    return "reprapfirmware" in firmware.lower()
+
+
 def open_port(url: str, baud: int, *, timeout_s: float = 0.1):
     """Open ``url`` with :func:`serial.serial_for_url`, without asserting DTR where the platform allows.
 
@@ -83,7 +87,6 @@ class Response:
     lines: list[str] = field(default_factory=list)
     elapsed_s: float = 0.0
     sent_s: float = 0.0  # clock time of the line's last transmission: when the firmware (last) received it
-    overtake_sent_s: float | None = None  # when the overtaking command went out, if it had to
 
 
 @dataclass
@@ -136,6 +139,11 @@ class GcodeClient:
         self.resend_grace_s = resend_grace_s
         self.transcript = transcript
         self.reopen = reopen
+        # RepRapFirmware drops a line with a bad checksum without a word: no error, no resend. Against such
+        # firmware a timed-out line is sent again (every command this package sends is idempotent) before the
+        # M105 probe, whose answer proves nothing there. Set from the banner or M115 by connect().
+        self.resend_on_timeout = False
+        self.banner: list[str] = []
         self.state = State.DISCONNECTED
         self.booted = False  # the board printed 'start' while connecting
         self.stats = Stats()
@@ -252,6 +260,7 @@ class GcodeClient:
             now = self.clock.monotonic()
             if text is not None:
                 reply = gcode.parse_reply(text)
+                self.banner.append(text)
                 if reply.kind is Kind.START:
                     self.booted = True
                 elif reply.kind is Kind.FATAL:
@@ -265,9 +274,17 @@ class GcodeClient:
         self._next = 0
         self.state = State.IDLE
         self.command("M110 N0", timeout_s=self.probe_timeout_s)
+        self.resend_on_timeout = _drops_bad_lines(" ".join(self.banner))
         if query_capabilities:
-            response = self.command("M115", timeout_s=self.probe_timeout_s)
-            self.capabilities = gcode.parse_capabilities(response.lines + [response.ok])
+            for _ in range(2):  # once more if the answer was lost (the probe's ok carries no capabilities)
+                response = self.command("M115", timeout_s=self.probe_timeout_s)
+                self.capabilities = gcode.parse_capabilities(response.lines + [response.ok])
+                if self.capabilities:
+                    break
+            name = self.capabilities.get("FIRMWARE_NAME", "")
+            self.resend_on_timeout = self.resend_on_timeout or _drops_bad_lines(name)
+            if self.resend_on_timeout:
+                log.info("firmware %r drops bad lines silently: timed-out lines will be sent again", name)
         return self.capabilities
 
     def close(self) -> None:
@@ -363,7 +380,7 @@ class GcodeClient:
 
     # ---------------------------------------------------------------- commands
     def command(self, command: str, *, duration_s: float = 0.0, timeout_s: float | None = None,
-                expect: str | None = None, overtake=None) -> Response:
+                expect: str | None = None) -> Response:
         """Send one command and wait for its acknowledgement.
 
         Parameters
@@ -378,11 +395,6 @@ class GcodeClient:
         expect : str or None
             A regular expression a data line must match before the ``ok`` counts (``M114``'s ``Z:``): an
             ``ok`` before it is a stale one (a late acknowledgement of an earlier line) and is skipped.
-        overtake : (float, str) or None
-            ``(delay_s, command2)``: if ``command`` is still unacknowledged ``delay_s`` after its (last)
-            transmission, send ``command2``
-            anyway (the one exception to one line in flight: the light-off that ends a timed exposure must
-            not wait for a busy light-on to be acknowledged). ``Response.overtake_sent_s`` then says when.
 
         Returns
         -------
@@ -410,7 +422,7 @@ class GcodeClient:
         response.sent_s = self.clock.monotonic()
         self.state = State.AWAITING_OK
         try:
-            self._await(number, response, deadline_s, re.compile(expect) if expect else None, overtake)
+            self._await(number, response, deadline_s, re.compile(expect) if expect else None)
         except PrinterError as exc:
             if self.state is not State.FAILED:
                 self._fail(exc)
@@ -419,11 +431,11 @@ class GcodeClient:
         response.elapsed_s = self.clock.monotonic() - t0
         return response
 
-    def _await(self, number: int, response: Response, deadline_s: float, expect, overtake) -> None:
+    def _await(self, number: int, response: Response, deadline_s: float, expect) -> None:
         """The state machine of one command; returns once every line sent for it is acknowledged.
 
         ``outstanding`` holds the lines on the wire not yet acknowledged, oldest first: normally just
-        ``number``; also an ``M105`` probe once the deadline passed, or the overtaking command. After a
+        ``number``; also the ``M105`` probes sent once the deadline passed. After a
         ``Resend: r`` the lines from ``r`` on are replayed one at a time from ``replay``.
         """
         clock = self.clock
@@ -432,13 +444,13 @@ class GcodeClient:
         outstanding = [number]
         replay: list[int] = []
         probe_lines: list[int] = []
-        overtake_line = None
         resend_to: int | None = None  # set by Resend:, served on the trailing ok
         resend_hint: int | None = None  # set by a line error, in case no Resend: follows it
         resend_at = 0.0
         resend_counts: dict[int, int] = {}
         seen_expected = expect is None
         heard_own_ok = False
+        retransmitted = False
 
         def what():
             return f"line N{number} {self._history.get(number, '?')!r}"
@@ -464,7 +476,7 @@ class GcodeClient:
                     heard_own_ok = True
 
         def serve_resend(r):
-            last = max([number] + probe_lines + ([overtake_line] if (overtake_line or 0) > 0 else []))
+            last = max([number] + probe_lines)
             ack_through(r - 1, direct=False)  # the firmware has everything before r
             outstanding.clear()
             replay[:] = [n for n in range(r, last + 1)]
@@ -477,19 +489,8 @@ class GcodeClient:
                     self.stats.lost_oks_recovered += 1
                     log.warning("recovered a lost ok of %s with M105", what())
                 return
-            overtake_at = response.sent_s + overtake[0] if overtake is not None and overtake_line is None else None
-            text = self._read_line(None if overtake_at is None else overtake_at - clock.monotonic())
+            text = self._read_line()
             now = clock.monotonic()
-            if overtake_at is not None and now >= overtake_at - 1e-9:
-                log.warning("%s still unacknowledged at the end of its time: acting now", what())
-                response.overtake_sent_s = now
-                follow = overtake[1]()
-                overtake_line = -1
-                if follow:
-                    overtake_line = new_line(follow)
-                    send(overtake_line)
-                    response.overtake_sent_s = clock.monotonic()
-                deadline = max(deadline, now + self.probe_timeout_s)
             if text is None:
                 if resend_to is not None and now - resend_at >= self.resend_grace_s:
                     log.warning("no ok after Resend: %d; resending anyway (old firmware quirk)", resend_to)
@@ -497,6 +498,14 @@ class GcodeClient:
                     serve_resend(target)
                     continue
                 if now < deadline:
+                    continue
+                if self.resend_on_timeout and not retransmitted and outstanding == [number]:
+                    retransmitted = True
+                    log.warning("no reply to %s within %.1f s; sending it again (the firmware drops bad lines "
+                                "silently)", what(), now - start)
+                    outstanding.clear()
+                    send(number)
+                    deadline = now + deadline_s
                     continue
                 if len(probe_lines) >= self.probes:
                     raise PrinterTimeout(
@@ -556,7 +565,7 @@ class GcodeClient:
                 if resend_counts[n] > self.resend_limit:
                     raise ResendLoop(f"the firmware asked for line {n} {resend_counts[n]} times; the link is too "
                                      f"noisy (check the cable, lower the baud rate); last heard {self._heard()}")
-                last = max([number] + probe_lines + ([overtake_line] if (overtake_line or 0) > 0 else []))
+                last = max([number] + probe_lines)
                 if number == 0 and (n > last + 1 or n not in self._history):
                     # A resend asked for during the M110 handshake counts the firmware's old lines: what it
                     # missed is our M110 itself (Marlin takes M110 with any line number).

@@ -19,7 +19,7 @@ from drivers.job import Job, Layer
 log = logging.getLogger(__name__)
 
 EXPOSURE_SLICE_S = 0.25  # how often an exposure looks at the abort flag
-LIGHT_COMMAND_TIMEOUT_S = 0.5  # light commands are instant; a lost ok must be found well within an exposure
+LIGHT_COMMAND_TIMEOUT_S = 1.0  # light commands are instant: a lost ok is found (and probed for) quickly
 STOP_WAIT_MAX_S = 10.0  # a safe stop waits for a move shorter than this; longer ones get M112
 
 
@@ -63,37 +63,20 @@ class Light:
         self.client = client
         self.on_ = False
 
-    def on(self, exposure_s: float | None = None, at_end=None) -> tuple[float | None, float | None]:
-        """Switch on; returns the clock time the light went on (None in projector mode: the image is the light).
+    def on(self) -> None:
+        """Switch the light on (gcode mode; in projector mode the image is the light).
 
-        The firmware switches at the line's arrival, not at its ``ok``: the time returned is that of the line's
-        last transmission, so a lost ``ok`` (recovered with a probe) does not lengthen the exposure. The deadline
-        is short for the same reason. Should the firmware still be busy with the light-on when the exposure is
-        over, ``at_end()`` is called then (the runner blanks the projector: that ends the dose) and the light-off
-        is sent without waiting for the light-on's ``ok``; the time of that is the second value.
+        Called behind a black image: the dose only starts when the mask is shown, so neither the latency of the
+        command nor a lost ``ok`` recovered by a probe changes the dose.
         """
+        self.on_ = True  # on from the moment the command may have reached the firmware
         if self.mode == "gcode":
-            self.on_ = True  # on from the moment the command may have reached the firmware
+            self.client.command(self.on_gcode, timeout_s=LIGHT_COMMAND_TIMEOUT_S)
 
-            def end():
-                if at_end is not None:
-                    at_end()
-                return self.off_gcode
-            overtake = (exposure_s, end) if exposure_s is not None else None
-            r = self.client.command(self.on_gcode, timeout_s=LIGHT_COMMAND_TIMEOUT_S, overtake=overtake)
-            if r.overtake_sent_s is not None:
-                self.on_ = False
-            return r.sent_s, r.overtake_sent_s
-        self.on_ = True
-        return None, None
-
-    def off(self, timeout_s=None) -> float | None:
+    def off(self, timeout_s=None) -> None:
         if self.mode == "gcode":
-            sent = self.client.command(self.off_gcode, timeout_s=timeout_s or LIGHT_COMMAND_TIMEOUT_S).sent_s
-            self.on_ = False
-            return sent
+            self.client.command(self.off_gcode, timeout_s=timeout_s or LIGHT_COMMAND_TIMEOUT_S)
         self.on_ = False
-        return None
 
 
 def planned_layer_s(job: Job, layer: Layer, z_before: int | None) -> float:
@@ -217,29 +200,24 @@ class Runner:
         self.phase = "verifying"
         reported = self.zstage.verify(layer.z_um)
         j.append("at_z", layer=layer.index, z_um=layer.z_um, reported_um=reported)
-        self.phase = "showing"
-        self.projector.show(mask)  # returns once the frame is on the output
         self._check_controls()
         self.phase = "exposing"
         j.append("exposure_start", layer=layer.index)  # on disk before the light can be on
-        t_on, t_off = self.light.on(layer.exposure_s, at_end=self.projector.black)
-        if t_on is None:
-            t_on = self.clock.monotonic()
-        self.exposure_started = t_on
+        self.light.on()  # behind black: no dose yet
+        # The dose is the time the mask is shown with the light on: from show() (which returns once the frame is
+        # on the output) to black(), both timed here on the injected clock.
+        self.projector.show(mask)
+        t_on = self.exposure_started = self.clock.monotonic()
         end = t_on + layer.exposure_s
-        while t_off is None:
+        while True:
             now = self.clock.monotonic()
             if now >= end:
                 break
             self._check_controls()
             self.clock.sleep(min(EXPOSURE_SLICE_S, end - now))
-        self.projector.black()  # black first: it ends the dose at once, whatever the light's command does
-        t_black = self.clock.monotonic()
-        if t_off is None:
-            self.light.off()
-        else:
-            t_black = t_off
-        exposed = t_black - t_on
+        self.projector.black()
+        exposed = self.clock.monotonic() - t_on
+        self.light.off()
         self.exposure_started = None
         self.exposed_s[layer.index] = exposed
         self.phase = "layer_done"

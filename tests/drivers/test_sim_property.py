@@ -19,6 +19,7 @@ from jobs import make_job  # noqa: E402
 
 RATIO_KINDS = ["checksum", "lost_ok", "resend_no_ok", "busy"]
 AT_KINDS = ["checksum", "lost_ok", "resend_no_ok", "busy", "stall", "reset", "disconnect", "fatal"]
+DIALECTS = ["marlin", "marlin", "marlin-advanced-ok", "repetier", "reprap", "klipper"]
 TIMED_KINDS = ["stall", "reset", "disconnect", "fatal"]  # the kinds that may also be timed in seconds
 
 
@@ -36,8 +37,8 @@ def fault_specs(draw):
     return ",".join(items)
 
 
-def dry_run(job_dir, run_dir, faults, seed):
-    printer = sim.Simulator(faults=faults, seed=seed)
+def dry_run(job_dir, run_dir, faults, seed, dialect="marlin"):
+    printer = sim.Simulator(faults=faults, seed=seed, dialect=dialect)
     url = sim.open_url(printer)
     try:
         print_job(job_dir, port_url=url, projector_spec="record:@run", clock=printer.clock, run_dir=run_dir,
@@ -78,11 +79,11 @@ EXAMPLES = int(os.environ.get("FAB_PROPERTY_EXAMPLES", "100"))
 
 
 @settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(faults=fault_specs(), seed=st.integers(0, 2**16))
-def test_any_fault_sequence_completes_exactly_or_stops_safely(job_dir, tmp_path_factory, faults, seed):
+@given(faults=fault_specs(), seed=st.integers(0, 2**16), dialect=st.sampled_from(DIALECTS))
+def test_any_fault_sequence_completes_exactly_or_stops_safely(job_dir, tmp_path_factory, faults, seed, dialect):
     run_dir = tmp_path_factory.mktemp("run") / "run"
-    printer, error = dry_run(job_dir, run_dir, faults, seed)
-    event(check_outcome(printer, error, run_dir))
+    printer, error = dry_run(job_dir, run_dir, faults, seed, dialect)
+    event(f"{dialect}: {check_outcome(printer, error, run_dir)}")
 
 
 @pytest.mark.parametrize("faults", ["", "checksum:0.1", "lost_ok:0.1", "resend_no_ok:0.1", "busy:0.2",
@@ -99,3 +100,10 @@ def test_fatal_faults_stop_safely(job_dir, tmp_path, faults, error):
     printer, exc = dry_run(job_dir, tmp_path / "run", faults, seed=1)
     assert type(exc).__name__ == error, exc
     check_outcome(printer, exc, tmp_path / "run")
+
+
+@pytest.mark.parametrize("dialect", ["marlin-advanced-ok", "repetier", "reprap", "klipper"])
+def test_dialects_complete_with_checksum_noise(job_dir, tmp_path, dialect):
+    printer, error = dry_run(job_dir, tmp_path / "run", "checksum:0.1", seed=4, dialect=dialect)
+    assert error is None, error
+    assert check_outcome(printer, error, tmp_path / "run") == "completed"
