@@ -87,6 +87,8 @@ class Response:
     lines: list[str] = field(default_factory=list)
     elapsed_s: float = 0.0
     sent_s: float = 0.0  # clock time of the line's last transmission: when the firmware (last) received it
+    errors: list[str] = field(default_factory=list)  # non-fatal Error: lines the firmware sent meanwhile
+    retransmitted: bool = False  # sent again after a timeout (firmware that drops bad lines silently)
 
 
 @dataclass
@@ -308,15 +310,21 @@ class GcodeClient:
             log.error("could not send M112: %s", exc)
         self.state = State.FAILED
 
-    def rescue(self, commands: list[str], *, timeout_s: float = 3.0) -> bool:
+    def rescue(self, commands: list[str], *, timeout_s: float = 3.0) -> str:
         """After the link failed (a disconnect): open the port again and send ``commands`` unnumbered.
 
         For the safe stop only (the light off, an emergency stop): Marlin accepts a line without number and
-        checksum. A board that resets on the reopen (DTR) comes up with the light off, which is as good.
-        Returns True when the commands were acknowledged, or the board rebooted. Never raises.
+        checksum. A board that resets on the reopen (DTR) comes up with the light off, which is as good. When
+        the commands go unacknowledged, ``M112`` follows (the emergency parser acts even on a hung firmware).
+
+        Returns
+        -------
+        str
+            ``"acknowledged"``, ``"rebooted"``, ``"emergency_stop"`` (M112 sent on the new port), or
+            ``"unreachable"``. Never raises.
         """
         if self.reopen is None:
-            return False
+            return "unreachable"
         try:
             try:
                 self.port.close()
@@ -324,11 +332,9 @@ class GcodeClient:
                 pass
             self.port = self.reopen()
             self._partial = b""
-            acked = 0
             for command in commands:
-                self.port.write(command.encode("ascii") + b"\n")
-                if self.transcript:
-                    self.transcript(">", command, self.clock.monotonic())
+                self._raw(command)
+            acked = 0
             deadline = self.clock.monotonic() + timeout_s
             while self.clock.monotonic() < deadline:
                 text = self._read_line()
@@ -336,15 +342,26 @@ class GcodeClient:
                     continue
                 kind = gcode.parse_reply(text).kind
                 if kind is Kind.START:
-                    return True
-                if kind in (Kind.OK, Kind.FATAL):
+                    return "rebooted"
+                if kind is Kind.FATAL:
+                    return "emergency_stop" if "M112" in commands else "acknowledged"
+                if kind is Kind.OK:
                     acked += 1
                     if acked >= len(commands):
-                        return True
-            return False
+                        return "acknowledged"
+            self._raw("M112")
+            return "emergency_stop"
         except Exception as exc:  # noqa: BLE001 - the link is gone for good
             log.error("could not reach the printer again: %s", exc)
-            return False
+            return "unreachable"
+
+    def _raw(self, command: str) -> None:
+        self.port.write(command.encode("ascii") + b"\n")
+        flush = getattr(self.port, "flush", None)
+        if flush:
+            flush()
+        if self.transcript:
+            self.transcript(">", command, self.clock.monotonic())
 
     @property
     def usable(self) -> bool:
@@ -380,7 +397,7 @@ class GcodeClient:
 
     # ---------------------------------------------------------------- commands
     def command(self, command: str, *, duration_s: float = 0.0, timeout_s: float | None = None,
-                expect: str | None = None) -> Response:
+                expect: str | None = None, strict: bool = True) -> Response:
         """Send one command and wait for its acknowledgement.
 
         Parameters
@@ -395,6 +412,9 @@ class GcodeClient:
         expect : str or None
             A regular expression a data line must match before the ``ok`` counts (``M114``'s ``Z:``): an
             ``ok`` before it is a stale one (a late acknowledgement of an earlier line) and is skipped.
+        strict : bool
+            Raise :class:`PrinterError` when the firmware reported an ``Error:`` while the command was in
+            flight (a refused light or move must not pass for done).
 
         Returns
         -------
@@ -428,8 +448,23 @@ class GcodeClient:
                 self._fail(exc)
             raise
         self.state = State.IDLE
+        if response.retransmitted:
+            self._resync(command, deadline_s)
         response.elapsed_s = self.clock.monotonic() - t0
+        if response.errors and strict:
+            raise self._fail(PrinterError(f"the firmware answered {command!r} with {response.errors[0]!r}"))
         return response
+
+    def _resync(self, command: str, timeout_s: float) -> None:
+        """After a line was sent twice, both copies may run and answer: one ``ok`` too many is on its way.
+
+        A query whose answer no stale reply can carry (``M115``'s ``FIRMWARE_NAME``, or ``M114``'s position
+        after a duplicated ``M115``) lets the expect rule of :meth:`_await` skip the extra ``ok``.
+        """
+        if command.split()[0].upper() == "M115":
+            self.command("M114", expect=r"\bZ:", timeout_s=timeout_s + self.margin_s)
+        else:
+            self.command("M115", expect=r"FIRMWARE_NAME", timeout_s=timeout_s + self.margin_s)
 
     def _await(self, number: int, response: Response, deadline_s: float, expect) -> None:
         """The state machine of one command; returns once every line sent for it is acknowledged.
@@ -500,7 +535,7 @@ class GcodeClient:
                 if now < deadline:
                     continue
                 if self.resend_on_timeout and not retransmitted and outstanding == [number]:
-                    retransmitted = True
+                    retransmitted = response.retransmitted = True
                     log.warning("no reply to %s within %.1f s; sending it again (the firmware drops bad lines "
                                 "silently)", what(), now - start)
                     outstanding.clear()
@@ -599,7 +634,7 @@ class GcodeClient:
                 raise PrinterHalted(f"the printer halted: {text!r} (while waiting for {what()})")
             if kind is Kind.ERROR:
                 log.warning("firmware error: %s", text)
-                response.lines.append(text)
+                response.errors.append(text)
                 continue
             if kind is Kind.TEMPERATURE:
                 self.temperature = text

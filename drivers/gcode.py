@@ -104,7 +104,9 @@ _RESEND = re.compile(r"^(?:resend|rs)\s*:?\s*N?\s*(?P<n>\d+)", re.IGNORECASE)
 _LAST_LINE = re.compile(r"last\s*line\s*:?\s*(?P<n>\d+)", re.IGNORECASE)
 _EXPECTED = re.compile(r"expected\s+line\s+(?P<n>\d+)", re.IGNORECASE)
 _TEMPERATURE = re.compile(r"^(?:T\d*|B|C|P|A|R):\s*-?\d")
-_FATAL_TEXTS = ("printer halted", "kill() called", "printer stopped due to errors")
+# Marlin's kill() and stop() texts, and RepRapFirmware's ("printer is halted", "... Use M999 to restart"):
+# a firmware that wants M999 has stopped.
+_FATAL_TEXTS = ("printer halted", "kill() called", "printer stopped", "printer is halted", "use m999")
 
 
 def parse_reply(raw: str | bytes) -> Reply:

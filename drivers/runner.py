@@ -219,6 +219,16 @@ class Runner:
         exposed = self.clock.monotonic() - t_on
         self.light.off()
         self.exposure_started = None
+        # The exposure was silent on the wire: a board that rebooted meanwhile without saying 'start' (Klipper
+        # restarts) shows only now, as a lost position. The layer is done only when the printer agrees.
+        self.phase = "checking"
+        try:
+            self.zstage.verify(layer.z_um)
+        except PrinterError as exc:
+            if type(exc) is not PrinterError:
+                raise  # a reset, a halt, a timeout: already says what happened
+            raise PrinterError(f"after exposing layer {layer.index}: {exc} (did the board reset during the "
+                               "exposure?)") from None
         self.exposed_s[layer.index] = exposed
         self.phase = "layer_done"
         j.append("layer_done", layer=layer.index, exposed_s=round(exposed, 6))
@@ -280,11 +290,11 @@ class Safety:
             # The link dropped: open it again and send the light-off (and, if a move may be running, the
             # emergency stop) as unnumbered lines. A stage at rest keeps its position: resume stays possible.
             commands = ([r.light.off_gcode] if r.light.mode == "gcode" else []) + (["M112"] if moving else [])
-            done["rescued"] = bool(commands) and client.rescue(commands)
-            done["light_off"] = done["light_off"] or done["rescued"] or r.light.mode == "projector"
-            done["emergency_stop"] = done["motion_stopped"] = moving
-            if not moving:
-                done["motion_stopped"] = True
+            outcome = client.rescue(commands) if commands else "acknowledged"
+            done["rescue"] = outcome
+            done["light_off"] = outcome != "unreachable"
+            done["emergency_stop"] = moving or outcome == "emergency_stop"
+            done["motion_stopped"] = outcome != "unreachable" or not moving
         elif emergency:
             client.emergency_stop()
             done["emergency_stop"] = True

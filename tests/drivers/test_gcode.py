@@ -56,6 +56,8 @@ def test_format_line_rejects_what_would_break_the_framing(bad):
     ("Error:Printer halted. kill() called!", Kind.FATAL, None, None),
     ("Printer stopped due to errors. Fix the error and use M999 to restart.", Kind.FATAL, None, None),
     ("fatal: heater decoupled", Kind.FATAL, None, None),
+    ("Error: Heater fault on bed, printer stopped. Use M999 to restart.", Kind.FATAL, None, None),
+    ("Error: Printer is halted. Use M999 to restart.", Kind.FATAL, None, None),
     ("!! Timer too close", Kind.FATAL, None, None),
     ("Error:MINTEMP triggered", Kind.ERROR, None, "MINTEMP triggered"),
     ("X:0.00 Y:0.00 Z:0.05 E:0.00 Count X:0 Y:0 Z:20", Kind.DATA, None, None),

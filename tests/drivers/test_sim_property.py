@@ -6,6 +6,8 @@ import pytest
 
 sim = pytest.importorskip("sim")
 
+import hashlib  # noqa: E402
+import json  # noqa: E402
 import os  # noqa: E402
 
 from hypothesis import HealthCheck, event, given, settings, strategies as st  # noqa: E402
@@ -14,7 +16,8 @@ from drivers.errors import PrinterError  # noqa: E402
 from drivers.journal import read_journal  # noqa: E402
 from drivers.projector import read_record  # noqa: E402
 from drivers.session import print_job  # noqa: E402
-from fab.cmd_print import ledger_problems  # noqa: E402
+from drivers.job import load_job  # noqa: E402
+from fab.cmd_print import doses, ledger_problems  # noqa: E402
 from jobs import make_job  # noqa: E402
 
 RATIO_KINDS = ["checksum", "lost_ok", "resend_no_ok", "busy"]
@@ -68,11 +71,25 @@ def check_outcome(printer, error, run_dir):
     assert stopped["projector_black"] and frames[-1]["kind"] == "black"
     assert not printer.ledger.light_is_on(), (error, stopped)
     assert "layer" in stopped and stopped["phase"]
-    # what was exposed before the stop was exposed once, at its Z, for its time (no layer twice)
+    # the layers done before the stop got their dose once, at their Z, through their mask, for their time;
+    # the layer being exposed when it stopped got at most a part of one; nothing else got any
     done = [r["layer"] for r in journal if r["event"] == "layer_done"]
-    exposures = printer.ledger.exposures()
-    assert len(exposures) in (len(done), len(done) + 1)
+    assert done == list(range(len(done)))
+    received = doses(printer.ledger.light_intervals(), frames)
+    assert len(received) in (len(done), len(done) + 1), (received, done)
+    job = load_job(job_dir_of(run_dir), check_masks=False)
+    for layer, dose in zip(job.layers, received):
+        assert dose["sha256"] == hashlib.sha256(job.load_mask(layer).tobytes()).hexdigest()
+        assert dose["z_um"] == layer.z_um and not dose["moved"]
+        if layer.index in done:
+            assert abs(dose["seconds"] - layer.exposure_s) < 0.01
+        else:
+            assert dose["seconds"] <= layer.exposure_s + 0.01
     return type(error).__name__
+
+
+def job_dir_of(run_dir):
+    return json.loads((run_dir / "run.json").read_text())["job_dir"]
 
 
 EXAMPLES = int(os.environ.get("FAB_PROPERTY_EXAMPLES", "100"))
