@@ -485,7 +485,7 @@ class GcodeClient:
         resend_counts: dict[int, int] = {}
         seen_expected = expect is None
         heard_own_ok = False
-        retransmitted = False
+        retransmits = 0
 
         def what():
             return f"line N{number} {self._history.get(number, '?')!r}"
@@ -534,13 +534,19 @@ class GcodeClient:
                     continue
                 if now < deadline:
                     continue
-                if self.resend_on_timeout and not retransmitted and outstanding == [number]:
-                    retransmitted = response.retransmitted = True
+                if self.resend_on_timeout:
+                    # A probe's answer proves nothing to firmware that drops lines unseen: send the line again.
+                    if retransmits >= self.probes + 1:
+                        raise PrinterTimeout(
+                            f"no reply to {what()} within {now - start:.1f} s, sent {retransmits + 1} times; "
+                            f"last heard {self._heard()}")
+                    retransmits += 1
+                    response.retransmitted = True
                     log.warning("no reply to %s within %.1f s; sending it again (the firmware drops bad lines "
                                 "silently)", what(), now - start)
                     outstanding.clear()
                     send(number)
-                    deadline = now + deadline_s
+                    deadline = now + deadline_s * 2 ** retransmits  # the firmware may just be slow: back off
                     continue
                 if len(probe_lines) >= self.probes:
                     raise PrinterTimeout(
