@@ -172,6 +172,7 @@ class Firmware:
         self._processing = False
         self._stall_until = 0.0
         self._keepalive_ev = None
+        self._autoreport_ev = None
         self._idle_since = None
         self._held: list[str] = []
 
@@ -273,6 +274,8 @@ class Firmware:
         self._light(0)
         self._abort_motion()
         self.ledger.add(self.now(), kind, _um(self._phys_rest_mm))
+        # the firmware still believes the planned position; the plate stopped short of it
+        self._offset_mm = self._phys_rest_mm - self.belief_z_mm
         self.epoch += 1
         self._cancel_keepalive()
         self.state = state
@@ -380,6 +383,12 @@ class Firmware:
         text = clean(raw)
         env = parse_envelope(text)
         d = self.dialect
+        if self.state == "killed":  # dead to the world: no line checks, no errors, only M999 is heard
+            if parse_words(env.command)[0] != "M999":
+                return self._done()
+            if env.number is not None:
+                self.last_n = env.number
+            return self._command(env.command, env.number, hit)
         if d.line_check == "marlin":
             if env.number is not None:
                 if env.number != self.last_n + 1 and not env.is_m110:
@@ -427,8 +436,9 @@ class Firmware:
         if "lost_ok" in hit:
             res.ok = False
         if done_at > self.now():
-            self._start_keepalive()
+            # the finish first: a keep-alive due at the same instant must not precede the ok
             self._at(done_at, lambda: self._finish(res, n))
+            self._start_keepalive()
         else:
             self._finish(res, n)
 
@@ -479,7 +489,7 @@ class Firmware:
         self._idle_since = self.now()
 
         def tick():
-            if (not self._processing and not self._rx and self._idle_since is not None
+            if (self.state == "running" and not self._processing and not self._rx and self._idle_since is not None
                     and self.now() - self._idle_since >= period - 1e-9 and self.now() >= self._stall_until):
                 self._emit("wait")
             self._at(self.now() + period, tick)
@@ -579,6 +589,19 @@ class Firmware:
             return _Result()
         return _Result(lines_before=[f"echo:M113 S{self.keepalive_s:g}"])
 
+    def _cmd_m155(self, w) -> _Result:
+        """Temperature auto-report every S seconds (0 stops it): lines a host must not take for replies."""
+        if self._autoreport_ev is not None:
+            self.clock.cancel(self._autoreport_ev)
+            self._autoreport_ev = None
+        period = 0.0 if w.get("S") is None else max(0.0, min(60.0, float(w["S"])))
+        if period > 0:
+            def report():
+                self._emit(" " + self.dialect.temps)
+                self._autoreport_ev = self._at(self.now() + period, report)
+            self._autoreport_ev = self._at(self.now() + period, report)
+        return _Result()
+
     def _cmd_m115(self, w) -> _Result:
         return _Result(lines_before=list(self.dialect.m115))
 
@@ -609,7 +632,49 @@ class Firmware:
     _HANDLERS = {
         "G0": _cmd_move, "G1": _cmd_move, "G4": _cmd_dwell, "G28": _cmd_home, "G90": _cmd_g90, "G91": _cmd_g91,
         "G92": _cmd_g92, "M400": _cmd_sync, "M114": _cmd_m114, "M105": _cmd_m105, "M110": _cmd_m110,
-        "M112": _cmd_m112, "M113": _cmd_m113, "M115": _cmd_m115, "M999": _cmd_m999,
+        "M112": _cmd_m112, "M113": _cmd_m113, "M115": _cmd_m115, "M155": _cmd_m155, "M999": _cmd_m999,
         "M17": _cmd_noop, "M18": _cmd_noop, "M84": _cmd_noop, "M82": _cmd_noop, "M83": _cmd_noop,
         "M117": _cmd_noop, "M106": _cmd_noop, "M107": _cmd_noop,  # the fan, when the light is something else
     }
+
+
+def config_from_strings(options: dict[str, str], base: FirmwareConfig | None = None) -> FirmwareConfig:
+    """A :class:`FirmwareConfig` with fields given as text (URL query values, ``--set KEY=VALUE``).
+
+    Numbers as usual, booleans as 0/1/true/false, the light commands as comma-separated codes (``M3,M5``
+    is not one field: ``light_on=M3&light_off=M5``).
+
+    Raises
+    ------
+    SimError
+        For an unknown field (with the closest known one) or a value of the wrong type.
+    """
+    import dataclasses
+    import difflib
+
+    base = base or FirmwareConfig()
+    fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(FirmwareConfig)}
+    changes = {}
+    for key, text in options.items():
+        if key not in fields:
+            near = difflib.get_close_matches(key, fields, n=1)
+            hint = f"; did you mean {near[0]!r}?" if near else ""
+            raise SimError(f"unknown firmware setting {key!r}{hint}")
+        default = fields[key]
+        try:
+            if isinstance(default, bool):
+                if text.lower() not in ("1", "0", "true", "false", "yes", "no", "on", "off"):
+                    raise ValueError(text)
+                value = text.lower() in ("1", "true", "yes", "on")
+            elif isinstance(default, int):
+                value = int(text)
+            elif isinstance(default, float):
+                value = float(text)
+            else:
+                value = tuple(c.strip().upper() for c in text.split(",") if c.strip())
+                if not value:
+                    raise ValueError(text)
+        except ValueError:
+            raise SimError(f"firmware setting {key}={text!r} is not a {type(default).__name__}") from None
+        changes[key] = value
+    return dataclasses.replace(base, **changes)

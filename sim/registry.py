@@ -15,14 +15,18 @@ import urllib.parse
 import serial
 
 from sim.errors import SimError
+from sim.firmware import FirmwareConfig, config_from_strings
 from sim.simulator import Simulator, make_clock
 
 __all__ = ["register", "open_url", "lookup", "forget", "simulator_for_url", "URL_OPTIONS"]
 
 URL_OPTIONS = ("dialect", "faults", "seed", "advanced_ok", "reset_on_open", "clock")
+# every FirmwareConfig field is an option too: sim://x?z_max_mm=120&light_on=M3&light_off=M5
+CONFIG_OPTIONS = tuple(FirmwareConfig.__dataclass_fields__)
 
 _lock = threading.Lock()
 _sims: dict[str, Simulator] = {}
+_options: dict[str, dict[str, str]] = {}  # what a URL-made simulator was made with: reopening it may repeat them
 _ids = itertools.count(1)
 
 
@@ -68,6 +72,7 @@ def forget(url_or_name: str) -> None:
     name = _split(url_or_name)[0] if "://" in url_or_name else url_or_name
     with _lock:
         _sims.pop(name, None)
+        _options.pop(name, None)
 
 
 def _check_name(name: str) -> None:
@@ -86,9 +91,9 @@ def _split(url: str) -> tuple[str, dict[str, str]]:
         raise SimError(f"bad query in {url!r}: expected key=value&key=value") from None
     options: dict[str, str] = {}
     for k, v in pairs:
-        if k not in URL_OPTIONS:
-            near = difflib.get_close_matches(k, URL_OPTIONS, n=1)
-            hint = f"; did you mean {near[0]!r}?" if near else f" (known: {', '.join(URL_OPTIONS)})"
+        if k not in URL_OPTIONS + CONFIG_OPTIONS:
+            near = difflib.get_close_matches(k, URL_OPTIONS + CONFIG_OPTIONS, n=1)
+            hint = f"; did you mean {near[0]!r}?" if near else f" (known: {', '.join(URL_OPTIONS + CONFIG_OPTIONS)})"
             raise SimError(f"unknown option {k!r} in {url!r}{hint}")
         if k in options:
             raise SimError(f"option {k!r} given twice in {url!r}")
@@ -119,9 +124,9 @@ def simulator_for_url(url: str) -> Simulator:
     with _lock:
         existing = _sims.get(name)
         if existing is not None:
-            if options:
-                raise SimError(f"sim://{name} already exists; open it without options "
-                               f"(got {', '.join(options)}) or use another name")
+            if options and _options.get(name) != options:
+                raise SimError(f"sim://{name} already exists with other options; open it without options "
+                               f"or with the ones it was made with (got {', '.join(options)}), or use another name")
             return existing
         kwargs = {}
         if "dialect" in options:
@@ -138,6 +143,10 @@ def simulator_for_url(url: str) -> Simulator:
                 kwargs[key] = _flag(key, options[key])
         if "clock" in options:
             kwargs["clock"] = make_clock(options["clock"])
+        settings = {k: v for k, v in options.items() if k in CONFIG_OPTIONS}
+        if settings:
+            kwargs["config"] = config_from_strings(settings)
         sim = Simulator(**kwargs)
         _sims[name] = sim
+        _options[name] = options
         return sim

@@ -73,6 +73,10 @@ class Simulator:
         self.firmware = Firmware(self.clock, self._firmware_says, self.dialect, self.config,
                                  FaultPlan(self.fault_spec, self.seed), self.ledger, self._fault_disconnect)
 
+    def __repr__(self) -> str:
+        return (f"Simulator(dialect={self.dialect.name!r}, faults={self.fault_spec.text!r}, seed={self.seed}, "
+                f"state={self.firmware.state!r}, t={self.clock.monotonic():.3f})")
+
     # ------------------------------------------------------------ link
 
     def _firmware_says(self, line: str) -> None:
@@ -81,9 +85,14 @@ class Simulator:
             self._out += line.encode("latin-1") + b"\n"
 
     def _fault_disconnect(self) -> None:
-        if self.connected:
-            self.connected = False
-            self.ledger.add(self.clock.event_time(), "disconnect", detail="fault")
+        self.drop_link("fault")
+
+    def drop_link(self, detail: str) -> None:
+        """The link goes down (a fault, or the host closing the port); the board runs on."""
+        with self.clock.lock:
+            if self.connected:
+                self.connected = False
+                self.ledger.add(self.clock.event_time(), "disconnect", detail=detail)
             self._out.clear()
 
     def connect(self) -> None:
@@ -100,11 +109,7 @@ class Simulator:
 
     def hangup(self) -> None:
         """The host closes the port; the board keeps running what it has."""
-        with self.clock.lock:
-            if self.connected:
-                self.connected = False
-                self.ledger.add(self.clock.event_time(), "disconnect", detail="host closed the port")
-            self._out.clear()
+        self.drop_link("host closed the port")
 
     # ------------------------------------------------------------ host I/O
 

@@ -213,6 +213,7 @@ def test_emergency_stop_during_a_dwell(ready):
     assert printer.ledger.emergency_stops() == [t_kill]
     assert printer.ledger.exposures()[-1].t_off == t_kill
     host.raw("M105")
+    host.raw("N77 M105*0")  # not even a line error
     assert host.readline(2) is None
     host.raw("M999")
     assert host.until_ok() == [f"Resend: {host.n + 1}", "ok"]
@@ -248,3 +249,41 @@ def test_unhomed_moves_move_relative_to_where_the_plate_is(make):
     host.send("M400")
     assert host.send("M114")[0].startswith("X:0.00 Y:0.00 Z:5.00")
     assert printer.ledger.z_reached()[-1][0] == 35000
+
+
+def test_lines_queue_in_order_so_the_board_can_time_the_light(ready):
+    """Sent together, light on / dwell / light off run in order on the board: the exposure ends on time even
+    if the host dies right after sending them (the one deliberate exception to one line in flight)."""
+    printer, host = ready()
+    lines = [numbered(host.n + 1, "M106 S255"), numbered(host.n + 2, "G4 P3000"), numbered(host.n + 3, "M107")]
+    t0 = printer.clock.monotonic()
+    printer.write(("\n".join(lines) + "\n").encode())
+    printer.hangup()  # the host is gone
+    printer.clock.sleep(10)
+    (exp,) = printer.ledger.exposures()
+    assert exp.t_on == pytest.approx(t0 + LAT)
+    assert exp.t_off - exp.t_on == pytest.approx(3.0 + 2 * LAT)
+    assert printer.board_lines()[-4:] == ["ok", "echo:busy: processing", "ok", "ok"]  # said to nobody
+
+
+def test_zero_latency_gives_exact_times(ready):
+    printer, host = ready(config=sim.FirmwareConfig(start_z_mm=5.0, line_latency_s=0.0))
+    host.send("G1 Z0.05 F600")
+    host.send("M400")
+    t_on = printer.clock.monotonic()
+    host.raw("\n".join([numbered(host.n + 1, "M106"), numbered(host.n + 2, "G4 P2000"),
+                        numbered(host.n + 3, "M107")]))
+    host.raw("")
+    printer.clock.sleep(5)
+    assert printer.ledger.exposures() == [(50, t_on, t_on + 2.0)]
+    (z0, t_home), (z1, t_move) = printer.ledger.z_reached()
+    assert (z0, z1) == (0, 50) and t_move - t_home == pytest.approx(2 * 0.001 ** 0.5, abs=1e-12)
+
+
+def test_temperature_auto_report_carries_no_ok(ready):
+    printer, host = ready()
+    assert host.send("M155 S1") == ["ok"]
+    assert host.send("G4 P2500") == [" T:21.2 /0.0 B:22.9 /0.0", " T:21.2 /0.0 B:22.9 /0.0", "echo:busy: processing",
+                                     "ok"]
+    host.send("M155 S0")
+    assert host.readline(5) is None
