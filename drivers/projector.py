@@ -273,6 +273,7 @@ class WindowProjector(Projector):
             raise ProjectorError("the window projector needs pygame: pip install 'fab4d[window]' (or pygame), "
                                  "or use --projector fb:/dev/fb0 or record:DIR") from None
         self.pygame = pygame
+        os.environ.setdefault("SDL_VIDEO_MINIMIZE_ON_FOCUS_LOSS", "0")  # stay up when another window has focus
         self.clock = clock
         self.settle_s = settle_s
         pygame.display.init()

@@ -232,6 +232,7 @@ class Runner:
         self.exposed_s[layer.index] = exposed
         self.phase = "layer_done"
         j.append("layer_done", layer=layer.index, exposed_s=round(exposed, 6))
+        log.info("layer %d (%s) done: Z %d um, exposed %.3f s", layer.index, layer.name, layer.z_um, exposed)
 
 
 class Safety:

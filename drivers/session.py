@@ -48,6 +48,18 @@ def _utc():
     return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
 
 
+class _Forward(logging.Handler):
+    """Passes records on to the root logger's handlers, at the level the console was configured for."""
+
+    def __init__(self, level):
+        super().__init__(level)
+
+    def emit(self, record):
+        for handler in logging.getLogger().handlers:
+            if record.levelno >= handler.level:
+                handler.handle(record)
+
+
 class _RunLog:
     """``run.log`` (header + log records of the run) and ``serial.log`` (the wire), open for the run's length."""
 
@@ -60,11 +72,17 @@ class _RunLog:
         self.handler = logging.FileHandler(self.path, encoding="utf-8")
         self.handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
         self.handler.setLevel(logging.INFO)
+        # run.log gets INFO and up whatever the console shows: the drivers logger goes to INFO for the run,
+        # and records reach the console's handlers only at the level the CLI configured.
         self._logger = logging.getLogger("drivers")
-        self._old_level = self._logger.level
+        self._old = (self._logger.level, self._logger.propagate)
+        self._console_level = logging.getLogger().getEffectiveLevel()
         if self._logger.getEffectiveLevel() > logging.INFO:
             self._logger.setLevel(logging.INFO)
+        self._logger.propagate = False
+        self._forward = _Forward(self._console_level)
         self._logger.addHandler(self.handler)
+        self._logger.addHandler(self._forward)
         self.serial = open(run_dir / "serial.log", "a", encoding="utf-8")
 
     def transcript(self, direction, text, t):
@@ -72,7 +90,9 @@ class _RunLog:
 
     def close(self):
         self._logger.removeHandler(self.handler)
-        self._logger.setLevel(self._old_level)
+        self._logger.removeHandler(self._forward)
+        self._logger.setLevel(self._old[0])
+        self._logger.propagate = self._old[1]
         self.handler.close()
         self.serial.close()
 
@@ -181,6 +201,8 @@ def _run(job, run_dir, meta, start_index, plan, *, clock, yes, prompt, controls,
                                  reopen=lambda: port_opener(meta["port"], meta["baud"]), **(client_options or {}))
             caps = client.connect(**(connect_options or {}))
             journal.append("connected", booted=client.booted, firmware=caps.get("FIRMWARE_NAME", ""))
+            log.info("connected to %s: %s (capabilities %s)", meta["port"], caps.get("FIRMWARE_NAME", "?"),
+                     ", ".join(f"{k}={v}" for k, v in caps.items() if k != "FIRMWARE_NAME"))
             phase = "preparing"
             z = job.z_stage
             zstage = ZStage(client, min_um=z.min_um, max_um=z.max_um, feed_mm_min=z.feed_mm_min,

@@ -23,6 +23,7 @@ import threading
 from drivers.clock import RealClock
 from drivers.errors import JobError
 from drivers.runner import Controls
+from fab import __version__
 from fab.progress import Progress
 
 log = logging.getLogger(__name__)
@@ -151,15 +152,15 @@ def run(args) -> int:
             simulator, url, clock = _simulator(args)
             _, summary = session.print_job(args.job_dir, port_url=url, projector_spec="record:@run", clock=clock,
                                            run_dir=run_dir, baud=args.baud,
-                                           config={"sim": True, "faults": args.faults, "seed": args.seed,
-                                                   "dialect": args.dialect}, **common)
+                                           config={"fab": __version__, "sim": True, "faults": args.faults,
+                                                   "seed": args.seed, "dialect": args.dialect}, **common)
         elif args.resume:
             _, summary = session.resume_job(run_dir, clock=RealClock(), port_url=args.port,
                                             projector_spec=args.projector, **common)
         else:
             _, summary = session.print_job(args.job_dir, port_url=args.port, projector_spec=args.projector,
                                            clock=RealClock(), run_dir=run_dir, baud=args.baud,
-                                           config={"sim": False}, **common)
+                                           config={"fab": __version__, "sim": False}, **common)
     except BaseException as exc:
         bar.done()
         if simulator is not None and run_dir.is_dir():

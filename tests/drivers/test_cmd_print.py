@@ -90,3 +90,36 @@ def test_a_40_minute_job_dry_runs_in_seconds(fab_main, tmp_path, capsys):
     capsys.readouterr()
     assert rc == 0 and virtual > 40 * 60
     print(f"\n40-minute job: {virtual / 60:.1f} min of virtual print time dry-ran in {wall:.2f} s wall")
+
+
+def test_keys_pause_resume_and_abort(monkeypatch, capsys):
+    import io
+
+    from drivers.runner import Controls
+    from fab.cmd_print import _Keyboard
+    controls = Controls()
+    keyboard = _Keyboard(controls, prompting=True)  # no reader thread: drive it by hand
+    try:
+        monkeypatch.setattr("sys.stdin", io.StringIO("p\n"))
+        keyboard._read_keys()
+        assert controls.paused
+        monkeypatch.setattr("sys.stdin", io.StringIO("r\nq\n"))
+        keyboard._read_keys()
+        assert not controls.paused and controls.aborted
+        keyboard._on_tstp(None, None)  # Ctrl-Z toggles pause, never suspends
+        assert controls.paused
+    finally:
+        keyboard.close()
+
+
+def test_an_operator_prompt_reads_enter_or_q(monkeypatch, capsys):
+    import io
+
+    from fab.cmd_print import _prompt
+    monkeypatch.setattr("sys.stdin", io.StringIO("\n"))
+    assert _prompt("Flip the film") is True
+    monkeypatch.setattr("sys.stdin", io.StringIO("q\n"))
+    assert _prompt("Flip the film") is False
+    monkeypatch.setattr("sys.stdin", io.StringIO(""))
+    assert _prompt("Flip the film") is False  # end of input: never continue unattended
+    assert "Flip the film" in capsys.readouterr().err
