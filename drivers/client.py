@@ -257,7 +257,6 @@ class GcodeClient:
         start = self.clock.monotonic()
         quiet_since = start
         while True:
-            now = self.clock.monotonic()
             text = self._read_line()
             now = self.clock.monotonic()
             if text is not None:
@@ -275,8 +274,8 @@ class GcodeClient:
         self._history.clear()
         self._next = 0
         self.state = State.IDLE
-        self.command("M110 N0", timeout_s=self.probe_timeout_s)
         self.resend_on_timeout = _drops_bad_lines(" ".join(self.banner))
+        self.command("M110 N0", timeout_s=self.probe_timeout_s)
         if query_capabilities:
             for _ in range(2):  # once more if the answer was lost (the probe's ok carries no capabilities)
                 response = self.command("M115", timeout_s=self.probe_timeout_s)
