@@ -139,10 +139,20 @@ def test_window_without_pygame_says_how_to_install(monkeypatch):
 def test_window_with_the_dummy_video_driver(monkeypatch):
     pytest.importorskip("pygame")
     monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
-    p = open_projector("window:0", clock=FakeClock())
-    p.show(np.full((p.size[1], p.size[0]), 255, np.uint8))
-    assert p.lit
+    clock = FakeClock()
+    p = open_projector("window:0", clock=clock)
+    w, h = p.size
+    f = np.zeros((h, w), np.uint8)
+    f[: h // 4, : w // 3] = 255  # top-left block: catches a transposed or mirrored blit
+    f[h // 2, :] = 7
+    p.show(f)
+    assert p.lit and clock.sleeps  # waited for the refresh before returning
+    import pygame
+    shown = pygame.surfarray.array3d(p.screen)  # (w, h, 3)
+    np.testing.assert_array_equal(shown[:, :, 0].T, f)
+    np.testing.assert_array_equal(shown[:, :, 1].T, f)
     p.black()
+    assert not pygame.surfarray.array3d(p.screen).any()
     p.close()
 
 
