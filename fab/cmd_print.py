@@ -32,7 +32,7 @@ HELP = "print a job (or dry-run it on the simulated printer)"
 EPILOG = """projector SPEC: record:DIR | fb:/dev/fbN | window:N (display index; needs pygame)
 port: a device (/dev/ttyACM0), spy:///dev/ttyACM0 to log the wire, or a sim:// URL
 keys while printing: p pause, r resume, q abort (each + Enter); Ctrl-C aborts safely; Ctrl-Z pauses
-exit codes: 0 ok, 1 bad job or options, 2 usage, 3 printer or hardware, 130 interrupted or aborted"""
+exit codes: 0 ok, 1 bad job, 2 usage, 3 printer or hardware, 130 interrupted or aborted"""
 
 
 def add_parser(sub):
@@ -55,22 +55,31 @@ def add_parser(sub):
     return p
 
 
+class UsageError(Exception):
+    """Options that do not go together (exit 2, as argparse's own usage errors)."""
+
+    exit_code = 2
+
+
 def _check_args(args):
     if args.resume and args.job_dir:
-        raise JobError("give either JOB_DIR or --resume RUN_DIR, not both (the run folder knows its job)")
+        raise UsageError("give either JOB_DIR or --resume RUN_DIR, not both (the run folder knows its job)")
     if not args.resume and not args.job_dir:
-        raise JobError("JOB_DIR is required (or --resume RUN_DIR)")
+        raise UsageError("JOB_DIR is required (or --resume RUN_DIR)")
     if args.sim:
         if args.port:
-            raise JobError("--sim and --port exclude each other: --sim is the port")
+            raise UsageError("--sim and --port exclude each other: --sim is the port")
+        if args.projector:
+            raise UsageError("--sim records the frames in RUN_DIR/frames (they are compared with the simulator's "
+                           "ledger); --projector does not apply")
         if args.resume:
-            raise JobError("--resume cannot use --sim: the simulated printer ends with its process; to drill a "
+            raise UsageError("--resume cannot use --sim: the simulated printer ends with its process; to drill a "
                            "crash and resume, serve it with `python -m sim --pty` and use --port")
     else:
-        if args.faults or args.seed:
-            raise JobError("--faults and --seed only apply with --sim")
+        if args.faults or args.seed or args.dialect != "marlin":
+            raise UsageError("--faults, --seed and --dialect only apply with --sim")
         if not args.resume and not (args.port and args.projector):
-            raise JobError("a real print needs --port PORT and --projector SPEC (or --sim for a dry run)")
+            raise UsageError("a real print needs --port PORT and --projector SPEC (or --sim for a dry run)")
 
 
 def _prompt(text: str) -> bool:

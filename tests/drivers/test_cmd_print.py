@@ -61,9 +61,10 @@ def test_a_bad_job_exits_1_with_one_line(fab_main, tmp_path, capsys):
     (["print", "J", "--sim", "--port", "/dev/ttyACM0"], "exclude each other"),
     (["print", "J", "--faults", "checksum:0.1", "--port", "p", "--projector", "record:x"], "only apply with --sim"),
     (["print", "--resume", "R", "--sim"], "--resume cannot use --sim"),
+    (["print", "J", "--sim", "--projector", "window:1"], "--projector does not apply"),
 ])
-def test_option_errors_exit_1(fab_main, argv, fragment, capsys):
-    assert fab_main(argv) == 1
+def test_option_errors_are_usage_errors(fab_main, argv, fragment, capsys):
+    assert fab_main(argv) == 2
     assert fragment in capsys.readouterr().err
 
 
