@@ -121,3 +121,26 @@ def test_resume_is_refused_when_the_printer_was_restarted(pty_printer, tmp_path)
                               "--yes"], env=ENV, capture_output=True, text=True, timeout=120)
     assert resumed.returncode == 3
     assert "rebooted" in resumed.stderr or "reports Z" in resumed.stderr, resumed.stderr
+
+
+def test_ctrl_c_stops_safely_over_a_real_pty(pty_printer, tmp_path):
+    job = make_job(tmp_path / "job", layers=3, exposure_s=1.5, feed_mm_min=600.0)
+    proc, path, ledger_path = pty_printer()
+    run_dir = tmp_path / "run"
+    host = subprocess.Popen([sys.executable, "-c", FAB, "print", str(job), "--port", path, "--projector",
+                             f"record:{tmp_path / 'frames'}", "--yes", "--run-dir", str(run_dir)],
+                            env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    for line in host.stderr:  # progress lines: interrupt once the first layer is done
+        if "1/3 layers" in line:
+            host.send_signal(signal.SIGINT)
+            break
+    rest = host.stderr.read()
+    assert host.wait(timeout=60) == 130, rest
+    assert "fab print: interrupted" in rest
+    journal = read_journal(run_dir / "journal.jsonl")
+    stopped = journal[-1]
+    assert stopped["event"] == "stopped" and stopped["error"] == "KeyboardInterrupt"
+    assert stopped["projector_black"] and stopped["light_off"]
+    ledger = stop(proc, ledger_path)
+    assert not ledger.light_is_on()
+    assert len(ledger.light_intervals()) in (1, 2)  # layer 0, and maybe part of layer 1
