@@ -219,6 +219,7 @@ class Runner:
         exposed = self.clock.monotonic() - t_on
         self.light.off()
         self.exposure_started = None
+        j.append("exposure_end", layer=layer.index, exposed_s=round(exposed, 6))  # the dose is complete
         # The exposure was silent on the wire: a board that rebooted meanwhile without saying 'start' (Klipper
         # restarts) shows only now, as a lost position. The layer is done only when the printer agrees.
         self.phase = "checking"
@@ -288,13 +289,17 @@ class Safety:
                 emergency = True
         moving = r.zstage.moving or r.phase in ("homing", "moving")
         if emergency and isinstance(getattr(client, "_failure", None), PortError):
-            # The link dropped: open it again and send the light-off (and, if a move may be running, the
-            # emergency stop) as unnumbered lines. A stage at rest keeps its position: resume stays possible.
-            commands = ([r.light.off_gcode] if r.light.mode == "gcode" else []) + (["M112"] if moving else [])
-            outcome = client.rescue(commands) if commands else "acknowledged"
+            # The link dropped: open it again and send the light-off as an unnumbered line, and M400 if a move
+            # may be running (waiting for it keeps the position, so a resume stays possible). Should nothing
+            # acknowledge them, rescue() sends M112.
+            commands = ([r.light.off_gcode] if r.light.mode == "gcode" else []) + (["M400"] if moving else [])
+            wait_s = 5.0 + (r.zstage.pending_s if r.phase == "moving" else
+                            r.zstage.travel_s(None, r.zstage.home_um, r.zstage.home_feed_mm_min) * 1.5
+                            if r.phase == "homing" else 0.0)
+            outcome = client.rescue(commands, timeout_s=wait_s) if commands else "acknowledged"
             done["rescue"] = outcome
             done["light_off"] = outcome != "unreachable"
-            done["emergency_stop"] = moving or outcome == "emergency_stop"
+            done["emergency_stop"] = outcome == "emergency_stop"
             done["motion_stopped"] = outcome != "unreachable" or not moving
         elif emergency:
             client.emergency_stop()
@@ -349,7 +354,9 @@ def plan_resume(records: list[dict], job: Job) -> ResumePlan:
                                 f"({rec.get('phase')}): the firmware must restart and the position is lost")
         if ev == "exposure_start":
             started[rec["layer"]] = rec
-        elif ev == "layer_done":
+        elif ev in ("layer_done", "exposure_end"):
+            # exposure_end: the dose was given and the light is off; only the position check after it is missing,
+            # and the resume checks the position anyway.
             done.add(rec["layer"])
             last_z = job.layers[rec["layer"]].z_um
             in_move = None

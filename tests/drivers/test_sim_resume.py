@@ -111,3 +111,24 @@ def test_resume_refuses_after_the_board_reset(job_dir, tmp_path):
             resume_job(tmp_path / "run", clock=printer.clock, yes=True)
     finally:
         sim.forget(url)
+
+
+@pytest.mark.parametrize("line", range(5, 60, 2))
+def test_a_disconnect_anywhere_resumes_exactly_or_is_refused_with_a_reason(job_dir, tmp_path, line):
+    """The cable is pulled at the `line`-th received line; the same board is plugged in again for the resume."""
+    from drivers.errors import PrinterError
+    printer = sim.Simulator(faults=f"disconnect@{line}")
+    url = sim.open_url(printer)
+    try:
+        with pytest.raises(PrinterError):
+            print_job(job_dir, port_url=url, projector_spec="record:@run", clock=printer.clock,
+                      run_dir=tmp_path / "run", yes=True)
+        assert not printer.ledger.light_is_on()
+        try:
+            resume_job(tmp_path / "run", clock=printer.clock, yes=True)
+        except ResumeRefused as exc:
+            assert any(why in str(exc) for why in ("interrupted during its exposure", "every layer is done")), exc
+            return
+        assert ledger_problems(tmp_path / "run", printer.ledger) == []
+    finally:
+        sim.forget(url)
