@@ -120,9 +120,14 @@ def test_a_disconnect_anywhere_resumes_exactly_or_is_refused_with_a_reason(job_d
     printer = sim.Simulator(faults=f"disconnect@{line}")
     url = sim.open_url(printer)
     try:
-        with pytest.raises(PrinterError):
+        try:
             print_job(job_dir, port_url=url, projector_spec="record:@run", clock=printer.clock,
                       run_dir=tmp_path / "run", yes=True)
+        except PrinterError:
+            pass
+        else:  # the job has fewer lines than `line`: it completed
+            assert ledger_problems(tmp_path / "run", printer.ledger) == []
+            return
         assert not printer.ledger.light_is_on()
         try:
             resume_job(tmp_path / "run", clock=printer.clock, yes=True)
