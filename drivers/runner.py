@@ -1,8 +1,9 @@
 """The job runner: a checked job, layer by layer, with a safe stop on every exit path and a journal to resume from.
 
-One layer: (home when asked,) move, barrier, verify the position, show the mask, light on, expose for
-``exposure_s`` on the injected clock, light off, black. Operator steps are prompts; pause takes effect between
-layers, abort at once. :class:`Safety` makes the shutdown rule true on any failure or interruption: the projector
+One layer: (home when asked,) move, barrier, verify the position, light on behind a black image, show the mask,
+expose for ``exposure_s`` on the injected clock, black, light off, verify the position again. The dose is the time
+the mask is shown with the light on, timed by the host from show to black. Operator steps are prompts; pause
+takes effect between layers, abort at once. :class:`Safety` makes the shutdown rule true on any failure or interruption: the projector
 goes black first, then the light off, then motion stops, then the journal records where the run stopped.
 """
 
@@ -261,6 +262,7 @@ class Safety:
             log.error("safe stop: projector black failed: %s", e)
         client = r.client
         emergency = False
+        done["motion_stopped"] = not (r.zstage.moving or r.phase in ("homing", "moving"))
         if client.state is not State.IDLE and client.state is not State.FAILED:
             # Interrupted mid-command (Ctrl-C): let the command in flight finish so the link is usable.
             client.settle(timeout_s=r.zstage.pending_s + 5.0 if r.phase in ("moving", "homing") else 5.0)
