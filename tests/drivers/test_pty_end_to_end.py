@@ -59,7 +59,9 @@ def stop(proc, ledger_path):
     return sim.Ledger.from_json(ledger_path.read_text())
 
 
-def check_ledger(ledger, job_dir, exposures_s, tolerance_s=0.08):
+def check_ledger(ledger, job_dir, exposures_s, tolerance_s=0.25):
+    """Wall-clock exposures over a pty: the host and the board each time their side, so allow scheduling jitter
+    (the virtual-clock tests check the dose to 10 ms)."""
     import yaml
     layers = yaml.safe_load((job_dir / "job.yaml").read_text())["layers"]
     intervals = ledger.light_intervals()
