@@ -8,7 +8,7 @@ import pytest
 pytest.importorskip("sim")
 
 import fab.cli  # noqa: E402
-from jobs import make_job  # noqa: E402
+from driver_jobs import make_job  # noqa: E402
 
 
 @pytest.fixture

@@ -11,7 +11,7 @@ import pytest
 sim = pytest.importorskip("sim")
 
 from drivers.session import print_job  # noqa: E402
-from jobs import make_job  # noqa: E402
+from driver_jobs import make_job  # noqa: E402
 
 GOLDEN = pathlib.Path(__file__).parent / "golden"
 

@@ -8,7 +8,7 @@ from PIL import Image
 
 from drivers.errors import JobError
 from drivers.job import load_job
-from jobs import edit_job, make_job
+from driver_jobs import edit_job, make_job
 
 
 def test_a_good_job_loads(tmp_path):

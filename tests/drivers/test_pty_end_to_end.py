@@ -13,7 +13,7 @@ import pytest
 sim = pytest.importorskip("sim")
 
 from drivers.journal import read_journal  # noqa: E402
-from jobs import make_job  # noqa: E402
+from driver_jobs import make_job  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 ENV = {**os.environ, "PYTHONPATH": str(ROOT)}

@@ -12,7 +12,7 @@ from drivers.journal import read_journal
 from drivers.projector import read_record
 from drivers.runner import Controls
 from drivers.session import print_job, resume_job
-from jobs import make_job
+from driver_jobs import make_job
 
 
 class Crash(Exception):
