@@ -21,6 +21,7 @@ from PIL import Image
 
 from drivers.errors import JobError
 
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: a 240-layer job.yaml in ms, not 0.5 s
 SCHEMA_VERSION = 1
 JOB_FILE = "job.yaml"
 SIDES = ("front", "back")
@@ -223,7 +224,7 @@ def load_job(job_dir: str | pathlib.Path, *, check_masks: bool = True) -> Job:
     except OSError as exc:
         raise JobError(f"{path}: cannot read: {exc.strerror}") from None
     try:
-        doc = yaml.safe_load(raw)
+        doc = yaml.load(raw, Loader=_SAFE_LOADER)  # noqa: S506 - a safe loader, libyaml's when present
     except yaml.YAMLError as exc:
         raise JobError(f"{path}: not valid YAML: {exc}") from None
 
