@@ -141,6 +141,8 @@ class Runner:
             planned.append(planned_layer_s(self.job, layer, z))
             z = layer.z_um
         with Safety(self):
+            if self.progress:
+                self.progress(0, len(layers), sum(planned), "starting")
             for k, layer in enumerate(layers):
                 self._between_layers(layer)
                 self._layer(layer)

@@ -177,8 +177,9 @@ def test_progress_reports_an_eta(tmp_path):
     d = make_job(tmp_path / "job", layers=4, exposure_s=10.0)
     seen = []
     run(tmp_path, d, progress=lambda done, total, eta, detail: seen.append((done, total, eta)))
-    assert [s[0] for s in seen] == [1, 2, 3, 4] and seen[-1][2] == 0
-    assert seen[0][2] == pytest.approx(30, rel=0.2)
+    assert [s[0] for s in seen] == [0, 1, 2, 3, 4] and seen[-1][2] == 0
+    assert seen[0][2] == pytest.approx(190, rel=0.05)  # planned: 40 s of exposure, homing from the top (150 s)
+    assert seen[1][2] == pytest.approx(30, rel=0.2)
 
 
 def test_abort_from_the_keyboard_during_an_exposure(tmp_path):
