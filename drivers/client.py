@@ -171,22 +171,12 @@ class GcodeClient:
             self.transcript(">", text, self.clock.monotonic())
         log.debug("> %s", text)
 
-    def _read_line(self, max_wait_s: float | None = None) -> str | None:
-        """One line, or None when the port's timeout passed first (pyserial's silent ``b''``).
-
-        ``max_wait_s`` shortens the port's timeout for this read (an overtaking command is due soon).
-        """
+    def _read_line(self) -> str | None:
+        """One line, or None when the port's timeout passed first (pyserial's silent ``b''``)."""
         before = self.clock.monotonic()
         timeout = getattr(self.port, "timeout", None) or 0.05
-        short = max_wait_s is not None and max_wait_s < timeout
         try:
-            if short:
-                self.port.timeout = max(max_wait_s, 0.0)
-            try:
-                chunk = self.port.readline()
-            finally:
-                if short:
-                    self.port.timeout = timeout
+            chunk = self.port.readline()
         except Exception as exc:  # noqa: BLE001 - SerialException, OSError when the cable goes
             raise self._fail(PortError(f"serial read failed ({exc}); last heard {self._heard()}")) from None
         if chunk:
@@ -195,8 +185,7 @@ class GcodeClient:
             if not chunk:
                 # The read timed out. A virtual clock need not move while we block on a port, so wait the
                 # port's timeout on the clock when it did not pass: deadlines then hold on either clock.
-                waited = min(timeout, max(max_wait_s, 0.0)) if short else timeout
-                rest = waited - (self.clock.monotonic() - before)
+                rest = timeout - (self.clock.monotonic() - before)
                 if rest > 0:
                     self.clock.sleep(rest)
             return None
