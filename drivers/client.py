@@ -455,190 +455,225 @@ class GcodeClient:
             self.command("M115", expect=r"FIRMWARE_NAME", timeout_s=timeout_s + self.margin_s)
 
     def _await(self, number: int, response: Response, deadline_s: float, expect) -> None:
-        """The state machine of one command; returns once every line sent for it is acknowledged.
+        """Run the exchange of one command until every line sent for it is acknowledged (see :class:`_Exchange`)."""
+        _Exchange(self, number, response, deadline_s, expect).run()
 
-        ``outstanding`` holds the lines on the wire not yet acknowledged, oldest first: normally just
-        ``number``; also the ``M105`` probes sent once the deadline passed. After a
-        ``Resend: r`` the lines from ``r`` on are replayed one at a time from ``replay``.
-        """
-        clock = self.clock
-        start = clock.monotonic()
-        deadline = start + deadline_s
-        outstanding = [number]
-        replay: list[int] = []
-        probe_lines: list[int] = []
-        resend_to: int | None = None  # set by Resend:, served on the trailing ok
-        resend_hint: int | None = None  # set by a line error, in case no Resend: follows it
-        resend_at = 0.0
-        resend_counts: dict[int, int] = {}
-        seen_expected = expect is None
-        heard_own_ok = False
-        retransmits = 0
 
-        def what():
-            return f"line N{number} {self._history.get(number, '?')!r}"
+class _Exchange:
+    """The state machine of one command on the wire, from its first transmission to its last acknowledgement.
 
-        def send(n):
-            self._transmit(n)
-            now = clock.monotonic()
-            if n == number:
-                response.sent_s = now
-            outstanding.append(n)
-            self.state = State.PROBING if probe_lines else State.AWAITING_OK
+    ``outstanding`` holds the lines on the wire not yet acknowledged, oldest first: normally just ``number``; also
+    the ``M105`` probes sent once the deadline passed. After a ``Resend: r`` the lines from ``r`` on are replayed
+    one at a time from ``replay``. Each reply kind has its handler; :meth:`run` returns when nothing is
+    outstanding, and raises the client's errors otherwise.
+    """
 
-        def new_line(cmd):
-            n = self._next
-            self._next += 1
-            self._remember(n, cmd)
-            return n
+    def __init__(self, client: GcodeClient, number: int, response: Response, deadline_s: float, expect):
+        self.c = client
+        self.clock = client.clock
+        self.number = number
+        self.response = response
+        self.deadline_s = deadline_s
+        self.expect = expect
+        self.start = self.clock.monotonic()
+        self.deadline = self.start + deadline_s
+        self.outstanding = [number]
+        self.replay: list[int] = []
+        self.probe_lines: list[int] = []
+        self.resend_to: int | None = None  # set by Resend:, served on the trailing ok
+        self.resend_hint: int | None = None  # set by a line error, in case no Resend: follows it
+        self.resend_at = 0.0
+        self.resend_counts: dict[int, int] = {}
+        self.seen_expected = expect is None
+        self.heard_own_ok = False
+        self.retransmits = 0
 
-        def ack_through(k, direct=True):
-            nonlocal heard_own_ok
-            while outstanding and outstanding[0] <= k:
-                if outstanding.pop(0) == number and direct and k == number:
-                    heard_own_ok = True
+    # ------------------------------------------------------------ helpers
+    def what(self) -> str:
+        return f"line N{self.number} {self.c._history.get(self.number, '?')!r}"
 
-        def serve_resend(r):
-            last = max([number] + probe_lines)
-            ack_through(r - 1, direct=False)  # the firmware has everything before r
-            outstanding.clear()
-            replay[:] = [n for n in range(r, last + 1)]
-            if replay:
-                send(replay.pop(0))
+    def last(self) -> int:
+        return max([self.number] + self.probe_lines)
 
-        while True:
-            if not outstanding and not replay:
-                if not heard_own_ok and probe_lines:
-                    self.stats.lost_oks_recovered += 1
-                    log.warning("recovered a lost ok of %s with M105", what())
-                return
-            text = self._read_line()
-            now = clock.monotonic()
+    def send(self, n: int) -> None:
+        self.c._transmit(n)
+        if n == self.number:
+            self.response.sent_s = self.clock.monotonic()
+        self.outstanding.append(n)
+        self.c.state = State.PROBING if self.probe_lines else State.AWAITING_OK
+
+    def new_line(self, command: str) -> int:
+        n = self.c._next
+        self.c._next += 1
+        self.c._remember(n, command)
+        return n
+
+    def ack_through(self, k: int, direct: bool = True) -> None:
+        while self.outstanding and self.outstanding[0] <= k:
+            if self.outstanding.pop(0) == self.number and direct and k == self.number:
+                self.heard_own_ok = True
+
+    def serve_resend(self, r: int) -> None:
+        last = self.last()
+        self.ack_through(r - 1, direct=False)  # the firmware has everything before r
+        self.outstanding.clear()
+        self.replay[:] = list(range(r, last + 1))
+        if self.replay:
+            self.send(self.replay.pop(0))
+
+    # ------------------------------------------------------------ the loop
+    def run(self) -> None:
+        while self.outstanding or self.replay:
+            text = self.c._read_line()
+            now = self.clock.monotonic()
             if text is None:
-                if resend_to is not None and now - resend_at >= self.resend_grace_s:
-                    log.warning("no ok after Resend: %d; resending anyway (old firmware quirk)", resend_to)
-                    target, resend_to = resend_to, None
-                    serve_resend(target)
-                    continue
-                if now < deadline:
-                    continue
-                if self.resend_on_timeout:
-                    # A probe's answer proves nothing to firmware that drops lines unseen: send the line again.
-                    if retransmits >= self.probes + 1:
-                        raise PrinterTimeout(
-                            f"no reply to {what()} within {now - start:.1f} s, sent {retransmits + 1} times; "
-                            f"last heard {self._heard()}")
-                    retransmits += 1
-                    response.retransmitted = True
-                    log.warning("no reply to %s within %.1f s; sending it again (the firmware drops bad lines "
-                                "silently)", what(), now - start)
-                    outstanding.clear()
-                    send(number)
-                    deadline = now + deadline_s * 2 ** retransmits  # the firmware may just be slow: back off
-                    continue
-                if len(probe_lines) >= self.probes:
-                    raise PrinterTimeout(
-                        f"no reply to {what()} within {now - start:.1f} s (expected at most {deadline_s:.1f} s; "
-                        f"{len(probe_lines)} M105 probe(s) unanswered); last heard {self._heard()}")
-                # Provoke a reply. A numbered M105 after a lost line makes Marlin ask for what it missed
-                # (Resend:); when only the ok was lost it answers "ok T:..." once everything before it is done.
-                self.stats.probes += 1
-                probe = new_line("M105")
-                probe_lines.append(probe)
-                log.warning("no reply to %s within %.1f s; probing with M105 (N%d)", what(), now - start, probe)
-                if replay:
-                    replay.append(probe)
-                else:
-                    send(probe)
-                deadline = now + self.probe_timeout_s
+                self.on_silence(now)
                 continue
-
             reply = gcode.parse_reply(text)
-            kind = reply.kind
-            if kind is Kind.OK or kind is Kind.ERROR_AS_OK:
-                if kind is Kind.ERROR_AS_OK:
-                    log.warning("firmware: %s (no resend follows; carrying on as if ok)", text)
-                if resend_to is not None or resend_hint is not None:
-                    # The ok that trails an error report acknowledges nothing: now serve the resend.
-                    target = resend_to if resend_to is not None else resend_hint
-                    resend_to = resend_hint = None
-                    serve_resend(target)
-                    continue
-                if not outstanding:
-                    self.stats.stale_oks += 1
-                    continue
-                numbered = reply.line is not None and reply.data.startswith("N")
-                if numbered and reply.line < outstanding[0]:
-                    self.stats.stale_oks += 1  # ADVANCED_OK names the line: a late ok of an older one
-                    continue
-                if numbered:
-                    ack_through(reply.line)
-                elif "T:" in reply.data and probe_lines and probe_lines[-1] in outstanding:
-                    ack_through(probe_lines[-1], direct=False)  # M105's answer: all before the probe is done
-                    self.temperature = reply.data
-                elif outstanding[0] == number and not seen_expected:
-                    self.stats.stale_oks += 1
-                    log.warning("an ok before the expected reply to %s: taken as a stale ok", what())
-                    continue
-                else:
-                    ack_through(outstanding[0])
-                if number not in outstanding and number not in replay and not response.ok:
-                    response.ok = text
-                if replay and not outstanding:
-                    send(replay.pop(0))
-                continue
-            if kind is Kind.RESEND:
-                n = reply.line
-                resend_counts[n] = resend_counts.get(n, 0) + 1
-                self.stats.resends += 1
-                if resend_counts[n] > self.resend_limit:
-                    raise ResendLoop(f"the firmware asked for line {n} {resend_counts[n]} times; the link is too "
-                                     f"noisy (check the cable, lower the baud rate); last heard {self._heard()}")
-                last = max([number] + probe_lines)
-                if number == 0 and (n > last + 1 or n not in self._history):
-                    # A resend asked for during the M110 handshake counts the firmware's old lines: what it
-                    # missed is our M110 itself (Marlin takes M110 with any line number).
-                    n = 0
-                if n > last + 1 or (n <= last and n not in self._history):
-                    raise PrinterError(f"the firmware asked to resend line {n}, but the last line sent was {last}")
-                resend_to, resend_hint = n, None
-                resend_at = now
-                self.state = State.RESEND_PENDING
-                deadline = max(deadline, now + self.probe_timeout_s)
-                continue
-            if kind is Kind.LINE_ERROR:
-                log.warning("firmware: %s", text)
-                if reply.line is not None:
-                    resend_hint = 0 if number == 0 and reply.line not in self._history else reply.line
-                continue
-            if kind is Kind.BUSY:
-                self.stats.busy += 1
-                # A keep-alive: the command is still running. Push the deadline out, but never past a hard
-                # limit, except while the firmware waits for its user.
-                if "paused" in reply.data.lower():
-                    deadline = max(deadline, now + self.keepalive_s)
-                else:
-                    hard = start + 4 * deadline_s + 300.0
-                    deadline = max(deadline, min(now + self.keepalive_s, hard))
-                continue
-            if kind is Kind.START:
-                raise BoardReset(f"the printer reset (it sent 'start') while waiting for {what()}: its position "
-                                 "and state are lost; the job cannot continue")
-            if kind is Kind.FATAL:
-                raise PrinterHalted(f"the printer halted: {text!r} (while waiting for {what()})")
-            if kind is Kind.ERROR:
-                log.warning("firmware error: %s", text)
-                response.errors.append(text)
-                continue
-            if kind is Kind.TEMPERATURE:
-                self.temperature = text
-                continue
-            if kind is Kind.INFO:
-                log.info("firmware: %s", reply.data)
-                continue
-            if kind in (Kind.WAIT, Kind.EMPTY):
-                continue
-            response.lines.append(text)  # DATA: the command's output
-            if not seen_expected and expect.search(text):
-                seen_expected = True
+            handler = self.HANDLERS.get(reply.kind, _Exchange.on_data)
+            handler(self, reply, text, now)
+        if not self.heard_own_ok and self.probe_lines:
+            self.c.stats.lost_oks_recovered += 1
+            log.warning("recovered a lost ok of %s with M105", self.what())
 
+    def on_silence(self, now: float) -> None:
+        c = self.c
+        if self.resend_to is not None and now - self.resend_at >= c.resend_grace_s:
+            log.warning("no ok after Resend: %d; resending anyway (old firmware quirk)", self.resend_to)
+            target, self.resend_to = self.resend_to, None
+            self.serve_resend(target)
+            return
+        if now < self.deadline:
+            return
+        if c.resend_on_timeout:
+            self.retransmit(now)
+            return
+        if len(self.probe_lines) >= c.probes:
+            raise PrinterTimeout(
+                f"no reply to {self.what()} within {now - self.start:.1f} s (expected at most "
+                f"{self.deadline_s:.1f} s; {len(self.probe_lines)} M105 probe(s) unanswered); last heard "
+                f"{c._heard()}")
+        # Provoke a reply. A numbered M105 after a lost line makes Marlin ask for what it missed (Resend:);
+        # when only the ok was lost it answers "ok T:..." once everything before it is done.
+        c.stats.probes += 1
+        probe = self.new_line("M105")
+        self.probe_lines.append(probe)
+        log.warning("no reply to %s within %.1f s; probing with M105 (N%d)", self.what(), now - self.start, probe)
+        if self.replay:
+            self.replay.append(probe)
+        else:
+            self.send(probe)
+        self.deadline = now + c.probe_timeout_s
+
+    def retransmit(self, now: float) -> None:
+        """A probe's answer proves nothing to firmware that drops lines unseen: send the line again."""
+        if self.retransmits >= self.c.probes + 1:
+            raise PrinterTimeout(f"no reply to {self.what()} within {now - self.start:.1f} s, sent "
+                                 f"{self.retransmits + 1} times; last heard {self.c._heard()}")
+        self.retransmits += 1
+        self.response.retransmitted = True
+        log.warning("no reply to %s within %.1f s; sending it again (the firmware drops bad lines silently)",
+                    self.what(), now - self.start)
+        self.outstanding.clear()
+        self.send(self.number)
+        self.deadline = now + self.deadline_s * 2 ** self.retransmits  # the firmware may just be slow: back off
+
+    def on_ok(self, reply: Reply, text: str, now: float) -> None:
+        c = self.c
+        if reply.kind is Kind.ERROR_AS_OK:
+            log.warning("firmware: %s (no resend follows; carrying on as if ok)", text)
+        if self.resend_to is not None or self.resend_hint is not None:
+            # The ok that trails an error report acknowledges nothing: now serve the resend.
+            target = self.resend_to if self.resend_to is not None else self.resend_hint
+            self.resend_to = self.resend_hint = None
+            self.serve_resend(target)
+            return
+        if not self.outstanding:
+            c.stats.stale_oks += 1
+            return
+        numbered = reply.line is not None and reply.data.startswith("N")
+        if numbered and reply.line < self.outstanding[0]:
+            c.stats.stale_oks += 1  # ADVANCED_OK names the line: a late ok of an older one
+            return
+        if numbered:
+            self.ack_through(reply.line)
+        elif "T:" in reply.data and self.probe_lines and self.probe_lines[-1] in self.outstanding:
+            self.ack_through(self.probe_lines[-1], direct=False)  # M105's answer: all before the probe is done
+            c.temperature = reply.data
+        elif self.outstanding[0] == self.number and not self.seen_expected:
+            c.stats.stale_oks += 1
+            log.warning("an ok before the expected reply to %s: taken as a stale ok", self.what())
+            return
+        else:
+            self.ack_through(self.outstanding[0])
+        if self.number not in self.outstanding and self.number not in self.replay and not self.response.ok:
+            self.response.ok = text
+        if self.replay and not self.outstanding:
+            self.send(self.replay.pop(0))
+
+    def on_resend(self, reply: Reply, text: str, now: float) -> None:
+        c = self.c
+        n = reply.line
+        self.resend_counts[n] = self.resend_counts.get(n, 0) + 1
+        c.stats.resends += 1
+        if self.resend_counts[n] > c.resend_limit:
+            raise ResendLoop(f"the firmware asked for line {n} {self.resend_counts[n]} times; the link is too "
+                             f"noisy (check the cable, lower the baud rate); last heard {c._heard()}")
+        last = self.last()
+        if self.number == 0 and (n > last + 1 or n not in c._history):
+            # A resend asked for during the M110 handshake counts the firmware's old lines: what it missed is
+            # our M110 itself (Marlin takes M110 with any line number).
+            n = 0
+        if n > last + 1 or (n <= last and n not in c._history):
+            raise PrinterError(f"the firmware asked to resend line {n}, but the last line sent was {last}")
+        self.resend_to, self.resend_hint = n, None
+        self.resend_at = now
+        c.state = State.RESEND_PENDING
+        self.deadline = max(self.deadline, now + c.probe_timeout_s)
+
+    def on_line_error(self, reply: Reply, text: str, now: float) -> None:
+        log.warning("firmware: %s", text)
+        if reply.line is not None:
+            self.resend_hint = 0 if self.number == 0 and reply.line not in self.c._history else reply.line
+
+    def on_busy(self, reply: Reply, text: str, now: float) -> None:
+        # A keep-alive: the command is still running. Push the deadline out, but never past a hard limit,
+        # except while the firmware waits for its user.
+        self.c.stats.busy += 1
+        if "paused" in reply.data.lower():
+            self.deadline = max(self.deadline, now + self.c.keepalive_s)
+        else:
+            hard = self.start + 4 * self.deadline_s + 300.0
+            self.deadline = max(self.deadline, min(now + self.c.keepalive_s, hard))
+
+    def on_start(self, reply: Reply, text: str, now: float) -> None:
+        raise BoardReset(f"the printer reset (it sent 'start') while waiting for {self.what()}: its position "
+                         "and state are lost; the job cannot continue")
+
+    def on_fatal(self, reply: Reply, text: str, now: float) -> None:
+        raise PrinterHalted(f"the printer halted: {text!r} (while waiting for {self.what()})")
+
+    def on_error(self, reply: Reply, text: str, now: float) -> None:
+        log.warning("firmware error: %s", text)
+        self.response.errors.append(text)
+
+    def on_temperature(self, reply: Reply, text: str, now: float) -> None:
+        self.c.temperature = text
+
+    def on_info(self, reply: Reply, text: str, now: float) -> None:
+        log.info("firmware: %s", reply.data)
+
+    def on_ignore(self, reply: Reply, text: str, now: float) -> None:
+        pass
+
+    def on_data(self, reply: Reply, text: str, now: float) -> None:
+        self.response.lines.append(text)  # the command's output
+        if not self.seen_expected and self.expect.search(text):
+            self.seen_expected = True
+
+    HANDLERS = {
+        Kind.OK: on_ok, Kind.ERROR_AS_OK: on_ok, Kind.RESEND: on_resend, Kind.LINE_ERROR: on_line_error,
+        Kind.BUSY: on_busy, Kind.START: on_start, Kind.FATAL: on_fatal, Kind.ERROR: on_error,
+        Kind.TEMPERATURE: on_temperature, Kind.INFO: on_info, Kind.WAIT: on_ignore, Kind.EMPTY: on_ignore,
+        Kind.DATA: on_data,
+    }
