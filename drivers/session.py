@@ -18,7 +18,6 @@ import json
 import logging
 import pathlib
 import platform
-import sys
 
 from drivers.client import GcodeClient, open_port
 from drivers.errors import JobError, ResumeRefused
