@@ -20,6 +20,7 @@ COMMANDS = {
     "design": "fab.cmd_design",
     "calibrate": "fab.cmd_calibrate",
     "plan": "fab.cmd_plan",
+    "print": "fab.cmd_print",
 }
 
 EPILOG = """exit codes: 0 ok, 1 a problem you can fix (input, configuration), 2 usage,
