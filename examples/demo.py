@@ -19,6 +19,9 @@ def run() -> int:
         # shows the predicted as-printed shape that results
         ["plan", str(OUT / "design"), "--printer", str(HERE / "printer.yaml"), "--policy", "rigid",
          "-o", str(OUT / "job"), "--force"],
+        # the whole job against the simulated printer (virtual clock), with some line noise on the wire
+        ["print", str(OUT / "job"), "--sim", "--faults", "checksum:0.02,busy:0.05", "--seed", "1", "--yes",
+         "--run-dir", str(OUT / "run")],
     ]
     for argv in steps:
         print("$ fab " + " ".join(argv), flush=True)
@@ -27,7 +30,8 @@ def run() -> int:
             return rc
     print(f"\noutputs:\n  design bundle: {OUT / 'design'} (pattern.svg, preview.png, report.json)"
           f"\n  print job:     {OUT / 'job'} (job.yaml, masks/, cut.svg, cut.dxf, front.sl1, back.sl1, "
-          f"contact_sheet.png, report.json)")
+          f"contact_sheet.png, report.json)"
+          f"\n  print run:     {OUT / 'run'} (journal.jsonl, run.log, serial.log, frames/, ledger.json)")
     return 0
 
 
