@@ -26,8 +26,6 @@ def main(argv=None) -> None:
     from design.flatten import Flattener
     from design.intake import load_mesh
     from design.lscm import lscm
-    from design.rotations import nearest_rotation_2x2
-    from design.frames import jacobians
 
     ap = argparse.ArgumentParser()
     ap.add_argument("mesh", nargs="?", default=str(DEFAULT))
@@ -46,8 +44,7 @@ def main(argv=None) -> None:
     P = P0.copy()
     t = time.perf_counter()
     for _ in range(a.iterations):
-        R = nearest_rotation_2x2(jacobians(P, F, fl.D))
-        P = fl.global_step(R, P[fl.pin])
+        P = fl.step(P)
     ours_iter = (time.perf_counter() - t) / a.iterations
     e_ours = fl.energy(P)
 

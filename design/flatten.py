@@ -34,6 +34,27 @@ class Flattener:
         self.L_fp = L[self.free][:, [self.pin]]
         self.solver = SparseCholesky(L[self.free][:, self.free])
 
+    def step(self, P: np.ndarray) -> np.ndarray:
+        """One local/global iteration from P: nearest rotations of every face, then the global solve.
+
+        The rotation's cosine and sine come straight from the four gradient columns (no 2x2 matrices are built),
+        and the right-hand side sum_k A_k D_k R_k^T is two sparse products: the lean form of
+        ``global_step(nearest_rotation_2x2(grad.jacobians(P)))``.
+        """
+        g0 = self.grad.G[0] @ P  # (m, 2): J00, J10
+        g1 = self.grad.G[1] @ P  # (m, 2): J01, J11
+        a = g0[:, 0] + g1[:, 1]
+        b = g0[:, 1] - g1[:, 0]
+        r = np.hypot(a, b)
+        r[r == 0] = 1.0
+        ac = self.A * (a / r)
+        as_ = self.A * (b / r)
+        rhs = self.grad.GT[0] @ np.column_stack([ac, as_]) + self.grad.GT[1] @ np.column_stack([-as_, ac])
+        out = np.empty_like(P)
+        out[self.pin] = P[self.pin]
+        out[self.free] = self.solver.solve(rhs[self.free] - self.L_fp @ P[self.pin][None, :])
+        return out
+
     def energy(self, P: np.ndarray) -> float:
         J = self.grad.jacobians(P)
         R = nearest_rotation_2x2(J)
@@ -60,8 +81,7 @@ class Flattener:
         prev = None
         it = 0
         for it in range(1, iterations + 1):
-            R = nearest_rotation_2x2(self.grad.jacobians(P))
-            Pn = self.global_step(R, P[self.pin])
+            Pn = self.step(P)
             t = 1.0
             while t > 1e-4:
                 Pt = P + t * (Pn - P)

@@ -39,6 +39,27 @@ class Folder:
         L = self.grad.laplacian(self.A)
         self.solver = SparseCholesky(sp.diags(self.w) + self.lam * L)
 
+    def step(self, X: np.ndarray) -> np.ndarray:
+        """One local/global iteration: nearest 3x2 frames from the gradient columns, then the global solve."""
+        g0 = self.grad.G[0] @ X  # (m, 3): first column of every J
+        g1 = self.grad.G[1] @ X  # (m, 3): second column
+        a = (g0 * g0).sum(1)
+        b = (g0 * g1).sum(1)
+        c = (g1 * g1).sum(1)
+        s = np.sqrt(np.maximum(a * c - b * b, 0.0))
+        t = np.sqrt(a + c + 2 * s)
+        ok = s > 1e-12 * np.maximum(a + c, 1e-300)
+        if not ok.all():  # collapsed faces: the SVD fallback of nearest_frame_3x2
+            R = nearest_frame_3x2(np.stack([g0, g1], axis=2))
+            r0, r1 = R[:, :, 0], R[:, :, 1]
+        else:
+            k = 1.0 / (s * t)
+            # R = J adj(S + sI) / (s t), columns: r0 = ((c + s) g0 - b g1) k, r1 = ((a + s) g1 - b g0) k
+            r0 = ((c + s) * k)[:, None] * g0 - (b * k)[:, None] * g1
+            r1 = ((a + s) * k)[:, None] * g1 - (b * k)[:, None] * g0
+        rhs = self.grad.GT[0] @ (self.A[:, None] * r0) + self.grad.GT[1] @ (self.A[:, None] * r1)
+        return self.solver.solve(self._base + self.lam * rhs)
+
     def energies(self, X: np.ndarray) -> tuple[float, float]:
         """(E_apx, E_rgd) of the folded shape X against the target and the pattern, in the weighted forms above."""
         J = self.grad.jacobians(X)
@@ -49,13 +70,11 @@ class Folder:
 
     def run(self, X0: np.ndarray, iterations: int = 50, rel_tol: float = 1e-6) -> tuple[np.ndarray, int]:
         X = np.asarray(X0, dtype=np.float64).copy()
-        n = len(X)
-        base = self.w[:, None] * self.target
+        self._base = self.w[:, None] * self.target
         prev = None
         it = 0
         for it in range(1, iterations + 1):
-            R = nearest_frame_3x2(self.grad.jacobians(X))
-            X = self.solver.solve(base + self.lam * self.grad.rhs(self.A[:, None, None] * R))
+            X = self.step(X)
             ea, er = self.energies(X)
             e = ea + self.lam * er
             if prev is not None and prev - e <= rel_tol * max(prev, 1e-300):
