@@ -21,6 +21,9 @@ COMMANDS = {
     "calibrate": "fab.cmd_calibrate",
     "plan": "fab.cmd_plan",
     "print": "fab.cmd_print",
+    "make": "fab.cmd_make",
+    "report": "fab.cmd_report",
+    "inspect": "fab.cmd_inspect",
 }
 
 EPILOG = """exit codes: 0 ok, 1 a problem you can fix (input, configuration), 2 usage,

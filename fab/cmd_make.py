@@ -1,0 +1,132 @@
+"""``fab make MESH --printer PRINTER.yaml [--sim | --port PORT --projector SPEC] -o OUT_DIR``: the whole way.
+
+design -> plan -> print -> report, each step the subcommand itself (``fab design``, ``fab plan``, ``fab print``,
+``fab report``) run in-process, into one folder:
+
+    OUT_DIR/design/       the design bundle          OUT_DIR/job/     the print job
+    OUT_DIR/run/          the print run's folder     OUT_DIR/report.html
+
+Without ``--sim`` or ``--port`` nothing is printed: the design, the job and the report are made, and the command
+to print the job is shown. The steps' own output goes to stderr; stdout gets the summary (``--json``: JSON).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import pathlib
+import sys
+
+from fab.errors import FabError
+
+
+class UsageError(FabError):
+    """Options that do not go together (exit 2)."""
+
+    exit_code = 2
+
+
+def add_parser(sub) -> None:
+    import argparse
+
+    p = sub.add_parser("make", help="design, plan, print (or dry-run) and report in one command",
+                       description=__doc__.split("\n\n")[1], formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("mesh", metavar="MESH", help="the surface to make (STL, OBJ, PLY, OFF)")
+    p.add_argument("--printer", required=True, metavar="PRINTER.yaml", help="printer profile")
+    p.add_argument("-o", "--out", required=True, metavar="OUT_DIR", help="folder for every output")
+    where = p.add_argument_group("printing (neither: stop after the plan and the report)")
+    where.add_argument("--sim", action="store_true", help="dry run against the simulated printer")
+    where.add_argument("--port", help="serial port of the printer (with --projector)")
+    where.add_argument("--projector", metavar="SPEC", help="record:DIR, fb:/dev/fbN or window:N (with --port)")
+    where.add_argument("--yes", action="store_true", help="answer every operator step with yes")
+    p.add_argument("--unit-mm", type=float, default=1.0, metavar="MM", help="size of one model unit in mm")
+    p.add_argument("--samples", type=int, default=20000, help="Hausdorff samples per surface (fab design)")
+    p.add_argument("--calibration", metavar="CAL.yaml", help="angle-width calibration (default: the paper's fit)")
+    p.add_argument("--policy", default="rigid", choices=("error", "snap", "rigid", "clamp"),
+                   help="angles outside the calibrated range (default rigid here: most meshes have folds under "
+                        "the paper's 26 degrees; the report shows the predicted as-printed error)")
+    p.add_argument("--force", action="store_true", help="reuse an OUT_DIR that is not empty")
+    p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+    p.set_defaults(run=run)
+
+
+def _check(args) -> None:
+    if args.sim and (args.port or args.projector):
+        raise UsageError("--sim does not go with --port or --projector")
+    if bool(args.port) != bool(args.projector):
+        raise UsageError("a real print needs both --port and --projector (or --sim for a dry run)")
+    out = pathlib.Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise FabError(f"{out} exists and is not a directory")
+    if out.is_dir() and any(out.iterdir()) and not args.force:
+        raise FabError(f"{out} is not empty; pass --force to replace its outputs, or choose another -o")
+
+
+def _step(argv: list[str], quiet: bool) -> int:
+    """Run one subcommand in-process; its stdout goes to stderr so that ours stays the summary."""
+    from fab.cli import build_parser
+
+    print("$ fab " + " ".join(argv), file=sys.stderr, flush=True)
+    args = build_parser().parse_args((["-q"] if quiet else []) + argv)
+    with contextlib.redirect_stdout(sys.stderr):
+        rc = args.run(args)
+    return 0 if rc is None else int(rc)
+
+
+def run(args) -> int:
+    from fab.cli import COMMANDS
+    from fab.cmd_report import write_report
+
+    _check(args)
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    d, j, r, html = out / "design", out / "job", out / "run", out / "report.html"
+    q = bool(getattr(args, "quiet", False))
+    summary = {"mesh": args.mesh, "out": str(out), "design": str(d), "job": str(j), "report": str(html),
+               "run": None, "printed": False, "steps": []}
+    _step(["design", args.mesh, "-o", str(d), "--unit-mm", repr(args.unit_mm), "--samples", str(args.samples)], q)
+    summary["steps"].append("design")
+    plan = ["plan", str(d), "--printer", args.printer, "--policy", args.policy, "-o", str(j), "--force"]
+    _step(plan + (["--calibration", args.calibration] if args.calibration else []), q)
+    summary["steps"].append("plan")
+    rc = 0
+    printing = args.sim or args.port
+    if printing and "print" not in COMMANDS:
+        summary["note"] = "this fab has no `fab print` (drivers not installed): stopped after the plan"
+        printing = False
+    if printing:
+        if r.exists():
+            import shutil
+
+            shutil.rmtree(r)  # a run folder is never reused by fab print; --force said this one may go
+        argv = ["print", str(j), "--run-dir", str(r)] + (["--yes"] if args.yes else [])
+        argv += ["--sim"] if args.sim else ["--port", args.port, "--projector", args.projector]
+        summary["run"] = str(r)
+        try:
+            rc = _step(argv, q)
+        except BaseException:
+            if (r / "journal.jsonl").exists():  # the report then shows where the run stopped
+                write_report(d, html, job_dir=j, run_dir=r)
+            raise
+        summary["steps"].append("print")
+        summary["printed"] = rc == 0
+    elif "note" not in summary:
+        summary["note"] = (f"nothing printed (no --sim or --port); to print: fab print {j} --port PORT "
+                           f"--projector SPEC, or: fab print {j} --sim --yes")
+    rep = write_report(d, html, job_dir=j, run_dir=r if summary["run"] else None)
+    summary["steps"].append("report")
+    summary["report_images"] = len(rep["images"])
+    summary["exit_code"] = rc
+    (out / "make.json").write_text(json.dumps(summary, indent=1))
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"fab make: {' -> '.join(summary['steps'])}" + ("" if rc == 0 else f" (print exit code {rc})"))
+        print(f"  design bundle: {d} (pattern.svg, preview.png, folded.obj, report.json)")
+        print(f"  print job:     {j} (job.yaml, masks/, cut.svg, cut.dxf, front.sl1, back.sl1, contact_sheet.png)")
+        if summary["run"]:
+            print(f"  print run:     {r} (journal.jsonl, run.log, serial.log)")
+        print(f"  report:        {html}")
+        if summary.get("note"):
+            print(f"  note: {summary['note']}")
+    return rc
