@@ -55,6 +55,12 @@ def _check(args) -> None:
         raise UsageError("--sim does not go with --port or --projector")
     if bool(args.port) != bool(args.projector):
         raise UsageError("a real print needs both --port and --projector (or --sim for a dry run)")
+    for what, path in (("mesh", args.mesh), ("printer profile", args.printer), ("calibration", args.calibration)):
+        if path and not pathlib.Path(path).is_file():
+            raise FabError(f"{what} {path} does not exist")
+    from fab.printer_profile import load_profile
+
+    load_profile(args.printer)  # a bad profile is found before the design's minutes, not after
     out = pathlib.Path(args.out)
     if out.exists() and not out.is_dir():
         raise FabError(f"{out} exists and is not a directory")
