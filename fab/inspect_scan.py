@@ -115,35 +115,50 @@ def _rotation_angle(R: np.ndarray) -> float:
     return float(np.arccos(np.clip((np.trace(R) - 1) / 2, -1.0, 1.0)))
 
 
-def _icp(src, tree, face_normals, R, t, iterations: int, tol: float = 1e-10):
-    """Point-to-plane ICP: the small-angle linearization of sum(((R p + t - q) . n)^2), trimmed at 3x the median."""
-    rms = np.inf
+def _trim(d: np.ndarray) -> np.ndarray:
+    """The correspondences kept: within 3x the median distance, and never fewer than 90 % of them, so that a part
+    that differs much from the design keeps its whole shape in the fit while scan clutter (a table) does not."""
+    return d <= max(3.0 * float(np.median(d)), float(np.percentile(d, 90)), 1e-12)
+
+
+def _icp(src, tree, face_normals, R, t, iterations: int, tol: float = 1e-9):
+    """ICP: point-to-plane rows where the closest point lies inside a face (the residual along its normal),
+    point-to-point rows where it lies on an edge of the open surface (there the plane lets a point slide off the
+    boundary). The small-angle step is solved by least squares; the best pose by trimmed RMS is kept.
+
+    Returns R, t, rms (mm, trimmed), iterations.
+    """
+    best = (np.inf, R, t)
     for it in range(1, iterations + 1):
         X = src @ R.T + t
         d, Q, face = tree.query(X)
-        keep = d <= max(3.0 * float(np.median(d)), 1e-12)
-        N = face_normals[face[keep]]
-        Xk, Qk = X[keep], Q[keep]
-        A = np.hstack([np.cross(Xk, N), N])
-        b = np.einsum("ij,ij->i", Qk - Xk, N)
-        x, *_ = np.linalg.lstsq(A, b, rcond=None)
+        keep = _trim(d)
+        rms = float(np.sqrt(np.mean(d[keep] ** 2)))
+        if rms < best[0] * (1 - tol):
+            best = (rms, R, t)
+        elif it > 1:
+            break  # no longer improving (or oscillating): the best pose so far stands
+        Xk, Qk, N, dk = X[keep], Q[keep], face_normals[face[keep]], d[keep]
+        r = Qk - Xk
+        on_face = np.abs(np.einsum("ij,ij->i", r, N)) >= 0.99 * dk
+        rows = [np.hstack([np.cross(Xk[on_face], N[on_face]), N[on_face]])]
+        rhs = [np.einsum("ij,ij->i", r[on_face], N[on_face])]
+        for k in range(3):
+            e = np.zeros(3)
+            e[k] = 1.0
+            Xe = Xk[~on_face]
+            rows.append(np.hstack([np.cross(Xe, e), np.tile(e, (len(Xe), 1))]))
+            rhs.append(r[~on_face, k])
+        x, *_ = np.linalg.lstsq(np.vstack(rows), np.concatenate(rhs), rcond=None)
         w, dt = x[:3], x[3:]
         theta = np.linalg.norm(w)
+        dR = np.eye(3)
         if theta > 1e-15:
             k = w / theta
             K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
             dR = np.eye(3) + np.sin(theta) * K + (1 - np.cos(theta)) * K @ K
-        else:
-            dR = np.eye(3)
         R, t = dR @ R, dR @ t + dt
-        new_rms = float(np.sqrt(np.mean(d[keep] ** 2)))
-        if abs(rms - new_rms) <= tol * max(new_rms, 1e-12) and theta < 1e-9:
-            return R, t, new_rms, it
-        rms = new_rms
-    X = src @ R.T + t
-    d = tree.query(X)[0]
-    keep = d <= max(3.0 * float(np.median(d)), 1e-12)
-    return R, t, float(np.sqrt(np.mean(d[keep] ** 2))), iterations
+    return best[1], best[2], best[0], it
 
 
 def register(scan: Scan, Vd, Fd, max_points: int = 3000, seed: int = 0) -> Registration:

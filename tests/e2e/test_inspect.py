@@ -123,3 +123,13 @@ def test_bad_scans_are_user_errors(face, tmp_path, capsys, name, content, needle
     assert main(["inspect", str(tmp_path / name), str(face[0])]) == 1
     err = capsys.readouterr().err
     assert needle in err and "Traceback" not in err
+
+
+def test_predicted_shape_as_a_scan_agrees_with_the_plan(cube_run):
+    """One figure two ways: the job's predicted as-printed shape, inspected as if it were a scan, is as far from
+    the design as the planner says (it aligned the two with known correspondences; ICP needs none)."""
+    d, j, _ = cube_run
+    predicted = json.loads((j / "report.json").read_text())["predicted"]
+    r = inspect_to_dir(j / "predicted.obj", d, samples=4000)
+    assert r["hausdorff_max_mm"] == pytest.approx(predicted["hausdorff_max_mm"], rel=0.25)
+    assert r["hausdorff_mean_mm"] == pytest.approx(predicted["hausdorff_mean_mm"], rel=0.25)
