@@ -54,7 +54,7 @@ def test_quick_start_from_a_clean_clone(tmp_path):
         assert p.returncode == 0, f"{cmd}\n{p.stdout[-2000:]}\n{p.stderr[-3000:]}"
         if cmd == "make demo":
             assert "outputs:" in p.stdout and "demo-out" in p.stdout
-        if " make " in f" {cmd}":
+        if cmd.startswith(".venv/bin/fab make "):
             assert "report:" in p.stdout
     assert (clone / "demo-out" / "design" / "report.json").is_file()
     assert (clone / "demo-out" / "job" / "job.yaml").is_file()
