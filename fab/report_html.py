@@ -61,7 +61,9 @@ def mesh_image(items, size: int = 480, footer: int = 0, basis=None) -> Image.Ima
         n = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])
         shade = 0.35 + 0.65 * np.abs(n[:, 2]) / np.maximum(np.linalg.norm(n, axis=1), 1e-300)
         cols = np.full((len(F), 3), GREY, np.uint8) if colors is None else np.asarray(colors)
-        x0, y0 = k * size + 0.05 * size, 0.95 * size
+        # centred in the panel: the common extent (hi - lo) is the same for every panel
+        x0 = k * size + 0.5 * (size - (hi[0] - lo[0]) * scale)
+        y0 = size - 0.5 * (size - (hi[1] - lo[1]) * scale)
         for f in np.argsort(T[:, :, 2].mean(1)):
             pts = [(x0 + (p[0] - lo[0]) * scale, y0 - (p[1] - lo[1]) * scale) for p in T[f]]
             draw.polygon(pts, fill=tuple(int(c * shade[f]) for c in cols[f]))
