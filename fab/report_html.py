@@ -149,7 +149,8 @@ def read_journal_summary(run_dir) -> dict:
     elif stopped:
         s = stopped[-1]
         out["outcome"] = "stopped"
-        out["stopped"] = {k: s.get(k) for k in ("layer", "phase", "reason")}
+        out["stopped"] = {k: s.get(k) for k in ("layer", "phase", "reason", "projector_black", "light_off",
+                                                 "motion_stopped", "emergency_stop")}
     else:
         out["outcome"] = "unfinished (no completed or stopped record: the host died, or the run is going on)"
     rj = run_dir / "run.json"
@@ -383,6 +384,10 @@ def build_report(design_dir, job_dir=None, run_dir=None, hinge_rows: int = 40, s
             if js.get("stopped"):
                 keys.insert(1, ("stopped at", f"layer {js['stopped']['layer']}, {js['stopped']['phase']}: "
                                               f"{js['stopped']['reason']}"))
+                st = js["stopped"]
+                keys.insert(2, ("safe stop", ", ".join(f"{k.replace('_', ' ')}: {st.get(k)}" for k in
+                                                       ("projector_black", "light_off", "motion_stopped",
+                                                        "emergency_stop"))))
             if js["unreadable_lines"]:
                 keys.append(("unreadable journal lines", js["unreadable_lines"]))
             section("Print run", _dl(keys) + f'<p class="note">from {html.escape(js["run_dir"])}/journal.jsonl</p>')

@@ -47,5 +47,6 @@ def test_printer_trouble_in_make_is_3_and_the_report_is_still_written(tmp_path, 
     err = capsys.readouterr().err
     assert "fab make: error:" in err and "Traceback" not in err
     assert (out / "job" / "job.yaml").is_file()
-    if (out / "run" / "journal.jsonl").exists():
-        assert "Print run" in (out / "report.html").read_text()
+    # the run stopped while connecting; the page made after it says so, and that the stop was safe
+    page = (out / "report.html").read_text()
+    assert "stopped at" in page and "connecting" in page and "projector black: True" in page
