@@ -116,9 +116,10 @@ def _rotation_angle(R: np.ndarray) -> float:
 
 
 def _trim(d: np.ndarray) -> np.ndarray:
-    """The correspondences kept: within 3x the median distance, and never fewer than 90 % of them, so that a part
+    """The correspondences kept: within 4x the median distance (for Gaussian noise about 2.7 sigma: a tighter cut
+    biases the fit toward a subset), and never fewer than 90 % of them, so that a part
     that differs much from the design keeps its whole shape in the fit while scan clutter (a table) does not."""
-    return d <= max(3.0 * float(np.median(d)), float(np.percentile(d, 90)), 1e-12)
+    return d <= max(4.0 * float(np.median(d)), float(np.percentile(d, 90)), 1e-12)
 
 
 def _icp(src, tree, face_normals, R, t, iterations: int, tol: float = 1e-9):
@@ -129,15 +130,18 @@ def _icp(src, tree, face_normals, R, t, iterations: int, tol: float = 1e-9):
     Returns R, t, rms (mm, trimmed), iterations.
     """
     best = (np.inf, R, t)
+    stale = 0
     for it in range(1, iterations + 1):
         X = src @ R.T + t
         d, Q, face = tree.query(X)
         keep = _trim(d)
         rms = float(np.sqrt(np.mean(d[keep] ** 2)))
         if rms < best[0] * (1 - tol):
-            best = (rms, R, t)
-        elif it > 1:
-            break  # no longer improving (or oscillating): the best pose so far stands
+            best, stale = (rms, R, t), 0
+        else:
+            stale += 1
+            if stale >= 4:
+                break  # no longer improving (or oscillating): the best pose so far stands
         Xk, Qk, N, dk = X[keep], Q[keep], face_normals[face[keep]], d[keep]
         r = Qk - Xk
         on_face = np.abs(np.einsum("ij,ij->i", r, N)) >= 0.99 * dk

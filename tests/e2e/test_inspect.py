@@ -2,7 +2,7 @@
 
 The design is the face mask (468 vertices, no rotational symmetry, so the motion is unique) written as a bundle
 with one model unit = 2 mm; scans are in mm. Bounds, with sigma = 0.2 % of the diagonal (about 0.1 mm):
-rotation within 0.5 deg, translation within 0.5 % of the diagonal, RMS scan-to-design within 15 % of sigma
+rotation within 0.3 deg, translation within 0.2 % of the diagonal, RMS scan-to-design within 15 % of sigma
 (the distance of a noisy point to the surface is the normal part of the noise, whose RMS is sigma).
 """
 
@@ -62,8 +62,8 @@ def test_mesh_scan_motion_and_noise(face, tmp_path, axis, deg, t):
     r = inspect_to_dir(tmp_path / "scan.ply", d, samples=4000)
     R, tt = recovered(r)
     assert r["scan_kind"] == "mesh"
-    assert angle_deg(R.T @ R0) < 0.5
-    assert np.linalg.norm(tt - t0) < 0.005 * diag
+    assert angle_deg(R.T @ R0) < 0.3
+    assert np.linalg.norm(tt - t0) < 0.002 * diag
     assert 0.85 * sigma < r["rms_mm"] < 1.15 * sigma
     # mean |normal noise| = sigma sqrt(2/pi) scan to design; the max of a few hundred normal samples is under 5 sigma
     assert 0.6 * sigma < r["hausdorff_mean_mm"] < 1.1 * sigma
@@ -82,8 +82,8 @@ def test_point_cloud_scan(face, tmp_path):
     R, tt = recovered(r)
     assert r["scan_kind"] == "point cloud" and r["scan_faces"] == 0
     assert "one-sided" in r["hausdorff"]
-    assert angle_deg(R.T @ R0) < 0.5
-    assert np.linalg.norm(tt - t0) < 0.005 * diag
+    assert angle_deg(R.T @ R0) < 0.3
+    assert np.linalg.norm(tt - t0) < 0.002 * diag
     assert 0.85 * sigma < r["rms_mm"] < 1.15 * sigma
 
 
