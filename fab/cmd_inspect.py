@@ -77,6 +77,9 @@ def run(args) -> int:
     print(f"  RMS scan to design {r['rms_mm']:.4g} mm")
     print(f"  aligned by turning the scan {g['rotation_deg']:.2f} deg and moving it "
           f"{np.linalg.norm(g['translation_mm']):.4g} mm (start: {g['start']}, {g['iterations']} ICP steps)")
+    print("  scan -> design transform (mm):")
+    for row in g["scan_to_design"]:
+        print("    " + " ".join(f"{x:11.6f}" for x in row))
     for k, v in r.get("files", {}).items():
         print(f"  {k}: {v}")
     return 0

@@ -84,7 +84,11 @@ def load_scan(path, unit_mm: float = 1.0) -> Scan:
     V = V[np.all(np.isfinite(V), axis=1)] if not len(F) else V
     if len(V) < 10:
         raise FabError(f"scan {path}: {len(V)} points; at least 10 are needed to align it")
-    return Scan(path=path, points=V * unit_mm, faces=F)
+    P = V * unit_mm
+    P.flags.writeable = False
+    F = np.ascontiguousarray(F)
+    F.flags.writeable = False
+    return Scan(path=path, points=P, faces=F)
 
 
 def sample_surface(V, F, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:

@@ -291,11 +291,12 @@ def build_report(design_dir, job_dir=None, run_dir=None, hinge_rows: int = 40, s
     cuts = report.get("cuts") or []
     cut_text = (f"{len(cuts)} cut(s), total length {sum(float(c.get('length', 0)) for c in cuts) * unit:.4g} mm"
                 if cuts else "no cuts")
+    amax_deg = float(np.degrees(np.abs(bundle.hinge_angle_rad).max())) if len(bundle.hinge_angle_rad) else 0.0
     if svg.is_file():
         section("Pattern: cuts and hinge angles",
                 f'<div class="svg">{_inline_svg(svg)}</div><p>To scale in mm. Hinges blue = valley, red = '
-                f'mountain, darker = larger angle; cuts thick black, the outline grey, overlapping panels red. '
-                f'{html.escape(cut_text)}.</p>')
+                f'mountain, darker = larger angle (the darkest: {amax_deg:.1f} deg); cuts thick black, the outline grey, '
+                f'overlapping panels red. {html.escape(cut_text)}.</p>')
         summary["pattern_svg"] = True
     else:
         section("Pattern: cuts and hinge angles", '<p class="note">no pattern.svg in the bundle</p>')

@@ -36,6 +36,7 @@ def test_readme_quick_start_parses():
 
 
 @pytest.mark.skipif(shutil.which("git") is None or shutil.which("make") is None, reason="needs git and make")
+@pytest.mark.skipif(not (ROOT / ".git").exists(), reason="not a git checkout: nothing to clone")
 def test_quick_start_from_a_clean_clone(tmp_path):
     clone = tmp_path / "clone"
     subprocess.run(["git", "clone", "-q", str(ROOT), str(clone)], check=True, timeout=120)
@@ -43,6 +44,9 @@ def test_quick_start_from_a_clean_clone(tmp_path):
     (clone / ".venv" / ".installed").touch()  # `make demo`'s install step, done: this interpreter has everything
     env = dict(os.environ, PYTHONPATH=str(clone))
     env.pop("FAB_NO_APT", None)
+    where = subprocess.run([sys.executable, "-c", "import fab; print(fab.__file__)"], cwd=clone, env=env,
+                           capture_output=True, text=True, check=True).stdout.strip()
+    assert where.startswith(str(clone)), f"the clone's fab is not the one imported: {where}"
     for cmd in quick_start_commands((clone / "README.md").read_text()):
         if cmd == "make demo":
             argv = ["make", "-s", "demo", f"PY={sys.executable}"]
