@@ -184,7 +184,8 @@ body{font-family:system-ui,sans-serif;margin:2em auto;max-width:1100px;color:#22
 h1{font-size:1.6em}h2{border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:2em}
 img{max-width:100%;height:auto;border:1px solid #ddd}
 table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #ccc;padding:.2em .6em;text-align:right}
-th{background:#f3f3f3}td.l,th.l{text-align:left}.masks img{width:48%;margin:.5%}
+th{background:#f3f3f3}td.l,th.l{text-align:left}
+.masks figure{display:inline-block;width:48%;margin:.5%;vertical-align:top}.masks img{width:100%}
 .svg svg{width:100%;height:auto;max-height:700px;border:1px solid #ddd}.note{color:#666}
 dl{display:grid;grid-template-columns:max-content auto;gap:.2em 1em}dt{font-weight:600}
 """
@@ -411,4 +412,4 @@ def build_report(design_dir, job_dir=None, run_dir=None, hinge_rows: int = 40, s
 
 
 def _deg(x):
-    return None if x is None else float(np.degrees(float(x)))
+    return None if x is None else float(np.degrees(float(x))) + 0.0  # no -0
