@@ -133,6 +133,7 @@ def run(args) -> int:
         if summary["run"]:
             print(f"  print run:     {r} (journal.jsonl, run.log, serial.log)")
         print(f"  report:        {html}")
+        print(f"  summary:       {out / 'make.json'}")
         if summary.get("note"):
             print(f"  note: {summary['note']}")
     return rc
