@@ -124,3 +124,20 @@ def test_page_in_headless_chromium(page, chromium, tmp_path):
     assert f"{jrep['predicted']['hausdorff_max_mm']:.4g} mm" in text
     assert "completed" in text and "16 of 16" in text
     assert "first 40 of 56 rows" in text
+
+
+def test_four_stages_from_report_stages(cube_run, tmp_path):
+    """A bundle whose report.json has the paper's four stages shows them, in order, instead of the metrics."""
+    import shutil
+
+    d = tmp_path / "design"
+    shutil.copytree(cube_run[0], d)
+    rep = json.loads((d / "report.json").read_text())
+    rep["stages"] = [{"name": n, "hausdorff_mean": 0.01 * (i + 1), "hausdorff_max": 0.1 * (i + 1),
+                      "hausdorff_max_rel": 0.001 * (i + 1), "iso_rel_max": 1e-3 / (i + 1)}
+                     for i, n in enumerate(["M(1) weak", "M(1) exact", "M(k)", "final"])]
+    (d / "report.json").write_text(json.dumps(rep))
+    s = write_report(d, tmp_path / "r.html")
+    assert s["stages"] == ["M(1) weak", "M(1) exact", "M(k)", "final"]
+    text = (tmp_path / "r.html").read_text()
+    assert "from report.json stages" in text and "0.4</td>" in text and "0.400 %" in text
