@@ -133,3 +133,22 @@ def test_predicted_shape_as_a_scan_agrees_with_the_plan(cube_run):
     r = inspect_to_dir(j / "predicted.obj", d, samples=4000)
     assert r["hausdorff_max_mm"] == pytest.approx(predicted["hausdorff_max_mm"], rel=0.25)
     assert r["hausdorff_mean_mm"] == pytest.approx(predicted["hausdorff_mean_mm"], rel=0.25)
+
+
+def test_clutter_in_the_scan_does_not_move_the_fit(face, tmp_path):
+    """5 % of the cloud's points scattered through the part's bounding box (dust, the fixture): the motion is
+    still recovered; the clutter shows in the max, not in the transform."""
+    d, V, F, diag = face
+    rng = np.random.default_rng(5)
+    R0, t0 = rotation((1, 1, 0), 60), np.array([3.0, -2.0, 10.0])
+    P, _ = sample_surface(V, F, 2000, seed=2)
+    sigma = 0.002 * diag
+    lo, hi = V.min(0), V.max(0)
+    clutter = lo + (hi - lo) * rng.random((100, 3))
+    cloud = np.vstack([P + rng.normal(0, sigma, P.shape), clutter]) @ R0.T + t0
+    trimesh.PointCloud(cloud).export(tmp_path / "cloud.ply")
+    r = inspect_to_dir(tmp_path / "cloud.ply", d, samples=3000)
+    R, tt = recovered(r)
+    assert angle_deg(R.T @ R0) < 0.3
+    assert np.linalg.norm(tt - t0) < 0.002 * diag
+    assert r["hausdorff_max_mm"] > 10 * sigma
