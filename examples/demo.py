@@ -22,6 +22,8 @@ def run() -> int:
         # the whole job against the simulated printer (virtual clock), with some line noise on the wire
         ["print", str(OUT / "job"), "--sim", "--faults", "checksum:0.02,busy:0.05", "--seed", "1", "--yes",
          "--run-dir", str(OUT / "run")],
+        ["report", str(OUT / "design"), "--job", str(OUT / "job"), "--run", str(OUT / "run"),
+         "-o", str(OUT / "report.html")],
     ]
     for argv in steps:
         print("$ fab " + " ".join(argv), flush=True)
@@ -31,7 +33,8 @@ def run() -> int:
     print(f"\noutputs:\n  design bundle: {OUT / 'design'} (pattern.svg, preview.png, report.json)"
           f"\n  print job:     {OUT / 'job'} (job.yaml, masks/, cut.svg, cut.dxf, front.sl1, back.sl1, "
           f"contact_sheet.png, report.json)"
-          f"\n  print run:     {OUT / 'run'} (journal.jsonl, run.log, serial.log, frames/, ledger.json)")
+          f"\n  print run:     {OUT / 'run'} (journal.jsonl, run.log, serial.log, frames/, ledger.json)"
+          f"\n  report:        {OUT / 'report.html'} (open it in a browser; no network needed)")
     return 0
 
 
