@@ -1,0 +1,348 @@
+"""The outer loop of cut insertion (paper sections 4 and 4.3): cut while the largest vertex error exceeds epsilon.
+
+Routine A cuts interior slits at hyperbolic regions only; routine B cuts the region farthest from flattenable, a
+boundary cut where it is elliptic, an interior cut where it is hyperbolic; ``xi`` leaves nearly flattenable regions
+alone. ``--cuts hybrid`` runs A, then B (the paper's four stages: M(1), shape optimization, interior cuts, both);
+``interior`` runs A only; ``boundary`` (the prior practice, the benchmark's baseline) runs B with boundary cuts
+only.
+
+Cost. Every cut means a new exact design, and the exactification is the expensive part, so:
+
+- each round cuts several regions at once, at well-separated vertices (at least ``separation_rel`` apart), so the
+  cuts do not interact and a mesh needs a few rounds, not one round per cut;
+- a round warm-starts from the previous exact pair (positions copied onto the duplicated vertices): a short
+  flattening of the input geometry with the new cuts, a short inner loop (``round_inner_iterations``), then the
+  exactification with fewer local/global iterations per continuation step;
+- measuring inside the loop uses fewer Hausdorff samples; the final design is measured in full.
+
+Safety. After each round the whole pattern is checked for overlap (design.overlap, an STR tree), flipped faces and
+isometry; a round that fails, or makes the Hausdorff mean worse, is undone, the cuts near the overlapping faces (all
+of the round's when it cannot tell) are banned and the next candidates are tried.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from design.closest_point import ClosestPoint
+from design.constraints import CutConstraints
+from design.cut_candidates import (boundary_paths, integrated_defect, interior_cut, neighbours, path_to_source,
+                                   pick_separated)
+from design.cuts import hole_faces, open_edges, path_edges
+from design.errors import DesignError
+from design.flatten import Flattener
+from design.fold_angles import fold_angles
+from design.hausdorff import vertex_errors
+from design.mesh import Mesh
+from design.optimize import Design, DesignParameters, design_surface, exactify, inner_loop, pair_metrics
+from design.topology import topology
+
+log = logging.getLogger(__name__)
+
+MODES = ("none", "interior", "hybrid", "boundary")
+
+
+@dataclass(frozen=True)
+class CutParameters:
+    """Parameters of the outer loop. Lengths relative to the input's bounding-box diagonal."""
+
+    mode: str = "hybrid"
+    tolerance: float | None = None          # epsilon on the largest vertex error, model units (None: tolerance_rel)
+    tolerance_rel: float = 0.01
+    xi_rad: float = np.pi / 16              # the paper's fuzzy band around 2 pi
+    radius_rel: float = 0.1                 # disk over which angle defects are summed (see design.cut_candidates)
+    slit_half_rel: float = 0.05             # half-length of an interior slit
+    separation_rel: float = 0.2             # between cut vertices of one round; new cuts keep radius from old ones
+    cuts_per_round: int = 4
+    max_rounds: int = 6                     # accepted rounds per routine at most
+    max_failures: int = 3                   # rejected rounds per routine at most
+    round_inner_iterations: int = 2
+    round_iterations: int = 40              # local/global iterations per step inside a round
+    round_samples: int = 5000
+
+    def __post_init__(self):
+        if self.mode not in MODES:
+            raise DesignError(f"cuts mode must be one of {', '.join(MODES)}, got '{self.mode}'")
+        if self.tolerance is not None and not self.tolerance > 0:
+            raise DesignError(f"tolerance must be positive, got {self.tolerance}")
+
+    def as_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+def parse_tolerance(text: str) -> tuple[float | None, float | None]:
+    """'0.5' (model units) or '2%' (of the bounding-box diagonal) -> (absolute, relative)."""
+    s = str(text).strip()
+    try:
+        if s.endswith("%"):
+            v = float(s[:-1]) / 100.0
+            if not v > 0:
+                raise ValueError
+            return None, v
+        v = float(s)
+        if not v > 0:
+            raise ValueError
+        return v, None
+    except ValueError:
+        raise DesignError(f"--tolerance must be a positive length or a percentage like 2%, got '{text}'") from None
+
+
+@dataclass
+class _State:
+    F: np.ndarray
+    source: np.ndarray
+    P: np.ndarray
+    X: np.ndarray
+    metrics: dict
+    max_error: float
+    cuts: list = field(default_factory=list)
+
+
+class KirigamiSolver:
+    """Runs the outer loop on one input mesh; see the module docstring."""
+
+    def __init__(self, mesh: Mesh, params: DesignParameters, cut: CutParameters,
+                 constraints: CutConstraints | None = None, progress=None):
+        self.mesh, self.params, self.cut = mesh, params, cut
+        self.cons = constraints or CutConstraints.none(len(mesh.V))
+        self.progress = progress
+        self.tree = ClosestPoint(mesh.V, mesh.F)
+        self.diag = mesh.bbox_diagonal
+        self.eps = cut.tolerance if cut.tolerance is not None else cut.tolerance_rel * self.diag
+        topo = topology(mesh.F, len(mesh.V))
+        self.input_boundary = topo.boundary_vertex
+        self.round_params = replace(params, max_inner_iterations=cut.round_inner_iterations,
+                                    flatten_iterations=cut.round_iterations, fold_iterations=cut.round_iterations,
+                                    hausdorff_samples=cut.round_samples)
+        self.timings = {"cut_search_s": 0.0, "cut_solve_s": 0.0, "cut_check_s": 0.0}
+        self.log: list[dict] = []
+        self.banned = np.zeros(len(mesh.V), dtype=bool)
+
+    # ---- one exact design on a cut mesh -------------------------------------------------------------------
+    def solve(self, F, source, P0, X0, params=None):
+        """Warm-started exact design of the cut mesh (F, source) from P0, X0: (P, X, info)."""
+        params = params or self.round_params
+        Vc = self.mesh.V[source]
+        P1, _ = Flattener(Vc, F).run(P0, params.flatten_iterations)
+        _, Xb, Pb, _ = inner_loop(X0, F, Vc, P1, params)
+        vf = hole_faces(F, len(source), self.input_boundary[source], source)
+        return exactify(Pb, Xb, F, self.tree, params, virtual_faces=vf if len(vf) else None)
+
+    def measure(self, P, X, F, source, samples):
+        m = pair_metrics(P, X, F, self.mesh, source, self.tree, samples)
+        return m, float(vertex_errors(X, self.tree).max())
+
+    # ---- candidates ----------------------------------------------------------------------------------------
+    def candidates(self, st: _State, routine: str) -> list[dict]:
+        c = self.cut
+        F, src = st.F, st.source
+        n = len(src)
+        Vc = self.mesh.V[src]
+        topo = topology(F, n)
+        interior = ~topo.boundary_vertex
+        kd = cKDTree(Vc)
+        theta = integrated_defect(Vc, F, interior, c.radius_rel * self.diag, kd)
+        allowed = interior & ~self.cons.forbidden[src]
+        cut_vertex = topo.boundary_vertex & ~self.input_boundary[src]
+        eligible = allowed & ~self.banned[src]
+        if cut_vertex.any():
+            d, _ = cKDTree(Vc[cut_vertex]).query(Vc, distance_upper_bound=c.radius_rel * self.diag)
+            eligible &= ~np.isfinite(d)
+        dev = theta - 2 * np.pi
+        if routine == "A":
+            score = np.where(dev > c.xi_rad, dev, -np.inf)
+        else:
+            score = np.where(np.abs(dev) > c.xi_rad, np.abs(dev), -np.inf)
+        score = score * self.cons.preference[src]
+        eligible &= np.isfinite(score)
+        picks = pick_separated(score, eligible, Vc, c.separation_rel * self.diag, 4 * c.cuts_per_round)
+        adj = neighbours(topo.E, n)
+        dist = pred = None
+        out, used = [], np.zeros(n, dtype=bool)
+        for v in picks:
+            kind = "interior" if (routine == "A" or (routine == "B" and dev[v] > 0)) else "boundary"
+            if kind == "interior":
+                path = interior_cut(v, Vc, adj, allowed & ~used, c.slit_half_rel * self.diag)
+            else:
+                if pred is None:
+                    outer = topo.boundary_vertex & self.input_boundary_loop(F, n, src)
+                    dist, pred = boundary_paths(Vc, topo.E, topo.boundary_edge, topo.boundary_vertex,
+                                                np.flatnonzero(outer), allowed,
+                                                self.cons.edge_weight[src])
+                path = path_to_source(v, pred)
+                if path is not None and used[path[1:]].any():
+                    path = None
+            if path is None or len(path) < 2:
+                self.banned[src[v]] = True
+                continue
+            used[path] = True
+            length = float(np.linalg.norm(np.diff(Vc[path], axis=0), axis=1).sum())
+            out.append(dict(type=kind, path=path, vertex=int(v), length=length, defect_rad=float(dev[v])))
+            if len(out) >= c.cuts_per_round:
+                break
+        return out
+
+    def input_boundary_loop(self, F, n, src):
+        """(n,) bool: vertices of boundary loops that contain an input boundary vertex (the outer boundary)."""
+        from design.topology import boundary_loops
+
+        mask = np.zeros(n, dtype=bool)
+        ib = self.input_boundary[src]
+        for loop in boundary_loops(F, n):
+            if ib[loop].any():
+                mask[loop] = True
+        return mask
+
+    # ---- applying a round ----------------------------------------------------------------------------------
+    def apply(self, st: _State, cands: list[dict]):
+        """The state after opening all of ``cands`` and solving again, or (None, reason)."""
+        edges = np.vstack([path_edges(c["path"]) for c in cands])
+        t = time.perf_counter()
+        try:
+            cm = open_edges(st.F, len(st.source), edges)
+        except DesignError as exc:
+            return None, str(exc)
+        src = st.source[cm.parent]
+        P, X, info = self.solve(cm.F, src, st.P[cm.parent], st.X[cm.parent])
+        t1 = time.perf_counter()
+        self.timings["cut_solve_s"] += t1 - t
+        m, emax = self.measure(P, X, cm.F, src, self.cut.round_samples)
+        self.timings["cut_check_s"] += time.perf_counter() - t1
+        records = [dict(type=c["type"], vertices=st.source[c["path"]].tolist(), length=c["length"]) for c in cands]
+        new = _State(F=cm.F, source=src, P=P, X=X, metrics=m, max_error=emax, cuts=st.cuts + records)
+        bad = []
+        if m["overlap_area"] > 0:
+            bad.append(f"pattern overlaps ({len(m['overlapping_face_pairs'])} face pairs)")
+        if m["flipped_faces"]:
+            bad.append(f"{m['flipped_faces']} flipped faces")
+        if m["iso_rel_max"] > 1e-3:
+            bad.append(f"isometry {m['iso_rel_max']:.1e}")
+        if m["hausdorff_mean"] > st.metrics["hausdorff_mean"]:
+            bad.append("Hausdorff mean grew")
+        return (None, "; ".join(bad), new) if bad else (new, "", new)
+
+    def culprits(self, new: _State, cands: list[dict]) -> list[int]:
+        """Indices of the round's cuts near its overlapping faces (all of them when none is near)."""
+        pairs = np.asarray(new.metrics.get("overlapping_face_pairs", []), dtype=np.int64).reshape(-1, 2)
+        if not len(pairs):
+            return list(range(len(cands)))
+        C = cKDTree(self.mesh.V[new.source[new.F[np.unique(pairs)]]].mean(axis=1))
+        r = self.cut.radius_rel * self.diag
+        hit = [i for i, c in enumerate(cands)
+               if np.isfinite(C.query(self.mesh.V[c["input_path"]], distance_upper_bound=r)[0]).any()]
+        return hit or list(range(len(cands)))
+
+    def routine(self, st: _State, routine: str) -> _State:
+        accepted = failures = 0
+        while accepted < self.cut.max_rounds and failures < self.cut.max_failures:
+            if st.max_error <= self.eps:
+                log.info("largest vertex error %.4g within tolerance %.4g", st.max_error, self.eps)
+                break
+            t = time.perf_counter()
+            cands = self.candidates(st, routine)
+            self.timings["cut_search_s"] += time.perf_counter() - t
+            if not cands:
+                break
+            for c in cands:
+                c["input_path"] = st.source[c["path"]]
+            if self.progress:
+                self.progress("cuts", None, f"routine {routine}: trying {len(cands)} cuts "
+                              f"({', '.join(c['type'] for c in cands)})")
+            new, why, trial = self.apply(st, cands)
+            entry = dict(routine=routine, cuts=len(cands), types=[c["type"] for c in cands],
+                         length=sum(c["length"] for c in cands), accepted=new is not None, reason=why,
+                         hausdorff_mean=trial.metrics["hausdorff_mean"] if trial else None)
+            self.log.append(entry)
+            if new is None:
+                failures += 1
+                bad = self.culprits(trial, cands) if trial is not None else range(len(cands))
+                for i in bad:
+                    self.banned[cands[i]["input_path"]] = True
+                log.info("round undone: %s", why)
+                continue
+            accepted += 1
+            st = new
+        return st
+
+    # ---- the whole run -------------------------------------------------------------------------------------
+    def run(self) -> Design:
+        t0 = time.perf_counter()
+        base = design_surface(self.mesh, self.params, self.progress)
+        t_base = time.perf_counter() - t0
+        stages = [_stage("before optimization (M1)", base.metrics["M1"], 0, 0.0),
+                  _stage("shape optimization", base.metrics["final"], 0, 0.0)]
+        src = np.arange(len(self.mesh.V))
+        st = _State(F=base.F, source=src, P=base.P, X=base.X, metrics=base.metrics["final"],
+                    max_error=float(vertex_errors(base.X, self.tree).max()))
+        if self.cons.manual_cuts:
+            st = self.apply_manual(st)
+        if self.cut.mode in ("interior", "hybrid"):
+            st = self.routine(st, "A")
+            stages.append(_stage("interior cuts", st.metrics, len(st.cuts), _length(st.cuts)))
+        if self.cut.mode == "hybrid":
+            st = self.routine(st, "B")
+            stages.append(_stage("interior and boundary cuts", st.metrics, len(st.cuts), _length(st.cuts)))
+        if self.cut.mode == "boundary":
+            st = self.routine(st, "boundary")
+            stages.append(_stage("boundary cuts", st.metrics, len(st.cuts), _length(st.cuts)))
+        t = time.perf_counter()
+        if st.cuts:
+            final, emax = self.measure(st.P, st.X, st.F, st.source, self.params.hausdorff_samples)
+        else:
+            final, emax = base.metrics["final"], st.max_error
+        final = dict(final, max_vertex_error=emax)
+        stages[-1].update(hausdorff_mean=final["hausdorff_mean"], hausdorff_max=final["hausdorff_max"],
+                          hausdorff_mean_rel=final["hausdorff_mean_rel"], hausdorff_max_rel=final["hausdorff_max_rel"])
+        timings = dict(base.timings, **self.timings, final_metrics_s=time.perf_counter() - t)
+        iterations = dict(base.iterations, cut_rounds=self.log)
+        metrics = dict(base.metrics, final=final)
+        return Design(input=self.mesh, P=st.P, X=st.X, F=st.F, vertex_source=st.source,
+                      hinges=fold_angles(st.X, st.F), metrics=metrics, iterations=iterations, timings=timings,
+                      parameters=self.params, cuts=st.cuts, stages=stages)
+
+    def apply_manual(self, st: _State) -> _State:
+        """Open the designer's hand-picked cuts (input vertex ids) on the uncut mesh and solve once."""
+        edges = np.vstack(self.cons.manual_cuts)
+        cm = open_edges(st.F, len(st.source), edges)
+        src = st.source[cm.parent]
+        P, X, _ = self.solve(cm.F, src, st.P[cm.parent], st.X[cm.parent], self.params)
+        m, emax = self.measure(P, X, cm.F, src, self.cut.round_samples)
+        recs = []
+        for e in self.cons.manual_cuts:
+            L = float(np.linalg.norm(self.mesh.V[e[:, 0]] - self.mesh.V[e[:, 1]], axis=1).sum())
+            recs.append(dict(type="manual", vertices=_polyline(e), length=L))
+        return _State(F=cm.F, source=src, P=P, X=X, metrics=m, max_error=emax, cuts=st.cuts + recs)
+
+
+def _polyline(e: np.ndarray) -> list[int]:
+    """Vertex ids of an edge list given in path order ([a, b], [b, c], ... -> [a, b, c]); else all ends listed."""
+    out = [int(e[0, 0]), int(e[0, 1])]
+    for a, b in e[1:]:
+        if int(a) == out[-1]:
+            out.append(int(b))
+        elif int(b) == out[-1]:
+            out.append(int(a))
+        else:
+            out += [int(a), int(b)]
+    return out
+
+
+def _length(cuts) -> float:
+    return float(sum(c["length"] for c in cuts))
+
+
+def _stage(name, m, n_cuts, length) -> dict:
+    return dict(name=name, hausdorff_mean=m["hausdorff_mean"], hausdorff_max=m["hausdorff_max"],
+                hausdorff_mean_rel=m["hausdorff_mean_rel"], hausdorff_max_rel=m["hausdorff_max_rel"],
+                iso_rel_max=m["iso_rel_max"], cuts=n_cuts, cut_length=length)
+
+
+def design_kirigami(mesh: Mesh, params: DesignParameters = DesignParameters(), cut: CutParameters = CutParameters(),
+                    constraints: CutConstraints | None = None, progress=None) -> Design:
+    """Shape optimization, then cut insertion by ``cut.mode``; see the module docstring."""
+    return KirigamiSolver(mesh, params, cut, constraints, progress).run()
