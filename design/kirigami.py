@@ -56,13 +56,13 @@ class CutParameters:
     tolerance_rel: float = 0.01
     xi_rad: float = np.pi / 16              # the paper's fuzzy band around 2 pi
     radius_rel: float = 0.1                 # disk over which angle defects are summed (see design.cut_candidates)
-    slit_half_rel: float = 0.05             # half-length of an interior slit
-    separation_rel: float = 0.2             # between cut vertices of one round; new cuts keep radius from old ones
+    slit_half_rel: float = 0.15             # half-length of an interior slit
+    separation_rel: float = 0.2             # between cut vertices of one round
+    clearance_rel: float = 0.05             # a new cut's vertex keeps this far from every vertex of earlier cuts
     cuts_per_round: int = 4
     max_rounds: int = 6                     # accepted rounds per routine at most
     max_failures: int = 3                   # rejected rounds per routine at most
-    round_inner_iterations: int = 2
-    round_iterations: int = 40              # local/global iterations per step inside a round
+    round_inner_iterations: int = 5         # flatten/fold rounds of the inner loop after a cut, at most
     round_samples: int = 5000
 
     def __post_init__(self):
@@ -116,8 +116,8 @@ class KirigamiSolver:
         self.eps = cut.tolerance if cut.tolerance is not None else cut.tolerance_rel * self.diag
         topo = topology(mesh.F, len(mesh.V))
         self.input_boundary = topo.boundary_vertex
-        self.round_params = replace(params, max_inner_iterations=cut.round_inner_iterations,
-                                    flatten_iterations=cut.round_iterations, fold_iterations=cut.round_iterations,
+        self.round_params = replace(params, max_inner_iterations=min(cut.round_inner_iterations,
+                                                                     params.max_inner_iterations),
                                     hausdorff_samples=cut.round_samples)
         self.timings = {"cut_search_s": 0.0, "cut_solve_s": 0.0, "cut_check_s": 0.0}
         self.log: list[dict] = []
@@ -129,7 +129,7 @@ class KirigamiSolver:
         params = params or self.round_params
         Vc = self.mesh.V[source]
         P1, _ = Flattener(Vc, F).run(P0, params.flatten_iterations)
-        _, Xb, Pb, _ = inner_loop(X0, F, Vc, P1, params)
+        _, Xb, Pb, _ = inner_loop(Vc, F, Vc, P1, params)
         vf = hole_faces(F, len(source), self.input_boundary[source], source)
         return exactify(Pb, Xb, F, self.tree, params, virtual_faces=vf if len(vf) else None)
 
@@ -151,7 +151,7 @@ class KirigamiSolver:
         cut_vertex = topo.boundary_vertex & ~self.input_boundary[src]
         eligible = allowed & ~self.banned[src]
         if cut_vertex.any():
-            d, _ = cKDTree(Vc[cut_vertex]).query(Vc, distance_upper_bound=c.radius_rel * self.diag)
+            d, _ = cKDTree(Vc[cut_vertex]).query(Vc, distance_upper_bound=c.clearance_rel * self.diag)
             eligible &= ~np.isfinite(d)
         dev = theta - 2 * np.pi
         if routine == "A":
@@ -160,6 +160,8 @@ class KirigamiSolver:
             score = np.where(np.abs(dev) > c.xi_rad, np.abs(dev), -np.inf)
         score = score * self.cons.preference[src]
         eligible &= np.isfinite(score)
+        log.info("routine %s: %d eligible vertices, largest |defect| %.3g rad", routine, int(eligible.sum()),
+                 float(np.abs(dev[eligible]).max()) if eligible.any() else 0.0)
         picks = pick_separated(score, eligible, Vc, c.separation_rel * self.diag, 4 * c.cuts_per_round)
         adj = neighbours(topo.E, n)
         dist = pred = None
