@@ -55,12 +55,12 @@ class CutParameters:
     tolerance: float | None = None          # epsilon on the largest vertex error, model units (None: tolerance_rel)
     tolerance_rel: float = 0.01
     xi_rad: float = np.pi / 16              # the paper's fuzzy band around 2 pi
-    radius_rel: float = 0.1                 # disk over which angle defects are summed (see design.cut_candidates)
+    radius_rel: float = 0.15                # disk over which angle defects are summed (see design.cut_candidates)
     slit_half_rel: float = 0.15             # half-length of an interior slit
-    separation_rel: float = 0.2             # between cut vertices of one round
-    clearance_rel: float = 0.05             # a new cut's vertex keeps this far from every vertex of earlier cuts
+    separation_rel: float = 0.15            # between cut vertices of one round
+    clearance_rel: float = 0.03             # a new cut's vertex keeps this far from every vertex of earlier cuts
     cuts_per_round: int = 4
-    max_rounds: int = 6                     # accepted rounds per routine at most
+    max_rounds: int = 8                     # accepted rounds per routine at most
     max_failures: int = 3                   # rejected rounds per routine at most
     round_inner_iterations: int = 5         # flatten/fold rounds of the inner loop after a cut, at most
     round_samples: int = 5000
@@ -283,6 +283,7 @@ class KirigamiSolver:
                     max_error=float(vertex_errors(base.X, self.tree).max()))
         if self.cons.manual_cuts:
             st = self.apply_manual(st)
+            stages.append(_stage("hand-picked cuts", st.metrics, len(st.cuts), _length(st.cuts)))
         if self.cut.mode in ("interior", "hybrid"):
             st = self.routine(st, "A")
             stages.append(_stage("interior cuts", st.metrics, len(st.cuts), _length(st.cuts)))

@@ -26,6 +26,17 @@ def add_parser(sub) -> None:
     p.add_argument("--max-rounds", type=int, default=20, help="flatten/fold rounds of the inner loop at most")
     p.add_argument("--samples", type=int, default=20000, help="Hausdorff samples per surface")
     p.add_argument("--json", action="store_true", help="print the final figures as JSON on stdout")
+    # cut insertion (kirigami, paper section 4)
+    p.add_argument("--cuts", choices=("none", "interior", "hybrid", "boundary"), default="none",
+                   help="cut insertion: none, interior (routine A), hybrid (A then B), boundary (boundary cuts "
+                        "only, the prior practice) (default none)")
+    p.add_argument("--tolerance", default="1%", metavar="EPS",
+                   help="largest vertex error allowed before cutting stops: model units, or a percentage of the "
+                        "bounding-box diagonal like 2%% (default 1%%)")
+    p.add_argument("--xi-deg", type=float, default=180.0 / 16, metavar="DEG",
+                   help="angle-sum band around 360 deg left uncut (paper's xi, default 11.25 = pi/16)")
+    p.add_argument("--constraints", metavar="FILE", help="YAML file of forbidden/preferred regions, edge weights "
+                                                          "and hand-picked cuts (see design.constraints)")
     p.set_defaults(run=run)
 
 
@@ -75,7 +86,10 @@ def run(args) -> int:
     progress("intake", None, f"{len(mesh.V)} vertices, {len(mesh.F)} faces; merged {intake.merged_vertices} "
                              f"duplicate vertices, dropped {intake.dropped_degenerate_faces} degenerate faces")
     params = DesignParameters(lam=args.lam, max_inner_iterations=args.max_rounds, hausdorff_samples=args.samples)
-    design = design_surface(mesh, params, progress=progress)
+    if args.cuts != "none" or args.constraints:
+        design = _design_with_cuts(mesh, params, args, progress)
+    else:
+        design = design_surface(mesh, params, progress=progress)
     report = build_report(design, intake, args.unit_mm, time.perf_counter() - t0)
     progress("writing", None, str(args.out))
     write_bundle(args.out, design, report, unit_mm=args.unit_mm)
@@ -86,5 +100,33 @@ def run(args) -> int:
     else:
         for line in summary_lines(report):
             print(line)
+        for line in stage_lines(report):
+            print(line)
         print(f"bundle written to {args.out}")
     return 0
+
+
+def _design_with_cuts(mesh, params, args, progress):
+    from design.constraints import CutConstraints, load_constraints
+    from design.errors import DesignError
+    from design.kirigami import CutParameters, design_kirigami, parse_tolerance
+
+    tol, tol_rel = parse_tolerance(args.tolerance)
+    if not args.xi_deg >= 0:
+        raise DesignError(f"--xi-deg must be zero or positive, got {args.xi_deg}")
+    import math
+
+    cut = CutParameters(mode=args.cuts, tolerance=tol,
+                        tolerance_rel=tol_rel if tol_rel is not None else 0.01, xi_rad=math.radians(args.xi_deg))
+    cons = load_constraints(args.constraints, mesh.V, mesh.F) if args.constraints else CutConstraints.none(len(mesh.V))
+    return design_kirigami(mesh, params, cut, cons, progress=progress)
+
+
+def stage_lines(report: dict) -> list[str]:
+    """The paper's four stages (Table 2): Hausdorff mean and max, cuts and their length."""
+    out = []
+    for s in report.get("stages") or []:
+        out.append(f"stage {s['name']:34s} Hausdorff mean {s['hausdorff_mean']:.4g} "
+                   f"({100 * s['hausdorff_mean_rel']:.3f} %)  max {s['hausdorff_max']:.4g} "
+                   f"({100 * s['hausdorff_max_rel']:.3f} %)  cuts {s['cuts']}  length {s['cut_length']:.4g}")
+    return out
