@@ -22,18 +22,27 @@ from design.angle_sums import angle_sums
 
 
 def integrated_defect(V: np.ndarray, F: np.ndarray, interior: np.ndarray, radius: float,
-                      tree: cKDTree | None = None) -> np.ndarray:
+                      tree: cKDTree | None = None, max_centres: int = 3000) -> np.ndarray:
     """(n,) 2 pi + the sum of (theta(u) - 2 pi) over the interior vertices u within ``radius`` of each vertex.
 
     V are the input positions of the (cut) mesh's vertices; boundary vertices (cut sides included) add nothing.
+    On a large mesh the sum is evaluated at ``max_centres`` evenly spread interior vertices only (NaN elsewhere):
+    a disk holds thousands of vertices there, and cut centres are far apart anyway.
     """
     theta = angle_sums(V, F)
     d = np.where(interior, theta - 2 * np.pi, 0.0)
     tree = tree or cKDTree(V)
-    M = tree.sparse_distance_matrix(tree, radius, output_type="coo_matrix")
-    A = sp.csr_matrix((np.ones(len(M.row)), (M.row, M.col)), shape=(len(V), len(V))) + sp.identity(len(V))
-    A.data[:] = 1.0
-    return 2 * np.pi + A @ d
+    centres = np.flatnonzero(interior)
+    if len(centres) > max_centres:
+        centres = centres[np.linspace(0, len(centres) - 1, max_centres).astype(np.int64)]
+    out = np.full(len(V), np.nan)
+    if not len(centres):
+        return out
+    balls = tree.query_ball_point(V[centres], radius, return_sorted=False)
+    counts = np.array([len(b) for b in balls])
+    idx = np.concatenate([np.asarray(b, dtype=np.int64) for b in balls])
+    out[centres] = 2 * np.pi + np.add.reduceat(d[idx], np.r_[0, np.cumsum(counts)[:-1]])
+    return out
 
 
 def neighbours(E: np.ndarray, n: int) -> sp.csr_matrix:

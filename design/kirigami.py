@@ -107,8 +107,9 @@ class KirigamiSolver:
     """Runs the outer loop on one input mesh; see the module docstring."""
 
     def __init__(self, mesh: Mesh, params: DesignParameters, cut: CutParameters,
-                 constraints: CutConstraints | None = None, progress=None):
+                 constraints: CutConstraints | None = None, progress=None, base: Design | None = None):
         self.mesh, self.params, self.cut = mesh, params, cut
+        self.base = base  # the uncut design, when already computed (the benchmark shares it between modes)
         self.cons = constraints or CutConstraints.none(len(mesh.V))
         self.progress = progress
         self.tree = ClosestPoint(mesh.V, mesh.F)
@@ -153,7 +154,7 @@ class KirigamiSolver:
         if cut_vertex.any():
             d, _ = cKDTree(Vc[cut_vertex]).query(Vc, distance_upper_bound=c.clearance_rel * self.diag)
             eligible &= ~np.isfinite(d)
-        dev = theta - 2 * np.pi
+        dev = np.nan_to_num(theta - 2 * np.pi, nan=0.0)
         if routine == "A":
             score = np.where(dev > c.xi_rad, dev, -np.inf)
         else:
@@ -273,9 +274,7 @@ class KirigamiSolver:
 
     # ---- the whole run -------------------------------------------------------------------------------------
     def run(self) -> Design:
-        t0 = time.perf_counter()
-        base = design_surface(self.mesh, self.params, self.progress)
-        t_base = time.perf_counter() - t0
+        base = self.base or design_surface(self.mesh, self.params, self.progress)
         stages = [_stage("before optimization (M1)", base.metrics["M1"], 0, 0.0),
                   _stage("shape optimization", base.metrics["final"], 0, 0.0)]
         src = np.arange(len(self.mesh.V))
@@ -346,6 +345,9 @@ def _stage(name, m, n_cuts, length) -> dict:
 
 
 def design_kirigami(mesh: Mesh, params: DesignParameters = DesignParameters(), cut: CutParameters = CutParameters(),
-                    constraints: CutConstraints | None = None, progress=None) -> Design:
-    """Shape optimization, then cut insertion by ``cut.mode``; see the module docstring."""
-    return KirigamiSolver(mesh, params, cut, constraints, progress).run()
+                    constraints: CutConstraints | None = None, progress=None, base: Design | None = None) -> Design:
+    """Shape optimization, then cut insertion by ``cut.mode``; see the module docstring.
+
+    ``base``, the uncut design of ``mesh`` with ``params`` (design.optimize.design_surface), is reused if given.
+    """
+    return KirigamiSolver(mesh, params, cut, constraints, progress, base).run()

@@ -114,10 +114,15 @@ def render_preview_png(path, design, size: int = 640) -> None:
     img = Image.new("RGB", (2 * size, size + 40), "white")
     top = (0.05 * size, size - 0.05 * size)
     _draw(img, Vin, Fin, basis, np.full((len(Fin), 3), 200, dtype=np.uint8), top, lo, scale)
-    _draw(img, X, F, basis, colormap(dist / dmax), (size + 0.05 * size, top[1]), lo, scale)
+    colors = colormap(dist / dmax)
+    pairs = design.metrics.get("final", {}).get("overlapping_face_pairs", [])
+    if len(pairs):  # faces whose pattern overlaps another: magenta, so a kept self-intersection shows
+        colors[np.unique(np.asarray(pairs, dtype=np.int64).ravel())] = (255, 0, 255)
+    _draw(img, X, F, basis, colors, (size + 0.05 * size, top[1]), lo, scale)
     d = ImageDraw.Draw(img)
     d.text((10, size + 5), "input", fill="black")
-    d.text((size + 10, size + 5), f"folded: distance to input, blue 0 to red {dmax:.3g} (model units)", fill="black")
+    d.text((size + 10, size + 5), f"folded: distance to input, blue 0 to red {dmax:.3g} (model units)"
+           + (f"; magenta: {len(pairs)} overlapping pattern face pairs" if len(pairs) else ""), fill="black")
     for i, c in enumerate(colormap(np.linspace(0, 1, 200))):
         d.line([(size + 10 + i, size + 22), (size + 10 + i, size + 34)], fill=tuple(int(v) for v in c))
     img.save(path)

@@ -1,0 +1,85 @@
+"""Cut insertion benchmark: no cuts vs boundary cuts only (the prior practice) vs hybrid (interior, then both).
+
+usage: PYTHONPATH=. python benchmarks/bench_cuts.py [MESH ...] [--out DIR] [--modes none,boundary,hybrid]
+
+MESH is a name in ../shared/meshes or a path. Prints one row per mesh and stage: Hausdorff mean and max (relative
+to the bounding-box diagonal, %), cuts, total cut length (model units and relative), time, isometry, overlap,
+flipped faces, and where the time went. The uncut design is computed once per mesh and shared by the modes (its
+time is added to each mode's row). With --out, each mode's bundle is written to DIR/MESH-MODE for
+../shared/tools/check_design.py.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import sys
+import time
+
+from design.intake import load_mesh
+from design.kirigami import CutParameters, design_kirigami
+from design.optimize import DesignParameters, design_surface
+
+MESHES = pathlib.Path(__file__).resolve().parents[2] / "shared" / "meshes"
+DEFAULT = ["face_mask_bff", "head_open_f10000", "hemisphere_open", "cut_torus_inner_saddle", "cut_sphere_cap"]
+
+
+def rows_for(name: str, modes, out):
+    path = pathlib.Path(name) if pathlib.Path(name).exists() else MESHES / f"{name}.obj"
+    mesh, intake = load_mesh(path)
+    params = DesignParameters()
+    t = time.perf_counter()
+    base = design_surface(mesh, params)
+    t_base = time.perf_counter() - t
+    for mode in modes:
+        t = time.perf_counter()
+        d = base if mode == "none" else design_kirigami(mesh, params, CutParameters(mode=mode), base=base)
+        elapsed = t_base + time.perf_counter() - t
+        f = d.metrics["final"]
+        length = sum(c["length"] for c in d.cuts)
+        tm = d.timings
+        where = (f"base {t_base:.0f}s (inner {tm.get('inner_loop_s', 0):.0f}, exact {tm.get('exact_M1_s', 0):.0f}"
+                 f"+{tm.get('exact_final_s', 0):.0f}), cut solves {tm.get('cut_solve_s', 0):.0f}s, "
+                 f"checks {tm.get('cut_check_s', 0):.0f}s, search {tm.get('cut_search_s', 0):.1f}s")
+        stages = d.stages if mode != "none" else []
+        for s in stages[2:-1]:
+            yield dict(mesh=name, mode=mode, stage=s["name"], h_mean=s["hausdorff_mean_rel"],
+                       h_max=s["hausdorff_max_rel"], cuts=s["cuts"], length=s["cut_length"],
+                       length_rel=s["cut_length"] / mesh.bbox_diagonal, time=None, iso=s["iso_rel_max"],
+                       overlap=None, flipped=None, where="")
+        yield dict(mesh=name, mode=mode, stage=stages[-1]["name"] if stages else "shape optimization",
+                   h_mean=f["hausdorff_mean_rel"], h_max=f["hausdorff_max_rel"], cuts=len(d.cuts), length=length,
+                   length_rel=length / mesh.bbox_diagonal, time=elapsed, iso=f["iso_rel_max"],
+                   overlap=f.get("overlap_area", 0.0), flipped=f["flipped_faces"], where=where)
+        if out:
+            from design.bundle import write_bundle
+            from fab.cmd_design import build_report
+
+            write_bundle(pathlib.Path(out) / f"{path.stem}-{mode}", d, build_report(d, intake, 1.0, elapsed))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("meshes", nargs="*", default=DEFAULT)
+    ap.add_argument("--modes", default="none,boundary,hybrid")
+    ap.add_argument("--out")
+    ap.add_argument("--json", action="store_true")
+    a = ap.parse_args(argv)
+    head = (f"{'mesh':24s} {'mode':9s} {'stage':28s} {'H mean %':>9s} {'H max %':>8s} {'cuts':>5s} "
+            f"{'length':>9s} {'len/diag':>8s} {'time s':>7s} {'isometry':>8s} {'overlap':>8s} {'flip':>4s}  where")
+    print(head, flush=True)
+    for name in a.meshes:
+        for r in rows_for(name, a.modes.split(","), a.out):
+            if a.json:
+                print(json.dumps(r), file=sys.stderr)
+            tm = f"{r['time']:7.1f}" if r["time"] is not None else f"{'':7s}"
+            ov = f"{r['overlap']:8.2g}" if r["overlap"] is not None else f"{'':8s}"
+            fl = f"{r['flipped']:4d}" if r["flipped"] is not None else f"{'':4s}"
+            print(f"{r['mesh']:24s} {r['mode']:9s} {r['stage']:28s} {100 * r['h_mean']:9.3f} {100 * r['h_max']:8.3f} "
+                  f"{r['cuts']:5d} {r['length']:9.4g} {r['length_rel']:8.3f} {tm} {r['iso']:8.1e} {ov} {fl}  "
+                  f"{r['where']}", flush=True)
+
+
+if __name__ == "__main__":
+    main()

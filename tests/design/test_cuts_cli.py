@@ -1,0 +1,49 @@
+"""`fab design --cuts ...`: the bundle carries the cuts and the stages; bad constraint files are exit 1."""
+
+import json
+
+import numpy as np
+
+from design.bundle import read_obj, write_obj
+from fab.cli import main
+from tests.conftest import DATA
+from tests.design.test_cuts import dome
+
+
+def test_hybrid_bundle_lists_cuts_and_stages(tmp_path, capsys):
+    out, mesh = tmp_path / "b", tmp_path / "dome.obj"
+    write_obj(mesh, *dome(11))
+    rc = main(["-q", "design", str(mesh), "-o", str(out), "--samples", "2000", "--cuts", "hybrid",
+               "--tolerance", "0.1%"])
+    assert rc == 0
+    rep = json.loads((out / "report.json").read_text())
+    Vp, _ = read_obj(out / "pattern.obj")
+    assert len(rep["vertex_source"]) == len(Vp) > 121
+    assert [s["name"] for s in rep["stages"]] == ["before optimization (M1)", "shape optimization", "interior cuts",
+                                                 "interior and boundary cuts"]
+    assert rep["cuts"] and all(c["type"] in ("interior", "boundary") and len(c["vertices"]) >= 2 for c in rep["cuts"])
+    Vi, _ = read_obj(out / "input.obj")
+    for c in rep["cuts"]:
+        v = np.asarray(c["vertices"])
+        assert abs(np.linalg.norm(np.diff(Vi[v], axis=0), axis=1).sum() - c["length"]) < 1e-9
+    f = rep["metrics"]["final"]
+    assert f["iso_rel_max"] <= 1e-3 and f["flipped_faces"] == 0 and f["overlap_area"] == 0
+    assert rep["stages"][-1]["hausdorff_mean"] < rep["stages"][1]["hausdorff_mean"]
+    assert "stage interior and boundary cuts" in capsys.readouterr().out
+    assert "stroke=\"black\"" in (out / "pattern.svg").read_text()
+
+
+def test_constraint_naming_a_missing_vertex_is_exit_1(tmp_path, capsys):
+    c = tmp_path / "c.yaml"
+    c.write_text("forbidden:\n  - vertices: [100000]\n")
+    rc = main(["design", str(DATA / "cube_no_bottom.obj"), "-o", str(tmp_path / "b"), "--constraints", str(c),
+               "--cuts", "hybrid"])
+    assert rc == 1
+    err = capsys.readouterr().err
+    assert "vertex 100000 does not exist" in err and "Traceback" not in err
+
+
+def test_bad_tolerance_is_exit_1(tmp_path, capsys):
+    rc = main(["design", str(DATA / "cube_no_bottom.obj"), "-o", str(tmp_path / "b"), "--cuts", "hybrid",
+               "--tolerance", "lots"])
+    assert rc == 1 and "--tolerance" in capsys.readouterr().err
