@@ -56,9 +56,9 @@ class CutParameters:
     tolerance_rel: float = 0.01
     xi_rad: float = np.pi / 16              # the paper's fuzzy band around 2 pi
     radius_rel: float = 0.15                # disk over which angle defects are summed (see design.cut_candidates)
-    slit_half_rel: float = 0.15             # half-length of an interior slit
+    slit_half_rel: float = 0.2              # half-length of an interior slit
     separation_rel: float = 0.15            # between cut vertices of one round
-    clearance_rel: float = 0.03             # a new cut's vertex keeps this far from every vertex of earlier cuts
+    clearance_rel: float = 0.02             # a new cut's vertex keeps this far from every vertex of earlier cuts
     cuts_per_round: int = 4
     max_rounds: int = 8                     # accepted rounds per routine at most
     max_failures: int = 3                   # rejected rounds per routine at most
