@@ -175,7 +175,7 @@ class KirigamiSolver:
                 if pred is None:
                     outer = topo.boundary_vertex & self.input_boundary_loop(F, n, src)
                     dist, pred = boundary_paths(Vc, topo.E, topo.boundary_edge, topo.boundary_vertex,
-                                                np.flatnonzero(outer), allowed,
+                                                np.flatnonzero(outer & ~self.cons.forbidden[src]), allowed,
                                                 self.cons.edge_weight[src])
                 path = path_to_source(v, pred)
                 if path is not None and used[path[1:]].any():
@@ -209,7 +209,7 @@ class KirigamiSolver:
         try:
             cm = open_edges(st.F, len(st.source), edges)
         except DesignError as exc:
-            return None, str(exc)
+            return None, str(exc), None
         src = st.source[cm.parent]
         P, X, info = self.solve(cm.F, src, st.P[cm.parent], st.X[cm.parent])
         t1 = time.perf_counter()
@@ -259,7 +259,8 @@ class KirigamiSolver:
             new, why, trial = self.apply(st, cands)
             entry = dict(routine=routine, cuts=len(cands), types=[c["type"] for c in cands],
                          length=sum(c["length"] for c in cands), accepted=new is not None, reason=why,
-                         hausdorff_mean=trial.metrics["hausdorff_mean"] if trial else None)
+                         hausdorff_mean=trial.metrics["hausdorff_mean"] if trial else None,
+                         max_vertex_error=trial.max_error if trial else None)
             self.log.append(entry)
             if new is None:
                 failures += 1
@@ -278,8 +279,10 @@ class KirigamiSolver:
         stages = [_stage("before optimization (M1)", base.metrics["M1"], 0, 0.0),
                   _stage("shape optimization", base.metrics["final"], 0, 0.0)]
         src = np.arange(len(self.mesh.V))
-        st = _State(F=base.F, source=src, P=base.P, X=base.X, metrics=base.metrics["final"],
-                    max_error=float(vertex_errors(base.X, self.tree).max()))
+        # the loop compares rounds with the same (smaller) Hausdorff sample, so measure the uncut design with it
+        m0, e0 = self.measure(base.P, base.X, base.F, src, self.cut.round_samples) if self.cut.mode != "none" \
+            else (base.metrics["final"], float(vertex_errors(base.X, self.tree).max()))
+        st = _State(F=base.F, source=src, P=base.P, X=base.X, metrics=m0, max_error=e0)
         if self.cons.manual_cuts:
             st = self.apply_manual(st)
             stages.append(_stage("hand-picked cuts", st.metrics, len(st.cuts), _length(st.cuts)))
