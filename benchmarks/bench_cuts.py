@@ -34,7 +34,10 @@ def rows_for(name: str, modes, out):
     t_base = time.perf_counter() - t
     for mode in modes:
         t = time.perf_counter()
-        d = base if mode == "none" else design_kirigami(mesh, params, CutParameters(mode=mode), base=base)
+        # "boundary-unchecked": boundary cuts only and no undo of overlapping rounds (what the prior practice does)
+        cut = CutParameters(mode=mode.split("-")[0], undo_overlaps=not mode.endswith("-unchecked")) \
+            if mode != "none" else None
+        d = base if mode == "none" else design_kirigami(mesh, params, cut, base=base)
         elapsed = t_base + time.perf_counter() - t
         f = d.metrics["final"]
         length = sum(c["length"] for c in d.cuts)
@@ -66,7 +69,7 @@ def main(argv=None):
     ap.add_argument("--out")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
-    head = (f"{'mesh':24s} {'mode':9s} {'stage':28s} {'H mean %':>9s} {'H max %':>8s} {'cuts':>5s} "
+    head = (f"{'mesh':24s} {'mode':18s} {'stage':28s} {'H mean %':>9s} {'H max %':>8s} {'cuts':>5s} "
             f"{'length':>9s} {'len/diag':>8s} {'time s':>7s} {'isometry':>8s} {'overlap':>8s} {'flip':>4s}  where")
     print(head, flush=True)
     for name in a.meshes:
@@ -76,7 +79,7 @@ def main(argv=None):
             tm = f"{r['time']:7.1f}" if r["time"] is not None else f"{'':7s}"
             ov = f"{r['overlap']:8.2g}" if r["overlap"] is not None else f"{'':8s}"
             fl = f"{r['flipped']:4d}" if r["flipped"] is not None else f"{'':4s}"
-            print(f"{r['mesh']:24s} {r['mode']:9s} {r['stage']:28s} {100 * r['h_mean']:9.3f} {100 * r['h_max']:8.3f} "
+            print(f"{r['mesh']:24s} {r['mode']:18s} {r['stage']:28s} {100 * r['h_mean']:9.3f} {100 * r['h_max']:8.3f} "
                   f"{r['cuts']:5d} {r['length']:9.4g} {r['length_rel']:8.3f} {tm} {r['iso']:8.1e} {ov} {fl}  "
                   f"{r['where']}", flush=True)
 

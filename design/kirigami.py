@@ -64,6 +64,7 @@ class CutParameters:
     max_failures: int = 3                   # rejected rounds per routine at most
     round_inner_iterations: int = 5         # flatten/fold rounds of the inner loop after a cut, at most
     round_samples: int = 5000
+    undo_overlaps: bool = True              # False only to show what unchecked cuts do (the benchmark's baseline)
 
     def __post_init__(self):
         if self.mode not in MODES:
@@ -219,7 +220,7 @@ class KirigamiSolver:
         records = [dict(type=c["type"], vertices=st.source[c["path"]].tolist(), length=c["length"]) for c in cands]
         new = _State(F=cm.F, source=src, P=P, X=X, metrics=m, max_error=emax, cuts=st.cuts + records)
         bad = []
-        if m["overlap_area"] > 0:
+        if m["overlap_area"] > 0 and self.cut.undo_overlaps:
             bad.append(f"pattern overlaps ({len(m['overlapping_face_pairs'])} face pairs)")
         if m["flipped_faces"]:
             bad.append(f"{m['flipped_faces']} flipped faces")
