@@ -226,7 +226,9 @@ class KirigamiSolver:
             bad.append(f"{m['flipped_faces']} flipped faces")
         if m["iso_rel_max"] > 1e-3:
             bad.append(f"isometry {m['iso_rel_max']:.1e}")
-        if m["hausdorff_mean"] > st.metrics["hausdorff_mean"]:
+        # a round must not make a valid design worse; an uncut design that is not isometric (the weak form's
+        # stretch) is no reference: any valid round beats it
+        if m["hausdorff_mean"] > st.metrics["hausdorff_mean"] and st.metrics["iso_rel_max"] <= 1e-3:
             bad.append("Hausdorff mean grew")
         return (None, "; ".join(bad), new) if bad else (new, "", new)
 
