@@ -25,19 +25,24 @@ MESHES = pathlib.Path(__file__).resolve().parents[2] / "shared" / "meshes"
 DEFAULT = ["face_mask_bff", "head_open_f10000", "hemisphere_open", "cut_torus_inner_saddle", "cut_sphere_cap"]
 
 
+def _progress(stage, fraction, message):
+    if stage in ("cuts", "measuring", "flattening"):
+        print(f"[{time.strftime('%H:%M:%S')}] {stage}: {message}", file=sys.stderr, flush=True)
+
+
 def rows_for(name: str, modes, out):
     path = pathlib.Path(name) if pathlib.Path(name).exists() else MESHES / f"{name}.obj"
     mesh, intake = load_mesh(path)
     params = DesignParameters()
     t = time.perf_counter()
-    base = design_surface(mesh, params)
+    base = design_surface(mesh, params, progress=_progress)
     t_base = time.perf_counter() - t
     for mode in modes:
         t = time.perf_counter()
         # "boundary-unchecked": boundary cuts only and no undo of overlapping rounds (what the prior practice does)
         cut = CutParameters(mode=mode.split("-")[0], undo_overlaps=not mode.endswith("-unchecked")) \
             if mode != "none" else None
-        d = base if mode == "none" else design_kirigami(mesh, params, cut, base=base)
+        d = base if mode == "none" else design_kirigami(mesh, params, cut, base=base, progress=_progress)
         elapsed = t_base + time.perf_counter() - t
         f = d.metrics["final"]
         length = sum(c["length"] for c in d.cuts)
