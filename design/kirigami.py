@@ -265,6 +265,9 @@ class KirigamiSolver:
                          hausdorff_mean=trial.metrics["hausdorff_mean"] if trial else None,
                          max_vertex_error=trial.max_error if trial else None)
             self.log.append(entry)
+            if self.progress:
+                self.progress("cuts", None, ("kept" if new is not None else f"undone ({why})")
+                              + (f": Hausdorff mean {trial.metrics['hausdorff_mean']:.4g}" if trial else ""))
             if new is None:
                 failures += 1
                 bad = self.culprits(trial, cands) if trial is not None else range(len(cands))
