@@ -293,8 +293,10 @@ class KirigamiSolver:
             st = self.apply_manual(st)
             stages.append(_stage("hand-picked cuts", st.metrics, len(st.cuts), _length(st.cuts)))
         if self.cut.mode in ("interior", "hybrid"):
+            n0 = len(st.cuts)
             st = self.routine(st, "A")
-            stages.append(_stage("interior cuts", st.metrics, len(st.cuts), _length(st.cuts)))
+            stages.append(_stage("interior cuts", self._stage_metrics(st, base, n0), len(st.cuts),
+                                 _length(st.cuts)))
         if self.cut.mode == "hybrid":
             st = self.routine(st, "B")
             stages.append(_stage("interior and boundary cuts", st.metrics, len(st.cuts), _length(st.cuts)))
@@ -315,6 +317,14 @@ class KirigamiSolver:
         return Design(input=self.mesh, P=st.P, X=st.X, F=st.F, vertex_source=st.source,
                       hinges=fold_angles(st.X, st.F), metrics=metrics, iterations=iterations, timings=timings,
                       parameters=self.params, cuts=st.cuts, stages=stages)
+
+    def _stage_metrics(self, st: _State, base: Design, n_before: int) -> dict:
+        """Full-sample figures of a stage (the uncut design's own when the routine cut nothing)."""
+        if len(st.cuts) == n_before == 0:
+            return base.metrics["final"]
+        if len(st.cuts) == n_before:
+            return st.metrics
+        return self.measure(st.P, st.X, st.F, st.source, self.params.hausdorff_samples)[0]
 
     def apply_manual(self, st: _State) -> _State:
         """Open the designer's hand-picked cuts (input vertex ids) on the uncut mesh and solve once."""
