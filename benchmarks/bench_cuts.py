@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import pickle
 import pathlib
 import sys
 import time
@@ -30,17 +31,24 @@ def _progress(stage, fraction, message):
         print(f"[{time.strftime('%H:%M:%S')}] {stage}: {message}", file=sys.stderr, flush=True)
 
 
-def rows_for(name: str, modes, out):
+def rows_for(name: str, modes, out, cache=None, extra=None):
     path = pathlib.Path(name) if pathlib.Path(name).exists() else MESHES / f"{name}.obj"
     mesh, intake = load_mesh(path)
     params = DesignParameters()
     t = time.perf_counter()
-    base = design_surface(mesh, params, progress=_progress)
-    t_base = time.perf_counter() - t
+    cached = pathlib.Path(cache) / f"{path.stem}-base.pickle" if cache else None
+    if cached is not None and cached.exists():
+        base, t_base = pickle.loads(cached.read_bytes())
+    else:
+        base = design_surface(mesh, params, progress=_progress)
+        t_base = time.perf_counter() - t
+        if cached is not None:
+            cached.parent.mkdir(parents=True, exist_ok=True)
+            cached.write_bytes(pickle.dumps((base, t_base)))
     for mode in modes:
         t = time.perf_counter()
         # "boundary-unchecked": boundary cuts only and no undo of overlapping rounds (what the prior practice does)
-        cut = CutParameters(mode=mode.split("-")[0], undo_overlaps=not mode.endswith("-unchecked")) \
+        cut = CutParameters(mode=mode.split("-")[0], undo_overlaps=not mode.endswith("-unchecked"), **(extra or {})) \
             if mode != "none" else None
         d = base if mode == "none" else design_kirigami(mesh, params, cut, base=base, progress=_progress)
         elapsed = t_base + time.perf_counter() - t
@@ -73,12 +81,19 @@ def main(argv=None):
     ap.add_argument("--modes", default="none,boundary,hybrid")
     ap.add_argument("--out")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--cache", help="keep each mesh's uncut design here (pickle) and reuse it")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a design.kirigami.CutParameters field, e.g. cuts_per_round=8 or time_budget_s=120")
     a = ap.parse_args(argv)
+    extra = {}
+    for kv in a.set:
+        k, v = kv.split("=", 1)
+        extra[k] = int(v) if v.isdigit() else float(v)
     head = (f"{'mesh':24s} {'mode':18s} {'stage':28s} {'H mean %':>9s} {'H max %':>8s} {'cuts':>5s} "
             f"{'length':>9s} {'len/diag':>8s} {'time s':>7s} {'isometry':>8s} {'overlap':>8s} {'flip':>4s}  where")
     print(head, flush=True)
     for name in a.meshes:
-        for r in rows_for(name, a.modes.split(","), a.out):
+        for r in rows_for(name, a.modes.split(","), a.out, a.cache, extra):
             if a.json:
                 print(json.dumps(r), file=sys.stderr)
             tm = f"{r['time']:7.1f}" if r["time"] is not None else f"{'':7s}"

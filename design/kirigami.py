@@ -64,6 +64,7 @@ class CutParameters:
     max_failures: int = 3                   # rejected rounds per routine at most
     round_inner_iterations: int = 5         # flatten/fold rounds of the inner loop after a cut, at most
     round_samples: int = 5000
+    time_budget_s: float | None = None      # no new round starts after this long in the cut loop
     undo_overlaps: bool = True              # False only to show what unchecked cuts do (the benchmark's baseline)
 
     def __post_init__(self):
@@ -246,6 +247,9 @@ class KirigamiSolver:
     def routine(self, st: _State, routine: str) -> _State:
         accepted = failures = 0
         while accepted < self.cut.max_rounds and failures < self.cut.max_failures:
+            if self.cut.time_budget_s is not None and time.perf_counter() - self.t0 > self.cut.time_budget_s:
+                log.info("cut loop time budget of %.0f s spent", self.cut.time_budget_s)
+                break
             if st.max_error <= self.eps:
                 log.info("largest vertex error %.4g within tolerance %.4g", st.max_error, self.eps)
                 break
@@ -282,6 +286,7 @@ class KirigamiSolver:
     # ---- the whole run -------------------------------------------------------------------------------------
     def run(self) -> Design:
         base = self.base or design_surface(self.mesh, self.params, self.progress)
+        self.t0 = time.perf_counter()
         stages = [_stage("before optimization (M1)", base.metrics["M1"], 0, 0.0),
                   _stage("shape optimization", base.metrics["final"], 0, 0.0)]
         src = np.arange(len(self.mesh.V))
