@@ -38,6 +38,7 @@ from design.errors import DesignError
 from design.flatten import Flattener
 from design.fold_angles import fold_angles
 from design.hausdorff import vertex_errors
+from design.lscm import lscm
 from design.mesh import Mesh
 from design.optimize import Design, DesignParameters, design_surface, exactify, inner_loop, pair_metrics
 from design.topology import topology
@@ -131,6 +132,8 @@ class KirigamiSolver:
         """Warm-started exact design of the cut mesh (F, source) from P0, X0: (P, X, info)."""
         params = params or self.round_params
         Vc = self.mesh.V[source]
+        if P0 is None:  # no trustworthy warm pattern (the previous design was not isometric): start from LSCM
+            P0 = lscm(Vc, F)
         P1, _ = Flattener(Vc, F).run(P0, params.flatten_iterations)
         _, Xb, Pb, _ = inner_loop(Vc, F, Vc, P1, params)
         vf = hole_faces(F, len(source), self.input_boundary[source], source)
@@ -213,7 +216,8 @@ class KirigamiSolver:
         except DesignError as exc:
             return None, str(exc), None
         src = st.source[cm.parent]
-        P, X, info = self.solve(cm.F, src, st.P[cm.parent], st.X[cm.parent])
+        warm = st.metrics["iso_rel_max"] <= 1e-3 and not st.metrics["flipped_faces"]
+        P, X, info = self.solve(cm.F, src, st.P[cm.parent] if warm else None, st.X[cm.parent])
         t1 = time.perf_counter()
         self.timings["cut_solve_s"] += t1 - t
         m, emax = self.measure(P, X, cm.F, src, self.cut.round_samples)
