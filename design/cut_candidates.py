@@ -52,12 +52,14 @@ def neighbours(E: np.ndarray, n: int) -> sp.csr_matrix:
     return A.tocsr()
 
 
-def _ray(V, adj, start, first, allowed, used, half_length):
-    """Extend the edge start->first as straight as the mesh allows until it is ``half_length`` long."""
+def _ray(V, adj, start, first, allowed, used, half_length, max_edges=12):
+    """Extend the edge start->first as straight as the mesh allows until it is ``half_length`` long (or has
+    ``max_edges`` edges: the hole of a long slit on a fine mesh is closed by very thin virtual faces, which the
+    developable projection handles badly)."""
     path = [start, first]
     length = float(np.linalg.norm(V[first] - V[start]))
     direction = (V[first] - V[start]) / max(length, 1e-300)
-    while length < half_length:
+    while length < half_length and len(path) <= max_edges:
         w = path[-1]
         nb = adj.indices[adj.indptr[w]:adj.indptr[w + 1]]
         nb = nb[allowed[nb] & ~used[nb]]
