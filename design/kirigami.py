@@ -229,7 +229,10 @@ class KirigamiSolver:
             bad.append(f"pattern overlaps ({len(m['overlapping_face_pairs'])} face pairs)")
         if m["flipped_faces"]:
             bad.append(f"{m['flipped_faces']} flipped faces")
-        if m["iso_rel_max"] > 1e-3:
+        # from a design that is itself not isometric (the solver could not make the uncut part exact), a round
+        # that gets closer to isometric is progress: more cuts may let the exactification succeed
+        iso_limit = 1e-3 if st.metrics["iso_rel_max"] <= 1e-3 else st.metrics["iso_rel_max"]
+        if m["iso_rel_max"] > iso_limit:
             bad.append(f"isometry {m['iso_rel_max']:.1e}")
         # a round must not make a valid design worse; an uncut design that is not isometric (the weak form's
         # stretch) is no reference: any valid round beats it
