@@ -217,7 +217,12 @@ class KirigamiSolver:
             return None, str(exc), None
         src = st.source[cm.parent]
         warm = st.metrics["iso_rel_max"] <= 1e-3 and not st.metrics["flipped_faces"]
-        P, X, info = self.solve(cm.F, src, st.P[cm.parent] if warm else None, st.X[cm.parent])
+        try:
+            P, X, info = self.solve(cm.F, src, st.P[cm.parent] if warm else None, st.X[cm.parent])
+        except (ValueError, np.linalg.LinAlgError) as exc:  # a degenerate fold (factorization failed): undo
+            log.info("round solve failed: %s", exc)
+            self.timings["cut_solve_s"] += time.perf_counter() - t
+            return None, f"solver failed ({exc})", None
         t1 = time.perf_counter()
         self.timings["cut_solve_s"] += t1 - t
         m, emax = self.measure(P, X, cm.F, src, self.cut.round_samples)
