@@ -98,10 +98,21 @@ class _Keyboard:
     def __init__(self, controls: Controls, prompting: bool):
         self.controls = controls
         self._old = None
-        if hasattr(signal, "SIGTSTP") and threading.current_thread() is threading.main_thread():
-            self._old = signal.signal(signal.SIGTSTP, self._on_tstp)
+        self._old_int = self._old_term = None
+        if threading.current_thread() is threading.main_thread():
+            # A process started in the background of a shell, under nohup or by a service inherits SIGINT as
+            # ignored, and Python then installs no KeyboardInterrupt handler: Ctrl-C or `kill -INT` would be lost
+            # and the print would go on. Install it explicitly, and take SIGTERM as the same safe stop.
+            self._old_int = signal.signal(signal.SIGINT, signal.default_int_handler)
+            self._old_term = signal.signal(signal.SIGTERM, self._on_term)
+            if hasattr(signal, "SIGTSTP"):
+                self._old = signal.signal(signal.SIGTSTP, self._on_tstp)
         if not prompting and sys.stdin is not None and sys.stdin.isatty():
             threading.Thread(target=self._read_keys, daemon=True, name="fab-print-keys").start()
+
+    @staticmethod
+    def _on_term(signum, frame):
+        raise KeyboardInterrupt("SIGTERM")
 
     def _on_tstp(self, signum, frame):
         self.controls.toggle_pause()
@@ -123,6 +134,10 @@ class _Keyboard:
     def close(self):
         if self._old is not None:
             signal.signal(signal.SIGTSTP, self._old)
+        if self._old_int is not None:
+            signal.signal(signal.SIGINT, self._old_int)
+        if self._old_term is not None:
+            signal.signal(signal.SIGTERM, self._old_term)
 
 
 def _progress_callback(args):

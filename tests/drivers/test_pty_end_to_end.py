@@ -129,15 +129,19 @@ def test_ctrl_c_stops_safely_over_a_real_pty(pty_printer, tmp_path):
     job = make_job(tmp_path / "job", layers=3, exposure_s=1.5, feed_mm_min=600.0)
     proc, path, ledger_path = pty_printer()
     run_dir = tmp_path / "run"
+    # started with SIGINT ignored, as a background job of a non-interactive shell (CI) or nohup starts it: the
+    # print must still stop safely on SIGINT
     host = subprocess.Popen([sys.executable, "-c", FAB, "print", str(job), "--port", path, "--projector",
                              f"record:{tmp_path / 'frames'}", "--yes", "--run-dir", str(run_dir)],
-                            env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     for line in host.stderr:  # progress lines: interrupt once the first layer is done
         if "1/3 layers" in line:
             host.send_signal(signal.SIGINT)
             break
     rest = host.stderr.read()
-    assert host.wait(timeout=60) == 130, rest
+    rc = host.wait(timeout=60)
+    assert rc == 130, f"exit {rc}: {rest}"
     assert "fab print: interrupted" in rest
     journal = read_journal(run_dir / "journal.jsonl")
     stopped = journal[-1]
