@@ -14,7 +14,7 @@ OUT = pathlib.Path("demo-out")
 def run() -> int:
     mesh = HERE / "meshes" / "cut_torus_inner_saddle.obj"
     steps = [
-        ["design", str(mesh), "-o", str(OUT / "design"), "--unit-mm", "40"],
+        ["design", str(mesh), "-o", str(OUT / "design"), "--unit-mm", "40", "--cuts", "hybrid"],
         # the paper's law cannot fold less than 26 degrees: small folds are printed rigid, and the job's report
         # shows the predicted as-printed shape that results
         ["plan", str(OUT / "design"), "--printer", str(HERE / "printer.yaml"), "--policy", "rigid",
