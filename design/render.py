@@ -70,7 +70,7 @@ def render_pattern_svg(path, design, unit_mm: float = 1.0, overlap_pairs=None) -
         fh.write("\n".join(out))
 
 
-def _view_basis(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+def view_basis(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     """Rows: screen x, screen y, view direction (toward the viewer), from the area-weighted mean normal."""
     T = V[F]
     n = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]).sum(0)
@@ -107,7 +107,7 @@ def render_preview_png(path, design, size: int = 640) -> None:
     tree = ClosestPoint(Vin, Fin)
     dist = tree.query(X[F].mean(axis=1))[0]
     dmax = max(float(dist.max()), 1e-12)
-    basis = _view_basis(Vin, Fin)
+    basis = view_basis(Vin, Fin)
     S = np.vstack([Vin, X]) @ basis.T
     lo, hi = S[:, :2].min(0), S[:, :2].max(0)
     scale = 0.9 * size / float(max(hi - lo))

@@ -17,6 +17,7 @@ import re
 import numpy as np
 from PIL import Image, ImageDraw
 
+from design.render import view_basis
 from fab.errors import FabError
 
 GREY = 200
@@ -25,20 +26,6 @@ CSP = "default-src 'none'; img-src data:; style-src 'unsafe-inline'"
 
 
 # ---------------------------------------------------------------------------------------------- pictures
-
-def _view_basis(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """Rows: screen x, screen y, toward the viewer; from the area-weighted mean normal, tilted so relief shows."""
-    T = V[F]
-    n = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]).sum(0)
-    z = n / np.linalg.norm(n) if np.linalg.norm(n) > 1e-12 else np.array([0.0, 0.0, 1.0])
-    up = np.array([0.0, 1.0, 0.0]) if abs(z[1]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    x = np.cross(up, z)
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    c, s = np.cos(0.35), np.sin(0.35)
-    z2 = c * z + s * x
-    return np.stack([np.cross(y, z2), y, z2])
-
 
 def mesh_image(items, size: int = 480, footer: int = 0, basis=None) -> Image.Image:
     """Meshes side by side in one view and one scale, flat-shaded, painter's order.
@@ -50,7 +37,7 @@ def mesh_image(items, size: int = 480, footer: int = 0, basis=None) -> Image.Ima
     footer : int, white rows added below for captions
     """
     V0, F0 = items[0][0], items[0][1]
-    basis = _view_basis(V0, F0) if basis is None else basis
+    basis = view_basis(V0, F0) if basis is None else basis
     S = np.vstack([np.asarray(V, float) for V, _, _ in items]) @ basis.T
     lo, hi = S[:, :2].min(0), S[:, :2].max(0)
     scale = 0.9 * size / max(float(max(hi - lo)), 1e-12)
@@ -265,7 +252,7 @@ def build_report(design_dir, job_dir=None, run_dir=None, hinge_rows: int = 40, s
         parts.append(f"<section><h2>{html.escape(title)}</h2>{body}</section>")
 
     # input and folded, side by side
-    basis = _view_basis(Vin, Fin)
+    basis = view_basis(Vin, Fin)
     pair = mesh_image([(Vin, Fin, None), (Vf, Ff, None)], size=size, footer=24, basis=basis)
     d = ImageDraw.Draw(pair)
     d.text((10, size + 4), "input", fill="black")
