@@ -112,13 +112,14 @@ def render_preview_png(path, design, size: int = 640) -> None:
     lo, hi = S[:, :2].min(0), S[:, :2].max(0)
     scale = 0.9 * size / float(max(hi - lo))
     img = Image.new("RGB", (2 * size, size + 40), "white")
-    top = (0.05 * size, size - 0.05 * size)
+    ext = (hi - lo) * scale  # centre the picture in its half, both ways
+    top = ((size - ext[0]) / 2, (size + ext[1]) / 2)
     _draw(img, Vin, Fin, basis, np.full((len(Fin), 3), 200, dtype=np.uint8), top, lo, scale)
     colors = colormap(dist / dmax)
     pairs = design.metrics.get("final", {}).get("overlapping_face_pairs", [])
     if len(pairs):  # faces whose pattern overlaps another: magenta, so a kept self-intersection shows
         colors[np.unique(np.asarray(pairs, dtype=np.int64).ravel())] = (255, 0, 255)
-    _draw(img, X, F, basis, colors, (size + 0.05 * size, top[1]), lo, scale)
+    _draw(img, X, F, basis, colors, (size + top[0], top[1]), lo, scale)
     d = ImageDraw.Draw(img)
     d.text((10, size + 5), "input", fill="black")
     d.text((size + 10, size + 5), f"folded: distance to input, blue 0 to red {dmax:.3g} (model units)"
