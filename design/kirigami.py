@@ -40,7 +40,8 @@ from design.fold_angles import fold_angles
 from design.hausdorff import vertex_errors
 from design.lscm import lscm
 from design.mesh import Mesh
-from design.optimize import Design, DesignParameters, design_surface, exactify, inner_loop, pair_metrics
+from design.optimize import (FLOW_METHOD, Design, DesignParameters, design_surface, exactify, inner_loop,
+                             pair_metrics)
 from design.topology import topology
 
 log = logging.getLogger(__name__)
@@ -104,6 +105,9 @@ class _State:
     metrics: dict
     max_error: float
     cuts: list = field(default_factory=list)
+    # a pair made exact only by the last-resort isometric flow is exact but far from the input: cut rounds
+    # start afresh from the cut mesh's LSCM instead of inheriting it
+    warm: bool = True
 
 
 class KirigamiSolver:
@@ -216,7 +220,7 @@ class KirigamiSolver:
         except DesignError as exc:
             return None, str(exc), None
         src = st.source[cm.parent]
-        warm = st.metrics["iso_rel_max"] <= 1e-3 and not st.metrics["flipped_faces"]
+        warm = st.warm and st.metrics["iso_rel_max"] <= 1e-3 and not st.metrics["flipped_faces"]
         try:
             P, X, info = self.solve(cm.F, src, st.P[cm.parent] if warm else None, st.X[cm.parent])
         except (ValueError, np.linalg.LinAlgError) as exc:  # a degenerate fold (factorization failed): undo
@@ -228,7 +232,8 @@ class KirigamiSolver:
         m, emax = self.measure(P, X, cm.F, src, self.cut.round_samples)
         self.timings["cut_check_s"] += time.perf_counter() - t1
         records = [dict(type=c["type"], vertices=st.source[c["path"]].tolist(), length=c["length"]) for c in cands]
-        new = _State(F=cm.F, source=src, P=P, X=X, metrics=m, max_error=emax, cuts=st.cuts + records)
+        new = _State(F=cm.F, source=src, P=P, X=X, metrics=m, max_error=emax, cuts=st.cuts + records,
+                     warm=info.get("method") != FLOW_METHOD)
         bad = []
         if m["overlap_area"] > 0 and self.cut.undo_overlaps:
             bad.append(f"pattern overlaps ({len(m['overlapping_face_pairs'])} face pairs)")
@@ -305,7 +310,8 @@ class KirigamiSolver:
         # the loop compares rounds with the same (smaller) Hausdorff sample, so measure the uncut design with it
         m0, e0 = self.measure(base.P, base.X, base.F, src, self.cut.round_samples) if self.cut.mode != "none" \
             else (base.metrics["final"], float(vertex_errors(base.X, self.tree).max()))
-        st = _State(F=base.F, source=src, P=base.P, X=base.X, metrics=m0, max_error=e0)
+        st = _State(F=base.F, source=src, P=base.P, X=base.X, metrics=m0, max_error=e0,
+                    warm=base.iterations.get("exact_final", {}).get("method") != FLOW_METHOD)
         if self.cons.manual_cuts:
             st = self.apply_manual(st)
             stages.append(_stage("hand-picked cuts", st.metrics, len(st.cuts), _length(st.cuts)))
@@ -348,13 +354,14 @@ class KirigamiSolver:
         edges = np.vstack(self.cons.manual_cuts)
         cm = open_edges(st.F, len(st.source), edges)
         src = st.source[cm.parent]
-        P, X, _ = self.solve(cm.F, src, st.P[cm.parent], st.X[cm.parent], self.params)
+        P, X, info = self.solve(cm.F, src, st.P[cm.parent] if st.warm else None, st.X[cm.parent], self.params)
         m, emax = self.measure(P, X, cm.F, src, self.cut.round_samples)
         recs = []
         for e in self.cons.manual_cuts:
             L = float(np.linalg.norm(self.mesh.V[e[:, 0]] - self.mesh.V[e[:, 1]], axis=1).sum())
             recs.append(dict(type="manual", vertices=_polyline(e), length=L))
-        return _State(F=cm.F, source=src, P=P, X=X, metrics=m, max_error=emax, cuts=st.cuts + recs)
+        return _State(F=cm.F, source=src, P=P, X=X, metrics=m, max_error=emax, cuts=st.cuts + recs,
+                      warm=info.get("method") != FLOW_METHOD)
 
 
 def _polyline(e: np.ndarray) -> list[int]:

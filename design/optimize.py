@@ -37,6 +37,9 @@ from design.overlap import pattern_overlaps
 
 log = logging.getLogger(__name__)
 
+# exactify's last resort: exact, but often far from the input
+FLOW_METHOD = "isometric flow from the flat pattern"
+
 
 @dataclass(frozen=True)
 class DesignParameters:
@@ -152,7 +155,7 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
             if min(alt.max_rel_error, fin.max_rel_error) > params.isometry_fallback_tol:
                 flow = isometric_flow(P, F, X, progress=progress)
                 if flow.max_rel_error < isometry_error(Xn, Pn, F)[1]:
-                    Xn, Pn, how = flow.X, P, "isometric flow from the flat pattern"
+                    Xn, Pn, how = flow.X, P, FLOW_METHOD
     info = dict(method=how, projection_iterations=proj.iterations, max_angle_defect_rad=proj.max_defect_rad,
                 initial_max_angle_defect_rad=proj.initial_max_defect_rad, continuation_s=t1 - t0,
                 projection_s=t2 - t1, layout_s=t3 - t2, finish_s=time.perf_counter() - t3)
