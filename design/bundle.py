@@ -69,6 +69,3 @@ def write_bundle(out_dir, design, report: dict, unit_mm: float = 1.0) -> pathlib
         render_preview_png(tmp / "preview.png", design)
     return out_dir
 
-
-def read_report(bundle_dir) -> dict:
-    return json.loads((pathlib.Path(bundle_dir) / "report.json").read_text())

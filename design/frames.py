@@ -40,29 +40,6 @@ def gradient_coefficients(Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return D, 0.5 * det
 
 
-def jacobians(X: np.ndarray, F: np.ndarray, D: np.ndarray) -> np.ndarray:
-    """(m, d, 2) Jacobians X_k^T D_k of the per-face affine maps."""
-    return np.einsum("kjd,kje->kde", X[F], D)
-
-
-def laplacian(F: np.ndarray, D: np.ndarray, A: np.ndarray, n: int) -> sp.csr_matrix:
-    """Sum_k A_k D_k D_k^T assembled into (n, n): the cotangent Laplacian of the rest shape."""
-    K = A[:, None, None] * (D @ D.transpose(0, 2, 1))
-    rows = np.repeat(F, 3, axis=1).ravel()
-    cols = np.tile(F, (1, 3)).ravel()
-    return sp.csr_matrix((K.ravel(), (rows, cols)), shape=(n, n))
-
-
-def scatter_rhs(F: np.ndarray, D: np.ndarray, A: np.ndarray, R: np.ndarray, n: int) -> np.ndarray:
-    """Sum_k A_k D_k R_k^T assembled into (n, d): the right-hand side of a local/global global step."""
-    contrib = A[:, None, None] * (D @ R.transpose(0, 2, 1))  # (m, 3, d)
-    d = R.shape[1]
-    out = np.zeros((n, d))
-    for c in range(d):
-        out[:, c] = np.bincount(F.ravel(), weights=contrib[:, :, c].ravel(), minlength=n)
-    return out
-
-
 def vertex_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     """(n,) barycentric (lumped) vertex areas: a third of each incident face's area."""
     P = V[F]

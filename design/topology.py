@@ -34,14 +34,6 @@ class Topology:
     max_faces_per_edge: int
     n_vertices: int
 
-    @property
-    def interior_edges(self) -> np.ndarray:
-        return np.flatnonzero(~self.boundary_edge)
-
-    @property
-    def interior_vertex(self) -> np.ndarray:
-        return ~self.boundary_vertex
-
 
 def half_edges(F: np.ndarray) -> np.ndarray:
     """(3m, 2) directed edges, face k's edge j at row 3k + j."""
