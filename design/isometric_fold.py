@@ -62,22 +62,34 @@ class _Assembly:
         return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n3, self.n3))
 
 
+class _EdgeSystem:
+    """What depends only on the pattern: edges, target squared lengths, vertex weights, the assembly pattern.
+
+    Built once per pattern; :func:`isometric_flow` restores edge lengths dozens of times against one pattern.
+    """
+
+    def __init__(self, P: np.ndarray, F: np.ndarray):
+        n = len(P)
+        self.n = n
+        self.E = topology(F, n).E
+        P3 = np.column_stack([np.asarray(P)[:, :2], np.zeros(n)])
+        self.L2 = ((P3[self.E[:, 0]] - P3[self.E[:, 1]]) ** 2).sum(1)
+        w = vertex_areas(P3, F)
+        self.Wd = np.repeat(w / w.mean(), 3)
+        self.asm = _Assembly(self.E, n)
+
+
 def isometric_fold(X0: np.ndarray, P: np.ndarray, F: np.ndarray, tol: float = 1e-10, max_iterations: int = 200,
-                   progress=None) -> IsometricFoldResult:
+                   progress=None, system: _EdgeSystem | None = None) -> IsometricFoldResult:
     """Nearest shape to X0 (by damped Gauss-Newton steps) whose edges have the lengths of pattern P (n, 2).
 
     Stops when the largest relative edge error is below ``tol``, or when it has not improved by 10 % over eight
-    steps (a local minimum: see :func:`isometric_flow`).
+    steps (a local minimum: see :func:`isometric_flow`). ``system`` reuses the pattern's edge set-up.
     """
-    n = len(X0)
-    E = topology(F, n).E
-    P3 = np.column_stack([np.asarray(P)[:, :2], np.zeros(n)])
-    L2 = ((P3[E[:, 0]] - P3[E[:, 1]]) ** 2).sum(1)
-    w = vertex_areas(P3, F)
-    Wd = np.repeat(w / w.mean(), 3)
+    sysm = system or _EdgeSystem(P, F)
+    n, E, L2, Wd, asm = sysm.n, sysm.E, sysm.L2, sysm.Wd, sysm.asm
     X = np.asarray(X0, dtype=np.float64).copy()
     g, d = _residual(X, E, L2)
-    asm = _Assembly(E, n)
     mu = 1e-3
     i0, j0 = E[:, 0], E[:, 1]
     rel = lambda g_: float(np.abs(np.sqrt(np.maximum(g_ + 1.0, 0.0)) - 1.0).max())  # noqa: E731
@@ -139,9 +151,10 @@ def isometric_flow(P: np.ndarray, F: np.ndarray, X_goal: np.ndarray, steps: int 
     D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
     X = (P3 - c0) @ (Vt.T @ D @ U.T).T + cg
     res = IsometricFoldResult(X=X, iterations=0, max_rel_error=0.0, converged=True)
+    system = _EdgeSystem(P, F)
     for k in range(1, steps + 1):
         proposal = X + alpha * (goal - X)
-        r = isometric_fold(proposal, P, F, tol=tol, max_iterations=25)
+        r = isometric_fold(proposal, P, F, tol=tol, max_iterations=25, system=system)
         if r.max_rel_error > 1e-6 and r.max_rel_error > res.max_rel_error:
             alpha *= 0.5  # too long a step: restore from closer
             if alpha < 1e-3:
@@ -150,5 +163,5 @@ def isometric_flow(P: np.ndarray, F: np.ndarray, X_goal: np.ndarray, steps: int 
         X, res = r.X, r
         if progress:
             progress("isometry", k / steps, f"isometric flow step {k}: edge error {r.max_rel_error:.1e}")
-    final = isometric_fold(X, P, F, tol=tol, max_iterations=40)
+    final = isometric_fold(X, P, F, tol=tol, max_iterations=40, system=system)
     return final if final.max_rel_error <= res.max_rel_error or res.iterations == 0 else res
