@@ -8,9 +8,9 @@ from design.angle_sums import angle_sums
 from design.topology import topology
 
 
-def e_flt(V: np.ndarray, F: np.ndarray) -> float:
-    """Equation 2: sum over interior vertices of (theta(v) - 2 pi)^2, in rad^2."""
-    inner = ~topology(F, len(V)).boundary_vertex
+def e_flt(V: np.ndarray, F: np.ndarray, topo=None) -> float:
+    """Equation 2: sum over interior vertices of (theta(v) - 2 pi)^2, in rad^2. ``topo``: F's topology, if known."""
+    inner = ~(topo or topology(F, len(V))).boundary_vertex
     return float(((angle_sums(V, F)[inner] - 2 * np.pi) ** 2).sum())
 
 
@@ -18,15 +18,15 @@ def edge_lengths(V: np.ndarray, E: np.ndarray) -> np.ndarray:
     return np.linalg.norm(V[E[:, 0]] - V[E[:, 1]], axis=1)
 
 
-def e_iso(X: np.ndarray, P: np.ndarray, F: np.ndarray) -> float:
+def e_iso(X: np.ndarray, P: np.ndarray, F: np.ndarray, topo=None) -> float:
     """Equation 1: sum over edges of (|v_s v_q| - |p_s p_q|)^2, in length^2."""
-    E = topology(F, len(X)).E
+    E = (topo or topology(F, len(X))).E
     return float(((edge_lengths(X, E) - edge_lengths(_as3(P), E)) ** 2).sum())
 
 
-def isometry_error(X: np.ndarray, P: np.ndarray, F: np.ndarray) -> tuple[float, float]:
+def isometry_error(X: np.ndarray, P: np.ndarray, F: np.ndarray, topo=None) -> tuple[float, float]:
     """(mean, max) over edges of |l3 - l2| / l3: relative edge-length mismatch of folded shape and pattern."""
-    E = topology(F, len(X)).E
+    E = (topo or topology(F, len(X))).E
     l3, l2 = edge_lengths(X, E), edge_lengths(_as3(P), E)
     rel = np.abs(l3 - l2) / np.maximum(l3, 1e-300)
     return float(rel.mean()), float(rel.max())

@@ -34,6 +34,7 @@ from design.lscm import lscm
 from design.mesh import Mesh
 from design.metrics import e_apx, e_flt, e_iso, e_rgd, flipped_faces, isometry_error
 from design.overlap import pattern_overlaps
+from design.topology import topology
 
 log = logging.getLogger(__name__)
 
@@ -85,9 +86,11 @@ class Design:
 
 def pair_metrics(P, X, F, mesh: Mesh, source, tree: ClosestPoint, samples: int, overlaps: bool = True) -> dict:
     """Every figure of a (pattern, folded) pair against the input mesh."""
-    iso_mean, iso_max = isometry_error(X, P, F)
+    topo = topology(F, len(X))
+    iso_mean, iso_max = isometry_error(X, P, F, topo)
     h = hausdorff(X, F, mesh.V, mesh.F, samples=samples, tree_b=tree)
-    out = dict(h.as_dict(), iso_rel_mean=iso_mean, iso_rel_max=iso_max, E_flt=e_flt(X, F), E_iso=e_iso(X, P, F),
+    out = dict(h.as_dict(), iso_rel_mean=iso_mean, iso_rel_max=iso_max, E_flt=e_flt(X, F, topo),
+               E_iso=e_iso(X, P, F, topo),
                E_rgd=e_rgd(P, X, F), E_apx=e_apx(X, mesh.V[source]), flipped_faces=int(len(flipped_faces(P, F))))
     if overlaps:
         ov = pattern_overlaps(P, F)
