@@ -20,6 +20,7 @@ def atomic_directory(target):
     tmp = pathlib.Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
     try:
         yield tmp
+        os.chmod(tmp, 0o755)  # mkdtemp makes it private (0700); the output is an ordinary directory
         for f in tmp.iterdir():
             if f.is_file():
                 with open(f, "rb") as fh:

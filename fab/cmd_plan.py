@@ -9,12 +9,10 @@ JOB_DIR (an existing JOB_DIR is replaced only with ``--force``).
 from __future__ import annotations
 
 import logging
-import os
 import pathlib
-import shutil
 import sys
-import tempfile
 
+from design.atomic import atomic_directory
 from fab.errors import FabError
 from fab.hinge_widths import POLICIES
 
@@ -68,21 +66,8 @@ def plan_to_dir(design_dir, printer, out, cal=None, calibration_path=None, polic
     bundle = read_bundle(design_dir)
     cal = cal if cal is not None else load_calibration(calibration_path, profile)
     plan = make_plan(bundle, profile, cal, policy=policy, progress=progress)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = pathlib.Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    try:
+    with atomic_directory(out) as tmp:
         report = write_job(plan, tmp, name=name, progress=progress, now=now)
-        os.chmod(tmp, 0o755)
-        if out.exists():
-            old = pathlib.Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
-            os.replace(out, old / "job")
-            os.replace(tmp, out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return report
 
 
