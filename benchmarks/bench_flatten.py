@@ -44,7 +44,7 @@ def main(argv=None) -> None:
     P = P0.copy()
     t = time.perf_counter()
     for _ in range(a.iterations):
-        P = fl.step(P)
+        P, _ = fl.step(P)
     ours_iter = (time.perf_counter() - t) / a.iterations
     e_ours = fl.energy(P)
 

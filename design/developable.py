@@ -118,7 +118,7 @@ def project_developable(X0: np.ndarray, F: np.ndarray, virtual_faces: np.ndarray
             it -= 1
             break
         history.append(cmax)
-        if len(history) > 6 and min(history[-6:]) > 0.9 * min(history[:-6]):
+        if len(history) > 3 and min(history[-3:]) > 0.9 * min(history[:-3]):
             log.info("developable projection stagnates at max defect %.3g rad", cmax)
             break  # a local minimum of the residual: design.isometric_fold finishes from here
         JW = J.multiply(winv[None, :]).tocsr()
@@ -126,8 +126,11 @@ def project_developable(X0: np.ndarray, F: np.ndarray, virtual_faces: np.ndarray
         scale = float(A.diagonal().mean()) if A.shape[0] else 1.0
         norm0 = float(np.linalg.norm(c))
         # Levenberg-Marquardt on the constraint residual: damping grows on a failed step, shrinks on success
+        factor = None
         for _ in range(12):
-            y = SparseCholesky(A + sp.identity(A.shape[0]) * (damping * scale)).solve(c)
+            H = A + sp.identity(A.shape[0]) * (damping * scale)
+            factor = SparseCholesky(H) if factor is None else factor.refactor(H)
+            y = factor.solve(c)
             Xn = X - (JW.T @ y).reshape(n, 3)
             cn = cons.values(Xn)
             if np.linalg.norm(cn) < norm0:

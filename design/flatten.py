@@ -32,10 +32,13 @@ class Flattener:
         self.pin = int(self.F[0, 0])
         self.free = np.setdiff1d(np.arange(n), [self.pin])
         self.L_fp = L[self.free][:, [self.pin]]
-        self.solver = SparseCholesky(L[self.free][:, self.free])
+        self.solver = SparseCholesky(L[self.free][:, self.free], many_solves=True)
 
-    def step(self, P: np.ndarray) -> np.ndarray:
+    def step(self, P: np.ndarray) -> tuple[np.ndarray, float]:
         """One local/global iteration from P: nearest rotations of every face, then the global solve.
+
+        Returns the next pattern and the energy of P itself, free from the local step: |J - R|^2 = |J|^2 - 2r + 2
+        with r = tr(R^T J) = hypot(a, b).
 
         The rotation's cosine and sine come straight from the four gradient columns (no 2x2 matrices are built),
         and the right-hand side sum_k A_k D_k R_k^T is two sparse products: the lean form of
@@ -46,6 +49,7 @@ class Flattener:
         a = g0[:, 0] + g1[:, 1]
         b = g0[:, 1] - g1[:, 0]
         r = np.hypot(a, b)
+        energy = float(self.A @ np.maximum((g0 * g0).sum(1) + (g1 * g1).sum(1) - 2.0 * r + 2.0, 0.0))
         r[r == 0] = 1.0
         ac = self.A * (a / r)
         as_ = self.A * (b / r)
@@ -53,7 +57,7 @@ class Flattener:
         out = np.empty_like(P)
         out[self.pin] = P[self.pin]
         out[self.free] = self.solver.solve(rhs[self.free] - self.L_fp @ P[self.pin][None, :])
-        return out
+        return out, energy
 
     def energy(self, P: np.ndarray) -> float:
         J = self.grad.jacobians(P)
@@ -81,7 +85,10 @@ class Flattener:
         prev = None
         it = 0
         for it in range(1, iterations + 1):
-            Pn = self.step(P)
+            Pn, e = self.step(P)  # e: the energy of P, the pattern before this step
+            if prev is not None and prev - e <= rel_tol * max(prev, 1e-300):
+                break
+            prev = e
             t = 1.0
             while t > 1e-4:
                 Pt = P + t * (Pn - P)
@@ -91,10 +98,6 @@ class Flattener:
             else:
                 break
             P = Pt
-            e = self.energy(P)
-            if prev is not None and prev - e <= rel_tol * max(prev, 1e-300):
-                break
-            prev = e
         return P, it
 
 

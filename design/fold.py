@@ -37,10 +37,14 @@ class Folder:
         self.w = m / m.mean()
         self.grad = GradientOperator(self.F, self.D, n)
         L = self.grad.laplacian(self.A)
-        self.solver = SparseCholesky(sp.diags(self.w) + self.lam * L)
+        self.solver = SparseCholesky(sp.diags(self.w) + self.lam * L, many_solves=True)
 
-    def step(self, X: np.ndarray) -> np.ndarray:
-        """One local/global iteration: nearest 3x2 frames from the gradient columns, then the global solve."""
+    def step(self, X: np.ndarray) -> tuple[np.ndarray, float]:
+        """One local/global iteration: nearest 3x2 frames from the gradient columns, then the global solve.
+
+        Returns the next shape and the energy E_apx + lambda E_rgd of X itself, which the local step yields for
+        free: |J - R|^2 = |J|^2 - 2 tr(R^T J) + 2, and tr(R^T J) is the sum of J's singular values, t below.
+        """
         g0 = self.grad.G[0] @ X  # (m, 3): first column of every J
         g1 = self.grad.G[1] @ X  # (m, 3): second column
         a = (g0 * g0).sum(1)
@@ -52,13 +56,17 @@ class Folder:
         if not ok.all():  # collapsed faces: the SVD fallback of nearest_frame_3x2
             R = nearest_frame_3x2(np.stack([g0, g1], axis=2))
             r0, r1 = R[:, :, 0], R[:, :, 1]
+            t = (r0 * g0).sum(1) + (r1 * g1).sum(1)
         else:
             k = 1.0 / (s * t)
             # R = J adj(S + sI) / (s t), columns: r0 = ((c + s) g0 - b g1) k, r1 = ((a + s) g1 - b g0) k
             r0 = ((c + s) * k)[:, None] * g0 - (b * k)[:, None] * g1
             r1 = ((a + s) * k)[:, None] * g1 - (b * k)[:, None] * g0
         rhs = self.grad.GT[0] @ (self.A[:, None] * r0) + self.grad.GT[1] @ (self.A[:, None] * r1)
-        return self.solver.solve(self._base + self.lam * rhs)
+        e_rgd = float(self.A @ np.maximum(a + c - 2.0 * t + 2.0, 0.0))
+        d = X - self.target
+        e_apx = float(self.w @ (d * d).sum(1))
+        return self.solver.solve(self._base + self.lam * rhs), e_apx + self.lam * e_rgd
 
     def energies(self, X: np.ndarray) -> tuple[float, float]:
         """(E_apx, E_rgd) of the folded shape X against the target and the pattern, in the weighted forms above."""
@@ -74,9 +82,7 @@ class Folder:
         prev = None
         it = 0
         for it in range(1, iterations + 1):
-            X = self.step(X)
-            ea, er = self.energies(X)
-            e = ea + self.lam * er
+            X, e = self.step(X)  # e: the energy of the shape before this step
             if prev is not None and prev - e <= rel_tol * max(prev, 1e-300):
                 break
             prev = e

@@ -40,7 +40,11 @@ def _residual(X, E, L2):
 
 
 class _Assembly:
-    """The fixed sparsity pattern of G^T G for an edge set: assembled from (E, 3, 3) blocks by one bincount."""
+    """The fixed sparsity pattern of G^T G for an edge set, assembled from (E, 3, 3) blocks by one bincount.
+
+    Only the upper triangle is kept, in compressed columns: what the LDL^T factorization reads, so no triangle
+    extraction or format change happens per Levenberg-Marquardt step.
+    """
 
     def __init__(self, E: np.ndarray, n: int):
         ri = 3 * E[:, 0][:, None] + np.arange(3)
@@ -49,17 +53,20 @@ class _Assembly:
         c = lambda a: np.tile(a, (1, 3)).ravel()  # noqa: E731
         rows = np.concatenate([r(ri), r(rj), r(ri), r(rj), np.arange(3 * n)])
         cols = np.concatenate([c(ri), c(rj), c(rj), c(ri), np.arange(3 * n)])
-        key = rows * (3 * n) + cols
-        uniq, self.inverse = np.unique(key, return_inverse=True)
-        self.indices = (uniq % (3 * n)).astype(np.int64)
-        self.indptr = np.searchsorted(uniq // (3 * n), np.arange(3 * n + 1)).astype(np.int64)
         self.n3 = 3 * n
-        self.nblock = len(ri) * 9
+        upper = rows <= cols
+        self.keep = np.flatnonzero(upper)
+        key = cols[upper] * self.n3 + rows[upper]  # column-major: compressed columns
+        uniq, self.inverse = np.unique(key, return_inverse=True)
+        self.indices = (uniq % self.n3).astype(np.int32)
+        self.indptr = np.searchsorted(uniq // self.n3, np.arange(self.n3 + 1)).astype(np.int32)
 
-    def matrix(self, B: np.ndarray, diag: np.ndarray) -> sp.csr_matrix:
+    def matrix(self, B: np.ndarray, diag: np.ndarray) -> sp.csc_matrix:
+        """The upper triangle (CSC) of sum_e blocks plus diag."""
         b = B.ravel()
-        data = np.bincount(self.inverse, weights=np.concatenate([b, b, -b, -b, diag]), minlength=len(self.indices))
-        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n3, self.n3))
+        w = np.concatenate([b, b, -b, -b, diag])[self.keep]
+        data = np.bincount(self.inverse, weights=w, minlength=len(self.indices))
+        return sp.csc_matrix((data, self.indices, self.indptr), shape=(self.n3, self.n3))
 
 
 class _EdgeSystem:
@@ -77,6 +84,7 @@ class _EdgeSystem:
         w = vertex_areas(P3, F)
         self.Wd = np.repeat(w / w.mean(), 3)
         self.asm = _Assembly(self.E, n)
+        self.factor: SparseCholesky | None = None  # one symbolic analysis for every step against this pattern
 
 
 def isometric_fold(X0: np.ndarray, P: np.ndarray, F: np.ndarray, tol: float = 1e-10, max_iterations: int = 200,
@@ -110,10 +118,14 @@ def isometric_fold(X0: np.ndarray, P: np.ndarray, F: np.ndarray, tol: float = 1e
         np.add.at(grad, j0, -c * g[:, None])
         grad = grad.ravel()
         f0 = float(g @ g)
-        H0 = asm.matrix(B, np.zeros(3 * n))
-        scale = float(H0.diagonal().mean())
+        scale = 2.0 * float((c * c).sum()) / (3 * n)  # the mean diagonal of G^T G
         for _ in range(16):
-            step = SparseCholesky(asm.matrix(B, mu * scale * Wd)).solve(-grad)
+            H = asm.matrix(B, mu * scale * Wd)
+            if sysm.factor is None:
+                sysm.factor = SparseCholesky(H, upper_csc=True)
+            else:
+                sysm.factor.refactor(H)
+            step = sysm.factor.solve(-grad)
             Xn = X + step.reshape(n, 3)
             gn, dn = _residual(Xn, E, L2)
             if float(gn @ gn) < f0:
@@ -131,7 +143,7 @@ def isometric_fold(X0: np.ndarray, P: np.ndarray, F: np.ndarray, tol: float = 1e
 
 
 def isometric_flow(P: np.ndarray, F: np.ndarray, X_goal: np.ndarray, steps: int = 30, alpha: float = 0.3,
-                   tol: float = 1e-10, progress=None) -> IsometricFoldResult:
+                   tol: float = 1e-10, step_tol: float = 1e-7, progress=None) -> IsometricFoldResult:
     """Fold the flat pattern toward X_goal while staying isometric at every step.
 
     Starts from the pattern itself (exactly isometric), then repeats: move a fraction ``alpha`` of the way toward
@@ -154,7 +166,8 @@ def isometric_flow(P: np.ndarray, F: np.ndarray, X_goal: np.ndarray, steps: int 
     system = _EdgeSystem(P, F)
     for k in range(1, steps + 1):
         proposal = X + alpha * (goal - X)
-        r = isometric_fold(proposal, P, F, tol=tol, max_iterations=25, system=system)
+        # the steps on the way need only stay near the constraint set; the last restore below reaches tol
+        r = isometric_fold(proposal, P, F, tol=max(tol, step_tol), max_iterations=25, system=system)
         if r.max_rel_error > 1e-6 and r.max_rel_error > res.max_rel_error:
             alpha *= 0.5  # too long a step: restore from closer
             if alpha < 1e-3:
