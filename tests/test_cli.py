@@ -29,3 +29,18 @@ def test_unknown_option_is_usage_error(capsys):
     with pytest.raises(SystemExit) as e:
         main(["design", "--no-such-option"])
     assert e.value.code == 2
+
+
+@pytest.mark.parametrize("argv, verbose, quiet", [
+    (["design", "m.obj", "-o", "d"], 0, False),
+    (["-v", "design", "m.obj", "-o", "d"], 1, False),
+    (["design", "m.obj", "-o", "d", "-v"], 1, False),
+    (["design", "m.obj", "-o", "d", "-vv"], 2, False),
+    (["-q", "design", "m.obj", "-o", "d"], 0, True),
+    (["plan", "b", "--printer", "p.yaml", "-o", "j", "-q"], 0, True),
+])
+def test_verbosity_flags_before_or_after_the_command(argv, verbose, quiet):
+    from fab.cli import build_parser
+
+    ns = build_parser().parse_args(argv)
+    assert (ns.verbose, ns.quiet) == (verbose, quiet)
