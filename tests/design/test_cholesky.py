@@ -1,0 +1,51 @@
+"""design.cholesky: both backends solve the same systems, and refactor() reuses the analysis correctly."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+import design.cholesky as dc
+from design.cholesky import SparseCholesky
+
+
+def _spd(n, seed=0):
+    """A sparse SPD matrix with a mesh-like pattern: a weighted grid Laplacian (k x k >= n nodes, cut to n), plus a
+    positive diagonal."""
+    rng = np.random.default_rng(seed)
+    k = int(np.ceil(np.sqrt(n)))
+    idx = np.arange(k * k).reshape(k, k)
+    i = np.concatenate([idx[:, :-1].ravel(), idx[:-1, :].ravel()])
+    j = np.concatenate([idx[:, 1:].ravel(), idx[1:, :].ravel()])
+    keep = (i < n) & (j < n)
+    w = rng.uniform(0.5, 2.0, keep.sum())
+    W = sp.coo_matrix((w, (i[keep], j[keep])), shape=(n, n)).tocsr()
+    W = W + W.T
+    L = sp.diags(np.asarray(W.sum(1)).ravel()) - W
+    return (L + sp.diags(rng.uniform(0.1, 1.0, n))).tocsr()
+
+
+@pytest.mark.parametrize("many_solves, n", [(False, 300), (True, 300), (True, dc.MANY_SOLVES_CHOLMOD_MIN_N + 5)])
+def test_solves_match_a_dense_reference(many_solves, n):
+    A = _spd(n)
+    b = np.random.default_rng(1).standard_normal((n, 3))
+    x = SparseCholesky(A, many_solves=many_solves).solve(b)
+    assert np.abs(A @ x - b).max() < 1e-9 * np.abs(b).max() * n
+    assert np.allclose(SparseCholesky(A, many_solves=many_solves).solve(b[:, 0]), x[:, 0], atol=1e-10)
+
+
+def test_refactor_gives_the_new_matrix_solution():
+    A = _spd(400)
+    s = SparseCholesky(A)
+    B = (A + sp.diags(np.linspace(1.0, 5.0, 400))).tocsr()  # same pattern, other values
+    b = np.ones(400)
+    x = s.refactor(B).solve(b)
+    assert np.abs(B @ x - b).max() < 1e-10
+    assert np.abs(A @ x - b).max() > 1e-3  # it really is B's solution, not A's
+
+
+def test_upper_csc_input_is_taken_as_the_upper_triangle():
+    A = _spd(200)
+    U = sp.triu(A, format="csc")
+    U.sort_indices()
+    b = np.arange(200.0)
+    assert np.allclose(SparseCholesky(U, upper_csc=True).solve(b), SparseCholesky(A).solve(b), atol=1e-10)
