@@ -548,7 +548,9 @@ class _Exchange:
         if c.resend_on_timeout:
             self.retransmit(now)
             return
-        if len(self.probe_lines) >= c.probes:
+        # once the command's own ok is in, the link is alive and only probe answers are awaited (their oks
+        # lost too, with lossy firmware): allow as many probes again before giving up
+        if len(self.probe_lines) >= c.probes * (2 if self.heard_own_ok else 1):
             raise PrinterTimeout(
                 f"no reply to {self.what()} within {now - self.start:.1f} s (expected at most "
                 f"{self.deadline_s:.1f} s; {len(self.probe_lines)} M105 probe(s) unanswered); last heard "

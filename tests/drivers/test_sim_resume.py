@@ -4,7 +4,7 @@ import pytest
 
 sim = pytest.importorskip("sim")
 
-from hypothesis import given, settings, strategies as st  # noqa: E402
+from hypothesis import example, given, settings, strategies as st  # noqa: E402
 
 from drivers import runner  # noqa: E402
 from drivers.errors import ResumeRefused  # noqa: E402
@@ -64,6 +64,8 @@ def crash_then_resume(job_dir, run_dir, *, after_layer, hard, faults="", seed=0,
 @given(after_layer=st.integers(0, 4), hard=st.booleans(), faults=st.sampled_from(["", "checksum:0.05",
                                                                                     "lost_ok:0.05,busy:0.05"]),
        seed=st.integers(0, 1000))
+# found by hypothesis: the M106's ok arrives after a probe, then the oks of both probes are lost
+@example(after_layer=0, hard=True, faults="lost_ok:0.05,busy:0.05", seed=624)
 def test_resume_after_a_host_crash_exposes_every_layer_exactly_once(job_dir, tmp_path_factory, after_layer, hard,
                                                                      faults, seed):
     run_dir = tmp_path_factory.mktemp("run") / "run"
