@@ -1,13 +1,15 @@
 """Sparse Cholesky solves for the solver's symmetric positive definite systems.
 
-Two backends, chosen by how the factor is used (measured in benchmarks/bench_cholesky.py):
+Two backends, chosen by size (measured with ``python -m benchmarks.bench_cholesky`` on the solver's own
+matrices; figures in benchmarks/results_design.md):
 
-- QDLDL (the ``qdldl`` wheel, from the OSQP project): an AMD-ordered LDL^T whose numeric factorization can be
-  redone on a matrix of the same pattern without the symbolic analysis. Its factorization is 1.3-3x faster than
-  cholespy's at every size measured here (468 to 100k unknowns), so it serves every factor-once-solve-once
-  system (the Levenberg-Marquardt loops) and every small one.
-- CHOLMOD through ``cholespy``: its triangular solves are 1.5x faster at 100k unknowns, which is what counts for
-  the local/global iterations, where one factor serves a hundred solves.
+- QDLDL (the ``qdldl`` wheel, from the OSQP project), below CHOLMOD_MIN_N unknowns: an AMD-ordered LDL^T whose
+  numeric factorization can be redone on a matrix of the same pattern without the symbolic analysis. Up to 17k
+  unknowns it factors 2-4x faster than cholespy's CHOLMOD (the fold's matrix: 0.5 against 1.3 ms at 468,
+  26 against 85 ms at 17k), and the refactorization halves that again; its solves are 1.3x slower, which the
+  factorizations more than pay for at these sizes.
+- CHOLMOD through ``cholespy``, from CHOLMOD_MIN_N unknowns: at 51k the two factor alike, at 100k-300k CHOLMOD
+  factors up to 2x and solves 2-3x faster.
 """
 
 from __future__ import annotations
@@ -22,8 +24,8 @@ try:
 except ImportError:  # pragma: no cover - the wheel is a dependency; QDLDL alone still works
     cholespy = None
 
-# above this many unknowns, a factor used for many solves goes to CHOLMOD for its faster solves
-MANY_SOLVES_CHOLMOD_MIN_N = 20000
+# from this many unknowns on, CHOLMOD (see the module docstring)
+CHOLMOD_MIN_N = 20000
 
 
 class SparseCholesky:
@@ -32,23 +34,20 @@ class SparseCholesky:
     Parameters
     ----------
     A : (n, n) scipy sparse matrix, symmetric positive definite
-    many_solves : bool
-        The factor will serve many solves (local/global iterations); large such systems go to CHOLMOD.
     upper_csc : bool
         A is already its upper triangle in CSC form with sorted indices (as design.isometric_fold assembles it).
     """
 
-    def __init__(self, A: sp.spmatrix, many_solves: bool = False, upper_csc: bool = False):
+    def __init__(self, A: sp.spmatrix, upper_csc: bool = False):
         self.n = A.shape[0]
         self.upper_csc = upper_csc
-        self._cholmod = (cholespy is not None and many_solves and self.n >= MANY_SOLVES_CHOLMOD_MIN_N
-                         and not upper_csc)
+        self._cholmod = cholespy is not None and self.n >= CHOLMOD_MIN_N
         self._qdldl = None
         self._factor(A)
 
     def _factor(self, A: sp.spmatrix) -> None:
         if self._cholmod:
-            A = sp.csr_matrix(A)
+            A = (A + sp.triu(A, 1).T).tocsr() if self.upper_csc else sp.csr_matrix(A)
             A.sum_duplicates()
             self._solver = cholespy.CholeskySolverD(self.n, A.indptr.astype(np.int32), A.indices.astype(np.int32),
                                                     A.data.astype(np.float64), cholespy.MatrixType.CSR)

@@ -32,7 +32,7 @@ class Flattener:
         self.pin = int(self.F[0, 0])
         self.free = np.setdiff1d(np.arange(n), [self.pin])
         self.L_fp = L[self.free][:, [self.pin]]
-        self.solver = SparseCholesky(L[self.free][:, self.free], many_solves=True)
+        self.solver = SparseCholesky(L[self.free][:, self.free])
 
     def step(self, P: np.ndarray) -> tuple[np.ndarray, float]:
         """One local/global iteration from P: nearest rotations of every face, then the global solve.

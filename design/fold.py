@@ -37,7 +37,7 @@ class Folder:
         self.w = m / m.mean()
         self.grad = GradientOperator(self.F, self.D, n)
         L = self.grad.laplacian(self.A)
-        self.solver = SparseCholesky(sp.diags(self.w) + self.lam * L, many_solves=True)
+        self.solver = SparseCholesky(sp.diags(self.w) + self.lam * L)
 
     def step(self, X: np.ndarray) -> tuple[np.ndarray, float]:
         """One local/global iteration: nearest 3x2 frames from the gradient columns, then the global solve.

@@ -147,12 +147,15 @@ def isometric_flow(P: np.ndarray, F: np.ndarray, X_goal: np.ndarray, steps: int 
     """Fold the flat pattern toward X_goal while staying isometric at every step.
 
     Starts from the pattern itself (exactly isometric), then repeats: move a fraction ``alpha`` of the way toward
-    X_goal, and restore the edge lengths by :func:`isometric_fold` from that nearby point. Every restore starts
+    X_goal, and restore the edge lengths by :func:`isometric_fold` from that nearby point. A restore that fails
+    halves the fraction, one that succeeds lets it grow again (by 1.5, up to the ``alpha`` given): without the
+    growth a flow that had to start small stayed small and ended close to flat. Every restore starts
     close to the constraint set, so it cannot be asked to leap across infeasible shapes; the flow ends at an
     isometric shape that approaches X_goal as far as the pattern allows. The fallback when folding X_goal's
     neighbourhood directly stalls in a local minimum.
     """
     n = len(P)
+    alpha_max = alpha
     P3 = np.column_stack([np.asarray(P)[:, :2], np.zeros(n)])
     goal = np.asarray(X_goal, dtype=np.float64)
     # start from the pattern rigidly aligned to the goal, lifted a little along the goal's offset so the flat,
@@ -174,6 +177,7 @@ def isometric_flow(P: np.ndarray, F: np.ndarray, X_goal: np.ndarray, steps: int 
                 break
             continue
         X, res = r.X, r
+        alpha = min(1.5 * alpha, alpha_max)  # a step that restores well: try a longer one next
         if progress:
             progress("isometry", k / steps, f"isometric flow step {k}: edge error {r.max_rel_error:.1e}")
     final = isometric_fold(X, P, F, tol=tol, max_iterations=40, system=system)

@@ -24,13 +24,13 @@ def _spd(n, seed=0):
     return (L + sp.diags(rng.uniform(0.1, 1.0, n))).tocsr()
 
 
-@pytest.mark.parametrize("many_solves, n", [(False, 300), (True, 300), (True, dc.MANY_SOLVES_CHOLMOD_MIN_N + 5)])
-def test_solves_match_a_dense_reference(many_solves, n):
+@pytest.mark.parametrize("n", [300, dc.CHOLMOD_MIN_N + 5])  # QDLDL, then CHOLMOD
+def test_solves_match_the_matrix(n):
     A = _spd(n)
     b = np.random.default_rng(1).standard_normal((n, 3))
-    x = SparseCholesky(A, many_solves=many_solves).solve(b)
+    x = SparseCholesky(A).solve(b)
     assert np.abs(A @ x - b).max() < 1e-9 * np.abs(b).max() * n
-    assert np.allclose(SparseCholesky(A, many_solves=many_solves).solve(b[:, 0]), x[:, 0], atol=1e-10)
+    assert np.allclose(SparseCholesky(A).solve(b[:, 0]), x[:, 0], atol=1e-10)
 
 
 def test_refactor_gives_the_new_matrix_solution():
@@ -43,9 +43,10 @@ def test_refactor_gives_the_new_matrix_solution():
     assert np.abs(A @ x - b).max() > 1e-3  # it really is B's solution, not A's
 
 
-def test_upper_csc_input_is_taken_as_the_upper_triangle():
-    A = _spd(200)
+@pytest.mark.parametrize("n", [200, dc.CHOLMOD_MIN_N + 5])
+def test_upper_csc_input_is_taken_as_the_upper_triangle(n):
+    A = _spd(n)
     U = sp.triu(A, format="csc")
     U.sort_indices()
-    b = np.arange(200.0)
-    assert np.allclose(SparseCholesky(U, upper_csc=True).solve(b), SparseCholesky(A).solve(b), atol=1e-10)
+    b = np.arange(float(n))
+    assert np.allclose(SparseCholesky(U, upper_csc=True).solve(b), SparseCholesky(A).solve(b), atol=1e-8)
