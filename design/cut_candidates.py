@@ -54,8 +54,8 @@ def neighbours(E: np.ndarray, n: int) -> sp.csr_matrix:
 
 def _ray(V, adj, start, first, allowed, used, half_length, max_edges=12):
     """Extend the edge start->first as straight as the mesh allows until it is ``half_length`` long (or has
-    ``max_edges`` edges: the hole of a long slit on a fine mesh is closed by very thin virtual faces, which the
-    developable projection handles badly)."""
+    ``max_edges`` edges: on a fine mesh the length cap alone would make slits of dozens of edges, and long cuts
+    leave artifacts on the folded part)."""
     path = [start, first]
     length = float(np.linalg.norm(V[first] - V[start]))
     direction = (V[first] - V[start]) / max(length, 1e-300)

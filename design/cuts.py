@@ -108,25 +108,6 @@ def path_edges(path) -> np.ndarray:
     return np.column_stack([path[:-1], path[1:]])
 
 
-def hole_faces(F: np.ndarray, n_vertices: int, outer: np.ndarray, source: np.ndarray | None = None) -> np.ndarray:
-    """(k, 3) virtual faces closing every boundary loop that has no vertex in ``outer`` (interior-cut holes).
-
-    ``outer`` (n,) bool marks the vertices of the original boundary. Each hole is closed by a fan from its first
-    vertex, oriented against the faces' traversal of the loop, so design.developable counts the hole's corners in
-    the angle sums of its vertices and the layout around the hole closes. With ``source``, the fan starts at a
-    slit tip (a vertex not duplicated along the loop): a fan from a duplicated vertex would begin with a triangle
-    whose two copies coincide in 3D, degenerate.
-    """
-    out = []
-    for loop in boundary_loops(F, n_vertices):
-        if len(loop) < 3 or outer[loop].any():
-            continue
-        if source is not None:
-            s = np.asarray(source)[loop]
-            u, c = np.unique(s, return_counts=True)
-            tips = np.flatnonzero(np.isin(s, u[c == 1]))
-            if len(tips):
-                loop = np.roll(loop, -int(tips[0]))
-        for i in range(1, len(loop) - 1):
-            out.append((loop[0], loop[i + 1], loop[i]))
-    return np.array(out, dtype=np.int64).reshape(-1, 3)
+def hole_loops(F: np.ndarray, n_vertices: int, outer: np.ndarray) -> list[np.ndarray]:
+    """The boundary loops with no vertex in ``outer`` (n,) bool, the original boundary: the interior-cut holes."""
+    return [loop for loop in boundary_loops(F, n_vertices) if len(loop) >= 3 and not outer[loop].any()]

@@ -8,8 +8,9 @@ norm on the constraints c_v(X) = theta_v(X) - 2 pi:
     dX = -W^-1 J^T (J W^-1 J^T + mu I)^-1 c
 
 J is sparse (one row per constrained vertex, its one-ring's coordinates), J W^-1 J^T has the two-ring pattern and is
-factored by CHOLMOD at each step. Holes (from interior cuts) get virtual faces that close them, so the shape stays
-simply connected for the layout and the rotation and translation holonomy around a hole closes too.
+factored at each step. Holes (from interior cuts) add three rows each, the rotation and translation holonomy
+around the hole (:class:`HoleHolonomy`), so the pattern's boundary around the hole closes in the plane and the
+layout (design.layout) is exact across it.
 """
 
 from __future__ import annotations
@@ -58,21 +59,109 @@ def _corner_gradients(X: np.ndarray, F: np.ndarray):
     return ang, G
 
 
-class AngleSumConstraints:
-    """theta_v(X) - 2 pi for the interior vertices of (F + virtual faces), and its sparse Jacobian."""
+class HoleHolonomy:
+    """The three conditions for a hole's boundary to close in the plane: rotation and translation holonomy.
 
-    def __init__(self, F: np.ndarray, n: int, virtual_faces: np.ndarray | None = None):
-        Fall = F if virtual_faces is None or len(virtual_faces) == 0 else np.vstack([F, virtual_faces])
-        self.F = np.asarray(Fall, dtype=np.int64)
+    Walking a hole's boundary loop v_0 .. v_{k-1} in the layout, the heading turns by t_j = pi - theta_j at v_j,
+    theta_j its surface angle (the same in 2D and 3D for an isometric pair), and edge i has its 3D length l_i.
+    The loop closes iff sum_j t_j = T (a whole turn: -2 pi or 2 pi by orientation) and
+    sum_i l_i exp(i phi_i) = 0 with phi_i = t_1 + ... + t_i; the second is divided by the loop's starting
+    perimeter so all rows are dimensionless. Nothing more is asked of the hole's 3D shape: a slit may stay closed
+    in 3D (its sides touching) while it opens into a lens in the pattern, which is how an interior cut absorbs
+    an angle excess (paper 4.1). Filling the hole with virtual faces instead would ask one condition per hole
+    vertex, and the fan of a closed slit is degenerate.
+    """
+
+    def __init__(self, F: np.ndarray, loops: list[np.ndarray], X0: np.ndarray):
+        self.F = np.asarray(F, dtype=np.int64)
+        self.loops = [np.asarray(lp, dtype=np.int64) for lp in loops]
+        flat = self.F.ravel()
+        self._order = np.argsort(flat, kind="stable")
+        self._sorted = flat[self._order]
+        ang = corner_angles(X0, self.F)
+        self.target, self.perimeter = [], []
+        for lp in self.loops:
+            t = np.pi - self._theta(lp, ang)
+            self.target.append(2 * np.pi * (1.0 if t.sum() > 0 else -1.0))
+            nxt = np.roll(lp, -1)
+            self.perimeter.append(float(np.linalg.norm(X0[nxt] - X0[lp], axis=1).sum()))
+
+    def __len__(self):
+        return 3 * len(self.loops)
+
+    def _corners(self, v: int) -> np.ndarray:
+        a, b = np.searchsorted(self._sorted, [v, v + 1])
+        return self._order[a:b]  # flat indices k * 3 + j of the corners at v
+
+    def _theta(self, lp, ang):
+        flat = ang.ravel()
+        return np.array([flat[self._corners(int(v))].sum() for v in lp])
+
+    def values_and_rows(self, X: np.ndarray, ang: np.ndarray, G: np.ndarray | None, n: int):
+        """(3h,) residuals, and with G (corner gradients) the (3h, 3n) Jacobian as COO triples."""
+        vals, ri, ci, data = [], [], [], []
+        for h, lp in enumerate(self.loops):
+            t = np.pi - self._theta(lp, ang)
+            nxt = np.roll(lp, -1)
+            d = X[nxt] - X[lp]
+            ell = np.linalg.norm(d, axis=1)
+            phi = np.concatenate([[0.0], np.cumsum(t[1:])])  # heading of edge i (v_i -> v_i+1)
+            cphi, sphi = np.cos(phi), np.sin(phi)
+            per = self.perimeter[h]
+            vals += [t.sum() - self.target[h], float((ell * cphi).sum()) / per, float((ell * sphi).sum()) / per]
+            if G is None:
+                continue
+            # d/d theta_j: rotation -1 for every j; closure through phi_i, i >= j >= 1
+            S = np.concatenate([np.cumsum((ell * sphi)[::-1])[::-1], [0.0]])
+            C = np.concatenate([np.cumsum((ell * cphi)[::-1])[::-1], [0.0]])
+            dth = np.zeros((3, len(lp)))
+            dth[0] = -1.0
+            dth[1, 1:] = S[1:len(lp)] / per
+            dth[2, 1:] = -C[1:len(lp)] / per
+            rows = 3 * h + np.arange(3)
+            for j, v in enumerate(lp):
+                cs = self._corners(int(v))
+                k, jj = cs // 3, cs % 3
+                g = G[k, jj]  # (c, 3 vertices, 3 coords)
+                cols = 3 * self.F[k][:, :, None] + np.arange(3)
+                for r in range(3):
+                    if dth[r, j] != 0.0:
+                        ri.append(np.full(g.size, rows[r]))
+                        ci.append(cols.ravel())
+                        data.append(dth[r, j] * g.ravel())
+            # d/d l_i: closure rows, l_i = |x_{i+1} - x_i|
+            u = d / np.maximum(ell, 1e-300)[:, None]
+            for r, w in ((1, cphi / per), (2, sphi / per)):
+                for sign, verts in ((1.0, nxt), (-1.0, lp)):
+                    ri.append(np.full(3 * len(lp), rows[r]))
+                    ci.append((3 * verts[:, None] + np.arange(3)).ravel())
+                    data.append((sign * w[:, None] * u).ravel())
+        if G is None:
+            return np.array(vals), None
+        return np.array(vals), (np.concatenate(ri), np.concatenate(ci), np.concatenate(data))
+
+
+class AngleSumConstraints:
+    """theta_v(X) - 2 pi for the interior vertices of F, and its sparse Jacobian; with ``holes`` (and X0, which
+    fixes their orientation), each hole's holonomy rows (:class:`HoleHolonomy`) follow."""
+
+    def __init__(self, F: np.ndarray, n: int, holes: list[np.ndarray] | None = None, X0: np.ndarray | None = None):
+        self.F = np.asarray(F, dtype=np.int64)
         self.n = n
         topo = topology(self.F, n)
         self.vertices = np.flatnonzero(~topo.boundary_vertex & (np.bincount(self.F.ravel(), minlength=n) > 0))
         self.row = -np.ones(n, dtype=np.int64)
         self.row[self.vertices] = np.arange(len(self.vertices))
+        self.holes = HoleHolonomy(F, holes, X0) if holes else None
+        self.rows = len(self.vertices) + (len(self.holes) if self.holes else 0)
 
     def values(self, X: np.ndarray) -> np.ndarray:
-        theta = np.bincount(self.F.ravel(), weights=corner_angles(X, self.F).ravel(), minlength=self.n)
-        return theta[self.vertices] - 2 * np.pi
+        ang = corner_angles(X, self.F)
+        theta = np.bincount(self.F.ravel(), weights=ang.ravel(), minlength=self.n)
+        c = theta[self.vertices] - 2 * np.pi
+        if self.holes:
+            c = np.concatenate([c, self.holes.values_and_rows(X, ang, None, self.n)[0]])
+        return c
 
     def jacobian(self, X: np.ndarray) -> tuple[np.ndarray, sp.csr_matrix]:
         ang, G = _corner_gradients(X, self.F)
@@ -84,11 +173,17 @@ class AngleSumConstraints:
         cols = 3 * self.F[:, None, :, None] + np.arange(3)[None, None, None, :]
         cols = np.broadcast_to(cols, (m, 3, 3, 3))
         keep = rows >= 0
-        J = sp.csr_matrix((G[keep], (rows[keep], cols[keep])), shape=(len(self.vertices), 3 * self.n))
+        ri, ci, data = rows[keep], cols[keep], G[keep]
+        if self.holes:
+            hv, (hr, hc, hd) = self.holes.values_and_rows(X, ang, G, self.n)
+            c = np.concatenate([c, hv])
+            ri, ci, data = (np.concatenate([ri, hr + len(self.vertices)]), np.concatenate([ci, hc]),
+                            np.concatenate([data, hd]))
+        J = sp.csr_matrix((data, (ri, ci)), shape=(self.rows, 3 * self.n))
         return c, J
 
 
-def project_developable(X0: np.ndarray, F: np.ndarray, virtual_faces: np.ndarray | None = None,
+def project_developable(X0: np.ndarray, F: np.ndarray, holes: list[np.ndarray] | None = None,
                         tol_rad: float = 1e-11, max_iterations: int = 40, progress=None) -> ProjectionResult:
     """Nearest (in the mass-weighted norm) shape to X0 whose constrained angle sums are 2 pi, by Gauss-Newton.
 
@@ -96,13 +191,13 @@ def project_developable(X0: np.ndarray, F: np.ndarray, virtual_faces: np.ndarray
     ----------
     X0 : (n, 3) float
     F : (m, 3) int
-    virtual_faces : (k, 3) int, optional
-        Faces that close holes; they count in the angle sums but are not part of the surface.
+    holes : list of (k,) int, optional
+        The boundary loops of holes (interior cuts), each in order; their holonomy is constrained too.
     tol_rad : float
         Stop when the largest angle defect is below this.
     """
     n = len(X0)
-    cons = AngleSumConstraints(F, n, virtual_faces)
+    cons = AngleSumConstraints(F, n, holes=holes, X0=np.asarray(X0, dtype=np.float64))
     X = np.asarray(X0, dtype=np.float64).copy()
     w = vertex_areas(X, F)
     w = np.where(w > 0, w / w[w > 0].mean(), 1.0)

@@ -33,7 +33,7 @@ from design.closest_point import ClosestPoint
 from design.constraints import CutConstraints
 from design.cut_candidates import (boundary_paths, integrated_defect, interior_cut, neighbours, path_to_source,
                                    pick_separated)
-from design.cuts import hole_faces, open_edges, path_edges
+from design.cuts import hole_loops, open_edges, path_edges
 from design.errors import DesignError
 from design.flatten import Flattener
 from design.fold_angles import fold_angles
@@ -63,7 +63,7 @@ class CutParameters:
     clearance_rel: float = 0.02             # a new cut's vertex keeps this far from every vertex of earlier cuts
     cuts_per_round: int = 4
     max_rounds: int = 8                     # accepted rounds per routine at most
-    max_failures: int = 3                   # rejected rounds per routine at most
+    max_failures: int = 5                   # rejected rounds per routine at most
     round_inner_iterations: int = 5         # flatten/fold rounds of the inner loop after a cut, at most
     round_samples: int = 5000
     time_budget_s: float | None = None      # no new round starts after this long in the cut loop
@@ -140,8 +140,8 @@ class KirigamiSolver:
             P0 = lscm(Vc, F)
         P1, _ = Flattener(Vc, F).run(P0, params.flatten_iterations)
         _, Xb, Pb, _ = inner_loop(Vc, F, Vc, P1, params)
-        vf = hole_faces(F, len(source), self.input_boundary[source], source)
-        return exactify(Pb, Xb, F, self.tree, params, virtual_faces=vf if len(vf) else None)
+        holes = hole_loops(F, len(source), self.input_boundary[source])
+        return exactify(Pb, Xb, F, self.tree, params, holes=holes or None)
 
     def measure(self, P, X, F, source, samples):
         m = pair_metrics(P, X, F, self.mesh, source, self.tree, samples)

@@ -127,7 +127,7 @@ def inner_loop(V0: np.ndarray, F: np.ndarray, target: np.ndarray, P0: np.ndarray
 
 
 def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, params: DesignParameters,
-             virtual_faces=None, progress=None) -> tuple[np.ndarray, np.ndarray, dict]:
+             holes=None, progress=None) -> tuple[np.ndarray, np.ndarray, dict]:
     """Make a near-isometric (pattern, folded) pair exactly isometric, staying near the input surface.
 
     Continuation (lambda raised, targets sliding on the input), then the angle-sum projection and exact layout;
@@ -142,7 +142,7 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
         if progress:
             progress("isometry", None, f"continuation lambda {lam:g}")
     t1 = time.perf_counter()
-    proj = project_developable(X, F, virtual_faces=virtual_faces, tol_rad=params.projection_tol_rad,
+    proj = project_developable(X, F, holes=holes, tol_rad=params.projection_tol_rad,
                                max_iterations=params.projection_iterations, progress=progress)
     t2 = time.perf_counter()
     Pn = align_2d(layout(proj.X, F), P)

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from design.cut_candidates import boundary_paths, integrated_defect, interior_cut, neighbours, path_to_source
-from design.cuts import hole_faces, open_edges, path_edges
+from design.cuts import hole_loops, open_edges, path_edges
+from design.developable import AngleSumConstraints
 from design.errors import DesignError
 from design.topology import boundary_loops, face_components, topology, vertex_fans
 from tests.conftest import grid_mesh
@@ -35,10 +36,29 @@ def test_interior_slit_duplicates_the_middle_vertex_and_makes_one_hole():
     loops = boundary_loops(cm.F, cm.n_vertices)
     assert sorted(len(l) for l in loops) == [4, 24]
     outer = topology(F, len(V)).boundary_vertex[cm.parent]
-    vf = hole_faces(cm.F, cm.n_vertices, outer, cm.parent)
-    assert len(vf) == 2
-    for f in vf:  # each virtual face holds one copy of the slit's middle vertex, never both
-        assert (cm.parent[f] == c).sum() == 1
+    holes = hole_loops(cm.F, cm.n_vertices, outer)
+    assert [sorted(cm.parent[h].tolist()) for h in holes] == [sorted([c - 1, c, c, c + 1])]
+
+
+def test_a_flat_slit_closes_and_a_lifted_one_does_not():
+    """The holonomy rows of a hole: zero for a slit in a flat sheet (it lies flat as it is), nonzero once the
+    sheet around it is curved, and their Jacobian matches finite differences."""
+    V, F = grid_mesh(9, 9)
+    c = 4 * 9 + 4
+    cm = open_edges(F, len(V), path_edges([c - 2, c - 1, c, c + 1, c + 2]))
+    outer = topology(F, len(V)).boundary_vertex[cm.parent]
+    holes = hole_loops(cm.F, cm.n_vertices, outer)
+    X = V[cm.parent]
+    cons = AngleSumConstraints(cm.F, cm.n_vertices, holes=holes, X0=X)
+    assert np.abs(cons.values(X)).max() < 1e-12
+    Y = X.copy()
+    r2 = ((Y[:, :2] - Y[c, :2]) ** 2).sum(1)
+    Y[:, 2] = 0.3 * (Y[:, 0] - Y[c, 0]) ** 2 - 0.3 * (Y[:, 1] - Y[c, 1]) ** 2 + 0.01 * r2  # a saddle
+    v, J = cons.jacobian(Y)
+    assert np.abs(v[-3:]).max() > 1e-3
+    d = 1e-7 * np.random.default_rng(0).standard_normal(Y.shape)
+    fd = (cons.values(Y + d) - cons.values(Y - d)) / 2
+    assert np.abs(fd - J @ d.ravel()).max() < 1e-12
 
 
 def test_boundary_cut_splits_every_vertex_but_the_tip():
