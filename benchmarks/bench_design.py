@@ -34,7 +34,7 @@ def one(path: str) -> dict:
     t2 = time.perf_counter()
     f = d.metrics["final"]
     return dict(faces=len(mesh.F), load_s=t1 - t0, total_s=t2 - t1, timings=d.timings,
-                solver_s=sum(v for k, v in d.timings.items() if k != "metrics_s"),
+                solver_s=d.timings["solver_s"], in_background=d.iterations["exact_M1_in_background"],
                 iso_rel_max=f["iso_rel_max"], hausdorff_mean_rel=f["hausdorff_mean_rel"],
                 m1_mean_rel=d.metrics["M1"]["hausdorff_mean_rel"], method=d.iterations["exact_final"]["method"],
                 rounds=d.iterations["inner_rounds"],

@@ -335,6 +335,8 @@ class KirigamiSolver:
         stages[-1].update(hausdorff_mean=final["hausdorff_mean"], hausdorff_max=final["hausdorff_max"],
                           hausdorff_mean_rel=final["hausdorff_mean_rel"], hausdorff_max_rel=final["hausdorff_max_rel"])
         timings = dict(base.timings, **self.timings, final_metrics_s=time.perf_counter() - t)
+        # the uncut design's solver time, then the whole cut loop (its final measuring excluded)
+        timings["solver_s"] = base.timings.get("solver_s", 0.0) + (t - self.t0)
         iterations = dict(base.iterations, cut_rounds=self.log)
         metrics = dict(base.metrics, final=final)
         return Design(input=self.mesh, P=st.P, X=st.X, F=st.F, vertex_source=st.source,

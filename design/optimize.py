@@ -22,6 +22,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from design.background import Background
 from design.closest_point import ClosestPoint
 from design.developable import project_developable
 from design.flatten import Flattener
@@ -99,12 +100,17 @@ def pair_metrics(P, X, F, mesh: Mesh, source, tree: ClosestPoint, samples: int, 
 
 
 def inner_loop(V0: np.ndarray, F: np.ndarray, target: np.ndarray, P0: np.ndarray, params: DesignParameters,
-               progress=None):
-    """The paper's iterated flatten/fold from pattern P0: returns (first fold, best fold, best pattern, rounds)."""
+               progress=None, on_first=None):
+    """The paper's iterated flatten/fold from pattern P0: returns (first fold, best fold, best pattern, rounds).
+
+    ``on_first(X)``, if given, is called with the first fold (M^(1)) as soon as it exists.
+    """
     P = P0
     fold = Folder(P, F, target, params.lam)
     X, _ = fold.run(V0, params.fold_iterations, params.step_rel_tol)
     first = X.copy()
+    if on_first is not None:
+        on_first(first)
     best = (fold.energies(X), X, P)
     rounds = 1
     for rounds in range(2, params.max_inner_iterations + 1):
@@ -165,12 +171,18 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     return Pn, Xn, info
 
 
+def _timed_exactify(*args, **kwargs):
+    t = time.perf_counter()
+    out = exactify(*args, **kwargs)
+    return out, time.perf_counter() - t
+
+
 def design_surface(mesh: Mesh, params: DesignParameters = DesignParameters(), progress=None) -> Design:
     """Optimize ``mesh`` into a truly foldable (pattern, folded shape) pair; see the module docstring."""
     V, F = mesh.V, mesh.F
     source = np.arange(len(V))
     timings = {}
-    t = time.perf_counter()
+    t_start = t = time.perf_counter()
     tree = ClosestPoint(V, F)
     if progress:
         progress("flattening", 0.0, "LSCM")
@@ -178,16 +190,29 @@ def design_surface(mesh: Mesh, params: DesignParameters = DesignParameters(), pr
     P0, flat_its = Flattener(V, F).run(P0, params.flatten_iterations)
     timings["flatten_s"] = time.perf_counter() - t
 
+    # M^(1) is made exact in a forked child (design.background) while the inner loop and the final
+    # exactification run here; its progress is not shown
+    m1_job = []
     t = time.perf_counter()
-    M1_weak, X_best, P_best, rounds = inner_loop(V, F, V, P0, params, progress)
-    timings["inner_loop_s"] = time.perf_counter() - t
-
-    t = time.perf_counter()
-    P1, X1, info1 = exactify(P0, M1_weak, F, tree, params, progress=progress)
-    timings["exact_M1_s"] = time.perf_counter() - t
-    t = time.perf_counter()
-    Pf, Xf, infof = exactify(P_best, X_best, F, tree, params, progress=progress)
-    timings["exact_final_s"] = time.perf_counter() - t
+    try:
+        M1_weak, X_best, P_best, rounds = inner_loop(
+            V, F, V, P0, params, progress,
+            on_first=lambda X1w: m1_job.append(Background(_timed_exactify, P0, X1w, F, tree, params)))
+        timings["inner_loop_s"] = time.perf_counter() - t
+        t = time.perf_counter()
+        Pf, Xf, infof = exactify(P_best, X_best, F, tree, params, progress=progress)
+        timings["exact_final_s"] = time.perf_counter() - t
+        t = time.perf_counter()
+        (P1, X1, info1), timings["exact_M1_s"] = m1_job[0].result()
+        timings["exact_M1_wait_s"] = time.perf_counter() - t
+    except BaseException:
+        for job in m1_job:
+            job.cancel()
+        raise
+    iterations_extra = {"exact_M1_in_background": m1_job[0].forked}
+    # wall clock until the designs exist (measuring excluded), M^(1)'s exactification counted only where this
+    # process waited for it
+    timings["solver_s"] = time.perf_counter() - t_start
 
     t = time.perf_counter()
     if progress:
@@ -201,6 +226,6 @@ def design_surface(mesh: Mesh, params: DesignParameters = DesignParameters(), pr
     timings["metrics_s"] = time.perf_counter() - t
     metrics = {"M1": m1, "M1_weak": weak, "final": mf}
     iterations = dict(flatten_initial=flat_its, inner_rounds=rounds, final_from=chose,
-                      exact_M1=info1, exact_final=infof)
+                      exact_M1=info1, exact_final=infof, **iterations_extra)
     return Design(input=mesh, P=Pf, X=Xf, F=F.copy(), vertex_source=source, hinges=fold_angles(Xf, F),
                   metrics=metrics, iterations=iterations, timings=timings, parameters=params)

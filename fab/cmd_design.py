@@ -50,7 +50,7 @@ def build_report(design, intake, unit_mm: float, elapsed_s: float) -> dict:
         "vertex_source": design.vertex_source.tolist(),
         "metrics": design.metrics,
         "iterations": design.iterations,
-        "timings": dict(design.timings, solver_s=sum(design.timings.values()), total_s=elapsed_s),
+        "timings": dict(design.timings, total_s=elapsed_s),
         "parameters": design.parameters.as_dict(),
         "cuts": design.cuts,
         "stages": design.stages,

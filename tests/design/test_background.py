@@ -1,0 +1,59 @@
+"""design.background: the forked child's result, its errors, and the serial fallback are all the caller's."""
+
+import os
+
+import numpy as np
+import pytest
+
+from design.background import Background
+from design.errors import DesignError
+
+
+def _work(a, scale=1.0):
+    return {"pid": os.getpid(), "x": np.asarray(a) * scale}
+
+
+def _fail(msg):
+    raise DesignError(msg)
+
+
+def test_result_comes_from_a_child_process():
+    job = Background(_work, np.arange(5), scale=2.0)
+    out = job.result()
+    assert job.forked and out["pid"] != os.getpid()
+    assert np.array_equal(out["x"], np.arange(5) * 2.0)
+
+
+def test_an_error_in_the_child_is_raised_in_the_caller():
+    with pytest.raises(DesignError, match="no such shape"):
+        Background(_fail, "no such shape").result()
+
+
+def test_serial_when_asked(monkeypatch):
+    monkeypatch.setenv("FAB_SERIAL", "1")
+    job = Background(_work, [1, 2])
+    assert not job.forked and job.result()["pid"] == os.getpid()
+
+
+def test_a_child_that_dies_is_redone_here():
+    job = Background(_work, [3])
+    job._proc.kill()  # as the kernel would on out-of-memory
+    job._proc.join()
+    assert job.result()["pid"] == os.getpid()
+
+
+def test_design_reports_where_m1_was_made_exact(monkeypatch):
+    from design.optimize import design_surface
+    from tests.conftest import grid_mesh
+    from design.mesh import Mesh
+
+    V, F = grid_mesh(6, 6)
+    V = V.astype(float)
+    V[:, 2] = 0.1 * (V[:, 0] - V[:, 0].mean()) ** 2
+    a = design_surface(Mesh(V, F))
+    monkeypatch.setenv("FAB_SERIAL", "1")
+    b = design_surface(Mesh(V, F))
+    assert a.iterations["exact_M1_in_background"] and not b.iterations["exact_M1_in_background"]
+    # the same computation either way
+    assert np.allclose(a.P, b.P) and np.allclose(a.X, b.X)
+    assert a.metrics["M1"]["hausdorff_mean"] == pytest.approx(b.metrics["M1"]["hausdorff_mean"], rel=1e-9)
