@@ -184,7 +184,8 @@ class AngleSumConstraints:
 
 
 def project_developable(X0: np.ndarray, F: np.ndarray, holes: list[np.ndarray] | None = None,
-                        tol_rad: float = 1e-11, max_iterations: int = 40, progress=None) -> ProjectionResult:
+                        tol_rad: float = 1e-11, max_iterations: int = 40, progress=None,
+                        stagnation_steps: int = 3) -> ProjectionResult:
     """Nearest (in the mass-weighted norm) shape to X0 whose constrained angle sums are 2 pi, by Gauss-Newton.
 
     Parameters
@@ -195,6 +196,8 @@ def project_developable(X0: np.ndarray, F: np.ndarray, holes: list[np.ndarray] |
         The boundary loops of holes (interior cuts), each in order; their holonomy is constrained too.
     tol_rad : float
         Stop when the largest angle defect is below this.
+    stagnation_steps : int
+        Stop when the largest defect has not dropped by 10 % in this many steps.
     """
     n = len(X0)
     cons = AngleSumConstraints(F, n, holes=holes, X0=np.asarray(X0, dtype=np.float64))
@@ -213,7 +216,8 @@ def project_developable(X0: np.ndarray, F: np.ndarray, holes: list[np.ndarray] |
             it -= 1
             break
         history.append(cmax)
-        if len(history) > 3 and min(history[-3:]) > 0.9 * min(history[:-3]):
+        k = stagnation_steps
+        if len(history) > k and min(history[-k:]) > 0.9 * min(history[:-k]):
             log.info("developable projection stagnates at max defect %.3g rad", cmax)
             break  # a local minimum of the residual: design.isometric_fold finishes from here
         JW = J.multiply(winv[None, :]).tocsr()

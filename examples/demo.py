@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pathlib
 import sys
+import time
 
 from fab.cli import main
 
@@ -13,6 +14,8 @@ OUT = pathlib.Path("demo-out")
 
 def run() -> int:
     mesh = HERE / "meshes" / "cut_torus_inner_saddle.obj"
+    # a print run is a record and is never overwritten: each demo prints into a run directory of its own
+    run_dir = OUT / time.strftime("run-%Y%m%d-%H%M%S")
     steps = [
         ["design", str(mesh), "-o", str(OUT / "design"), "--unit-mm", "40", "--cuts", "hybrid"],
         # the paper's law cannot fold less than 26 degrees: small folds are printed rigid, and the job's report
@@ -21,8 +24,8 @@ def run() -> int:
          "-o", str(OUT / "job"), "--force"],
         # the whole job against the simulated printer (virtual clock), with some line noise on the wire
         ["print", str(OUT / "job"), "--sim", "--faults", "checksum:0.02,busy:0.05", "--seed", "1", "--yes",
-         "--run-dir", str(OUT / "run")],
-        ["report", str(OUT / "design"), "--job", str(OUT / "job"), "--run", str(OUT / "run"),
+         "--run-dir", str(run_dir)],
+        ["report", str(OUT / "design"), "--job", str(OUT / "job"), "--run", str(run_dir),
          "-o", str(OUT / "report.html")],
     ]
     for argv in steps:
@@ -33,7 +36,7 @@ def run() -> int:
     print(f"\noutputs:\n  design bundle: {OUT / 'design'} (pattern.svg, preview.png, report.json)"
           f"\n  print job:     {OUT / 'job'} (job.yaml, masks/, cut.svg, cut.dxf, front.sl1, back.sl1, "
           f"contact_sheet.png, report.json)"
-          f"\n  print run:     {OUT / 'run'} (journal.jsonl, run.log, serial.log, frames/, ledger.json)"
+          f"\n  print run:     {run_dir} (journal.jsonl, run.log, serial.log, frames/, ledger.json)"
           f"\n  report:        {OUT / 'report.html'} (open it in a browser; no network needed)")
     return 0
 

@@ -62,6 +62,12 @@ def test_quick_start_from_a_clean_clone(tmp_path):
             assert "report:" in p.stdout
     assert (clone / "demo-out" / "design" / "report.json").is_file()
     assert (clone / "demo-out" / "job" / "job.yaml").is_file()
+    # `make demo` again works too, and keeps the first run's record: each run has a directory of its own
+    p = subprocess.run(["make", "-s", "demo", f"PY={sys.executable}"], cwd=clone, env=env, capture_output=True,
+                       text=True, timeout=300)
+    assert p.returncode == 0, f"second make demo\n{p.stdout[-2000:]}\n{p.stderr[-3000:]}"
+    runs = sorted((clone / "demo-out").glob("run-*/journal.jsonl"))
+    assert len(runs) == 2
     face = clone / "out" / "face"
     assert (face / "report.html").is_file() and (face / "run" / "journal.jsonl").is_file()
     assert (face / "report.html").read_text().count("<img ") >= 6
