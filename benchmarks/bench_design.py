@@ -38,7 +38,10 @@ def one(path: str) -> dict:
                 iso_rel_max=f["iso_rel_max"], hausdorff_mean_rel=f["hausdorff_mean_rel"],
                 m1_mean_rel=d.metrics["M1"]["hausdorff_mean_rel"], method=d.iterations["exact_final"]["method"],
                 rounds=d.iterations["inner_rounds"],
-                peak_rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+                # this process's peak plus that of the child that made M1 exact alongside it (forked: the pages they
+                # share are counted twice, so this bounds the machine's peak from above)
+                peak_rss_mb=(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+                             + resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss) / 1024)
 
 
 def main(argv=None) -> None:

@@ -139,6 +139,8 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     Continuation (lambda raised, targets sliding on the input), then the angle-sum projection and exact layout;
     the edge-length fold (design.isometric_fold) finishes from where the projection stops. If that still misses,
     the continuation's own flip-free pattern is folded exactly instead. The better pair by isometry wins.
+    ``holes``: the boundary loops of interior-cut holes, whose holonomy the projection closes
+    (design.developable.HoleHolonomy).
     """
     t0 = time.perf_counter()
     for lam in params.continuation_lams:
