@@ -77,3 +77,10 @@ class SparseCholesky:
         if b.ndim == 1:
             return self._qdldl.solve(b)
         return np.column_stack([self._qdldl.solve(np.ascontiguousarray(b[:, k])) for k in range(b.shape[1])])
+
+
+def factor_again(factor: SparseCholesky | None, A: sp.spmatrix, upper_csc: bool = False) -> SparseCholesky:
+    """``factor`` refactored with A (same pattern as before), or a new factorization of A when there is none yet."""
+    if factor is None:
+        return SparseCholesky(A, upper_csc=upper_csc)
+    return factor.refactor(A)

@@ -22,7 +22,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from design.angle_sums import corner_angles
-from design.cholesky import SparseCholesky
+from design.cholesky import factor_again
 from design.frames import vertex_areas
 from design.topology import topology
 
@@ -228,7 +228,7 @@ def project_developable(X0: np.ndarray, F: np.ndarray, holes: list[np.ndarray] |
         factor = None
         for _ in range(12):
             H = A + sp.identity(A.shape[0]) * (damping * scale)
-            factor = SparseCholesky(H) if factor is None else factor.refactor(H)
+            factor = factor_again(factor, H)
             y = factor.solve(c)
             Xn = X - (JW.T @ y).reshape(n, 3)
             cn = cons.values(Xn)

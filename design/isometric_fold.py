@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from design.cholesky import SparseCholesky
+from design.cholesky import SparseCholesky, factor_again
 from design.frames import vertex_areas
 from design.topology import topology
 
@@ -121,10 +121,7 @@ def isometric_fold(X0: np.ndarray, P: np.ndarray, F: np.ndarray, tol: float = 1e
         scale = 2.0 * float((c * c).sum()) / (3 * n)  # the mean diagonal of G^T G
         for _ in range(16):
             H = asm.matrix(B, mu * scale * Wd)
-            if sysm.factor is None:
-                sysm.factor = SparseCholesky(H, upper_csc=True)
-            else:
-                sysm.factor.refactor(H)
+            sysm.factor = factor_again(sysm.factor, H, upper_csc=True)
             step = sysm.factor.solve(-grad)
             Xn = X + step.reshape(n, 3)
             gn, dn = _residual(Xn, E, L2)
