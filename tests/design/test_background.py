@@ -1,6 +1,7 @@
 """design.background: the forked child's result, its errors, and the serial fallback are all the caller's."""
 
 import os
+import time
 
 import numpy as np
 import pytest
@@ -35,11 +36,17 @@ def test_serial_when_asked(monkeypatch):
     assert not job.forked and job.result()["pid"] == os.getpid()
 
 
+def _slow_in_a_child(parent_pid):
+    if os.getpid() != parent_pid:
+        time.sleep(60)  # killed long before this ends
+    return os.getpid()
+
+
 def test_a_child_that_dies_is_redone_here():
-    job = Background(_work, [3])
+    job = Background(_slow_in_a_child, os.getpid())
     job._proc.kill()  # as the kernel would on out-of-memory
     job._proc.join()
-    assert job.result()["pid"] == os.getpid()
+    assert job.result() == os.getpid()
 
 
 def test_design_reports_where_m1_was_made_exact(monkeypatch):
