@@ -140,19 +140,21 @@ def isometric_fold(X0: np.ndarray, P: np.ndarray, F: np.ndarray, tol: float = 1e
 
 
 def isometric_flow(P: np.ndarray, F: np.ndarray, X_goal: np.ndarray, steps: int = 30, alpha: float = 0.3,
-                   tol: float = 1e-10, step_tol: float = 1e-7, progress=None) -> IsometricFoldResult:
+                   tol: float = 1e-10, step_tol: float = 1e-7, progress=None,
+                   alpha_start: float = 0.05) -> IsometricFoldResult:
     """Fold the flat pattern toward X_goal while staying isometric at every step.
 
     Starts from the pattern itself (exactly isometric), then repeats: move a fraction ``alpha`` of the way toward
     X_goal, and restore the edge lengths by :func:`isometric_fold` from that nearby point. A restore that fails
     halves the fraction, one that succeeds lets it grow again (by 1.5, up to the ``alpha`` given): without the
-    growth a flow that had to start small stayed small and ended close to flat. Every restore starts
+    growth a flow that had to start small stayed small and ended close to flat. It starts at ``alpha_start``:
+    from the flat sheet long steps nearly always fail, and each failed restore costs its full iteration budget. Every restore starts
     close to the constraint set, so it cannot be asked to leap across infeasible shapes; the flow ends at an
     isometric shape that approaches X_goal as far as the pattern allows. The fallback when folding X_goal's
     neighbourhood directly stalls in a local minimum.
     """
     n = len(P)
-    alpha_max = alpha
+    alpha_max, alpha = alpha, min(alpha_start, alpha)
     P3 = np.column_stack([np.asarray(P)[:, :2], np.zeros(n)])
     goal = np.asarray(X_goal, dtype=np.float64)
     # start from the pattern rigidly aligned to the goal, lifted a little along the goal's offset so the flat,
