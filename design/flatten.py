@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from design.anderson import anderson
 from design.cholesky import SparseCholesky
 from design.frames import GradientOperator, gradient_coefficients, local_frames
 from design.rotations import nearest_rotation_2x2
@@ -82,23 +83,18 @@ class Flattener:
         """
         P = np.asarray(P0, dtype=np.float64)[:, :2].copy()
         ok0 = _ccw(P, self.F)
-        prev = None
-        it = 0
-        for it in range(1, iterations + 1):
-            Pn, e = self.step(P)  # e: the energy of P, the pattern before this step
-            if prev is not None and prev - e <= rel_tol * max(prev, 1e-300):
-                break
-            prev = e
+
+        def safe(P, Pn):  # the plain step, cut back along the segment until no face turns clockwise
             t = 1.0
             while t > 1e-4:
                 Pt = P + t * (Pn - P)
                 if not (ok0 & ~_ccw(Pt, self.F)).any():
-                    break
+                    return Pt
                 t *= 0.5
-            else:
-                break
-            P = Pt
-        return P, it
+            return None
+
+        return anderson(self.step, P, iterations, rel_tol, plain=safe,
+                        admissible=lambda Pa: not (ok0 & ~_ccw(Pa, self.F)).any())
 
 
 def _ccw(P: np.ndarray, F: np.ndarray) -> np.ndarray:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from design.anderson import anderson
 from design.cholesky import SparseCholesky
 from design.frames import GradientOperator, gradient_coefficients, vertex_areas
 from design.rotations import nearest_frame_3x2
@@ -77,13 +78,7 @@ class Folder:
         return e_apx, e_rgd
 
     def run(self, X0: np.ndarray, iterations: int = 50, rel_tol: float = 1e-6) -> tuple[np.ndarray, int]:
-        X = np.asarray(X0, dtype=np.float64).copy()
+        """Local/global iterations from X0, Anderson-accelerated (design.anderson), until the energy's relative
+        drop is below ``rel_tol``; returns the shape and the number of steps done."""
         self._base = self.w[:, None] * self.target
-        prev = None
-        it = 0
-        for it in range(1, iterations + 1):
-            X, e = self.step(X)  # e: the energy of the shape before this step
-            if prev is not None and prev - e <= rel_tol * max(prev, 1e-300):
-                break
-            prev = e
-        return X, it
+        return anderson(self.step, np.asarray(X0, dtype=np.float64), iterations, rel_tol)
