@@ -50,9 +50,14 @@ def anderson(step: Callable[[np.ndarray], tuple[np.ndarray, float]], x0: np.ndar
         f_prev, g_prev = f, gx.ravel().copy()
         candidate = None
         if dF:
-            A = np.column_stack(dF)
-            gamma = np.linalg.lstsq(A, f, rcond=1e-10)[0]
-            xa = (gx.ravel() - np.column_stack(dG) @ gamma).reshape(shape)
+            A = np.asarray(dF)  # (k, N), k <= window: the normal equations are k x k
+            gram = A @ A.T
+            gram[np.diag_indices_from(gram)] *= 1.0 + 1e-10
+            try:
+                gamma = np.linalg.solve(gram, A @ f)
+            except np.linalg.LinAlgError:
+                gamma = np.linalg.lstsq(A.T, f, rcond=1e-10)[0]
+            xa = (gx.ravel() - gamma @ np.asarray(dG)).reshape(shape)
             if np.all(np.isfinite(xa)) and (admissible is None or admissible(xa)):
                 candidate = xa
         if candidate is not None:

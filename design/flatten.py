@@ -45,16 +45,18 @@ class Flattener:
         and the right-hand side sum_k A_k D_k R_k^T is two sparse products: the lean form of
         ``global_step(nearest_rotation_2x2(grad.jacobians(P)))``.
         """
-        g0 = self.grad.G[0] @ P  # (m, 2): J00, J10
-        g1 = self.grad.G[1] @ P  # (m, 2): J01, J11
+        m = self.grad.m
+        gs = self.grad.Gs @ P
+        g0, g1 = gs[:m], gs[m:]  # (m, 2) each: J00, J10 and J01, J11
         a = g0[:, 0] + g1[:, 1]
         b = g0[:, 1] - g1[:, 0]
         r = np.hypot(a, b)
-        energy = float(self.A @ np.maximum((g0 * g0).sum(1) + (g1 * g1).sum(1) - 2.0 * r + 2.0, 0.0))
+        energy = float(self.A @ np.maximum(np.einsum("ij,ij->i", gs[:m], gs[:m]) + np.einsum("ij,ij->i", g1, g1)
+                                           - 2.0 * r + 2.0, 0.0))
         r[r == 0] = 1.0
         ac = self.A * (a / r)
         as_ = self.A * (b / r)
-        rhs = self.grad.GT[0] @ np.column_stack([ac, as_]) + self.grad.GT[1] @ np.column_stack([-as_, ac])
+        rhs = self.grad.GsT @ np.column_stack([np.concatenate([ac, -as_]), np.concatenate([as_, ac])])
         out = np.empty_like(P)
         out[self.pin] = P[self.pin]
         out[self.free] = self.solver.solve(rhs[self.free] - self.L_fp @ P[self.pin][None, :])

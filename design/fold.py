@@ -37,6 +37,7 @@ class Folder:
         m = vertex_areas(np.column_stack([self.P[:, :2], np.zeros(n)]), self.F)
         self.w = m / m.mean()
         self.grad = GradientOperator(self.F, self.D, n)
+        self._A2 = np.concatenate([self.A, self.A])[:, None]
         L = self.grad.laplacian(self.A)
         self.solver = SparseCholesky(sp.diags(self.w) + self.lam * L)
 
@@ -46,11 +47,12 @@ class Folder:
         Returns the next shape and the energy E_apx + lambda E_rgd of X itself, which the local step yields for
         free: |J - R|^2 = |J|^2 - 2 tr(R^T J) + 2, and tr(R^T J) is the sum of J's singular values, t below.
         """
-        g0 = self.grad.G[0] @ X  # (m, 3): first column of every J
-        g1 = self.grad.G[1] @ X  # (m, 3): second column
-        a = (g0 * g0).sum(1)
-        b = (g0 * g1).sum(1)
-        c = (g1 * g1).sum(1)
+        m = self.grad.m
+        gs = self.grad.Gs @ X
+        g0, g1 = gs[:m], gs[m:]  # (m, 3) each: the first and second columns of every J
+        a = np.einsum("ij,ij->i", g0, g0)
+        b = np.einsum("ij,ij->i", g0, g1)
+        c = np.einsum("ij,ij->i", g1, g1)
         s = np.sqrt(np.maximum(a * c - b * b, 0.0))
         t = np.sqrt(a + c + 2 * s)
         ok = s > 1e-12 * np.maximum(a + c, 1e-300)
@@ -63,7 +65,7 @@ class Folder:
             # R = J adj(S + sI) / (s t), columns: r0 = ((c + s) g0 - b g1) k, r1 = ((a + s) g1 - b g0) k
             r0 = ((c + s) * k)[:, None] * g0 - (b * k)[:, None] * g1
             r1 = ((a + s) * k)[:, None] * g1 - (b * k)[:, None] * g0
-        rhs = self.grad.GT[0] @ (self.A[:, None] * r0) + self.grad.GT[1] @ (self.A[:, None] * r1)
+        rhs = self.grad.GsT @ (self._A2 * np.concatenate([r0, r1]))
         e_rgd = float(self.A @ np.maximum(a + c - 2.0 * t + 2.0, 0.0))
         d = X - self.target
         e_apx = float(self.w @ (d * d).sum(1))

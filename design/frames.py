@@ -58,8 +58,12 @@ class GradientOperator:
     def __init__(self, F: np.ndarray, D: np.ndarray, n: int):
         m = len(F)
         rows = np.repeat(np.arange(m), 3)
+        self.m = m
         self.G = [sp.csr_matrix((D[:, :, c].ravel(), (rows, F.ravel())), shape=(m, n)) for c in range(2)]
         self.GT = [g.T.tocsr() for g in self.G]
+        # both columns at once, one sparse product each way: (2m, n) and (n, 2m); the local/global steps use these
+        self.Gs = sp.vstack(self.G, format="csr")
+        self.GsT = self.Gs.T.tocsr()
 
     def jacobians(self, X: np.ndarray) -> np.ndarray:
         return np.stack([self.G[0] @ X, self.G[1] @ X], axis=2)

@@ -157,6 +157,9 @@ class KirigamiSolver:
         interior = ~topo.boundary_vertex
         kd = cKDTree(Vc)
         theta = integrated_defect(Vc, F, interior, c.radius_rel * self.diag, kd)
+        # the defect must have the same sign closer in: a disk that is hyperbolic only through its rim (an
+        # elliptic nose inside a hyperbolic ring, say) is no place for a slit, whose sides would overlap
+        inner = integrated_defect(Vc, F, interior, 0.5 * c.radius_rel * self.diag, kd) - 2 * np.pi
         allowed = interior & ~self.cons.forbidden[src]
         cut_vertex = topo.boundary_vertex & ~self.input_boundary[src]
         eligible = allowed & ~self.banned[src]
@@ -164,6 +167,7 @@ class KirigamiSolver:
             d, _ = cKDTree(Vc[cut_vertex]).query(Vc, distance_upper_bound=c.clearance_rel * self.diag)
             eligible &= ~np.isfinite(d)
         dev = np.nan_to_num(theta - 2 * np.pi, nan=0.0)
+        dev = np.where(np.sign(np.nan_to_num(inner, nan=0.0)) == np.sign(dev), dev, 0.0)
         if routine == "A":
             score = np.where(dev > c.xi_rad, dev, -np.inf)
         else:
@@ -255,10 +259,12 @@ class KirigamiSolver:
         pairs = np.asarray(new.metrics.get("overlapping_face_pairs", []), dtype=np.int64).reshape(-1, 2)
         if not len(pairs):
             return list(range(len(cands)))
-        C = cKDTree(self.mesh.V[new.source[new.F[np.unique(pairs)]]].mean(axis=1))
-        r = self.cut.radius_rel * self.diag
-        hit = [i for i, c in enumerate(cands)
-               if np.isfinite(C.query(self.mesh.V[c["input_path"]], distance_upper_bound=r)[0]).any()]
+        centres = self.mesh.V[new.source[new.F[np.unique(pairs)]]].mean(axis=1)
+        # each overlapping face is blamed on the cut nearest to it (in the input); a cut is a culprit when it
+        # is nearest to a tenth of them or more, so one bad cut does not get the good ones of its round banned
+        dist = np.column_stack([cKDTree(self.mesh.V[c["input_path"]]).query(centres)[0] for c in cands])
+        share = np.bincount(dist.argmin(axis=1), minlength=len(cands)) / len(centres)
+        hit = [i for i in range(len(cands)) if share[i] >= 0.1]
         return hit or list(range(len(cands)))
 
     def routine(self, st: _State, routine: str) -> _State:

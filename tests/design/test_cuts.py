@@ -111,3 +111,25 @@ def test_integrated_defect_sign_follows_curvature():
         inner = ~topology(F, len(V)).boundary_vertex
         d = integrated_defect(V, F, inner, 0.8) - 2 * np.pi
         assert np.sign(d[4 * 9 + 4]) == sign
+
+
+def test_overlap_is_blamed_on_the_cut_nearest_to_it():
+    """Of a round's cuts, only the one beside the overlapping faces is banned; the far one may be tried again."""
+    from design.kirigami import CutParameters, KirigamiSolver, _State
+    from design.mesh import Mesh
+    from design.optimize import DesignParameters
+
+    V, F = grid_mesh(21, 21, size=2.0)
+    solver = KirigamiSolver(Mesh(V, F), DesignParameters(), CutParameters())
+    near = np.array([22, 23, 24])          # a path by the corner at (0, 0)
+    far = np.array([22 * 18, 22 * 18 + 1])  # one near the far corner
+    centres = V[F].mean(axis=1)
+    beside = np.flatnonzero(np.linalg.norm(centres - V[23], axis=1) < 0.15)
+    pairs = np.column_stack([beside[:-1], beside[1:]])
+    state = _State(F=F, source=np.arange(len(V)), P=V[:, :2], X=V, metrics={"overlapping_face_pairs": pairs.tolist()},
+                   max_error=0.0)
+    cands = [dict(input_path=near), dict(input_path=far)]
+    assert solver.culprits(state, cands) == [0]
+    # no overlap reported at all (a failure of another kind): every cut of the round is to blame
+    state.metrics["overlapping_face_pairs"] = []
+    assert solver.culprits(state, cands) == [0, 1]
