@@ -287,24 +287,34 @@ class KirigamiSolver:
                 self.progress("cuts", None, f"routine {routine}: trying {len(cands)} cuts "
                               f"({', '.join(c['type'] for c in cands)})")
             new, why, trial = self.apply(st, cands)
-            entry = dict(routine=routine, cuts=len(cands), types=[c["type"] for c in cands],
-                         length=sum(c["length"] for c in cands), accepted=new is not None, reason=why,
-                         hausdorff_mean=trial.metrics["hausdorff_mean"] if trial else None,
-                         max_vertex_error=trial.max_error if trial else None)
-            self.log.append(entry)
-            if self.progress:
-                self.progress("cuts", None, ("kept" if new is not None else f"undone ({why})")
-                              + (f": Hausdorff mean {trial.metrics['hausdorff_mean']:.4g}" if trial else ""))
+            self._log_round(routine, cands, new, why, trial)
             if new is None:
-                failures += 1
-                bad = self.culprits(trial, cands) if trial is not None else range(len(cands))
+                bad = self.culprits(trial, cands) if trial is not None else list(range(len(cands)))
                 for i in bad:
                     self.banned[cands[i]["input_path"]] = True
                 log.info("round undone: %s", why)
-                continue
+                rest = [c for i, c in enumerate(cands) if i not in bad]
+                if rest:  # the cuts not to blame are tried again at once, without the culprits
+                    new, why, trial = self.apply(st, rest)
+                    self._log_round(routine, rest, new, why, trial)
+                if new is None:
+                    failures += 1
+                    if rest and trial is not None:
+                        for i in self.culprits(trial, rest):
+                            self.banned[rest[i]["input_path"]] = True
+                    continue
             accepted += 1
             st = new
         return st
+
+    def _log_round(self, routine, cands, new, why, trial) -> None:
+        self.log.append(dict(routine=routine, cuts=len(cands), types=[c["type"] for c in cands],
+                             length=sum(c["length"] for c in cands), accepted=new is not None, reason=why,
+                             hausdorff_mean=trial.metrics["hausdorff_mean"] if trial else None,
+                             max_vertex_error=trial.max_error if trial else None))
+        if self.progress:
+            self.progress("cuts", None, ("kept" if new is not None else f"undone ({why})")
+                          + (f": Hausdorff mean {trial.metrics['hausdorff_mean']:.4g}" if trial else ""))
 
     # ---- the whole run -------------------------------------------------------------------------------------
     def run(self) -> Design:

@@ -133,3 +133,41 @@ def test_overlap_is_blamed_on_the_cut_nearest_to_it():
     # no overlap reported at all (a failure of another kind): every cut of the round is to blame
     state.metrics["overlapping_face_pairs"] = []
     assert solver.culprits(state, cands) == [0, 1]
+
+
+def test_a_round_with_one_bad_cut_keeps_the_others():
+    """A round undone for one cut's overlap is tried again at once without it; the bad cut is banned."""
+    from design.kirigami import CutParameters, KirigamiSolver, _State
+    from design.mesh import Mesh
+    from design.optimize import DesignParameters
+
+    V, F = grid_mesh(21, 21, size=2.0)
+    centres = V[F].mean(axis=1)
+    paths = {"good": np.array([22, 23]), "bad": np.array([22 * 18, 22 * 18 + 1])}
+    near_bad = np.flatnonzero(np.linalg.norm(centres - V[22 * 18], axis=1) < 0.1)
+
+    class Scripted(KirigamiSolver):
+        tried = []
+
+        def candidates(self, st, routine):
+            names = [k for k in ("good", "bad") if not self.banned[paths[k]].any()]
+            return [dict(name=k, path=paths[k], type="interior", length=0.1) for k in names]
+
+        def apply(self, st, cands):
+            names = [c["name"] for c in cands]
+            self.tried.append(names)
+            pairs = np.column_stack([near_bad[:-1], near_bad[1:]]) if "bad" in names else np.zeros((0, 2))
+            new = _State(F=st.F, source=st.source, P=st.P, X=st.X, max_error=st.max_error / 2,
+                         metrics=dict(st.metrics, overlapping_face_pairs=pairs.tolist()), cuts=st.cuts + names)
+            return (None, "pattern overlaps", new) if len(pairs) else (new, "", new)
+
+    # one failure allowed: without the immediate retry the routine would stop with no cut at all
+    solver = Scripted(Mesh(V, F), DesignParameters(), CutParameters(max_rounds=1, max_failures=1))
+    solver.t0 = 0.0
+    st = _State(F=F, source=np.arange(len(V)), P=V[:, :2], X=V, max_error=1.0,
+                metrics={"hausdorff_mean": 1.0, "iso_rel_max": 0.0, "flipped_faces": 0})
+    out = solver.routine(st, "A")
+    assert solver.tried == [["good", "bad"], ["good"]]
+    assert out.cuts == ["good"]
+    assert solver.banned[paths["bad"]].all() and not solver.banned[paths["good"]].any()
+    assert [r["accepted"] for r in solver.log] == [False, True]
