@@ -16,8 +16,9 @@ Cost. Every cut means a new exact design, and the exactification is the expensiv
 - measuring inside the loop uses fewer Hausdorff samples; the final design is measured in full.
 
 Safety. After each round the whole pattern is checked for overlap (design.overlap, an STR tree), flipped faces and
-isometry; a round that fails, or makes the Hausdorff mean worse, is undone, the cuts near the overlapping faces (all
-of the round's when it cannot tell) are banned and the next candidates are tried.
+isometry; a round that fails, or makes the Hausdorff mean worse, is undone. Each overlapping face is blamed on the
+cut nearest to it; the culprits (all of the round's cuts when it cannot tell) are banned and the others are tried
+again at once, on their own, before the round counts as a failure.
 """
 
 from __future__ import annotations
