@@ -29,6 +29,7 @@ from design.flatten import Flattener
 from design.fold import Folder
 from design.fold_angles import Hinges, fold_angles
 from design.isometric_fold import isometric_flow, isometric_fold
+from design.joint_isometry import joint_isometry
 from design.hausdorff import hausdorff
 from design.layout import align_2d, layout
 from design.lscm import lscm
@@ -41,6 +42,7 @@ log = logging.getLogger(__name__)
 
 # exactify's last resort: exact, but often far from the input
 FLOW_METHOD = "isometric flow from the flat pattern"
+JOINT_METHOD = "fold and pattern moved together"
 
 
 @dataclass(frozen=True)
@@ -58,6 +60,8 @@ class DesignParameters:
     finish_iterations: int = 60             # edge-length fold steps at most
     isometry_tol: float = 1e-9              # finish when the largest relative edge mismatch is below this
     isometry_fallback_tol: float = 1e-6     # above this after the finisher, fold the flat pattern up instead
+    joint_iterations: int = 40              # steps of the fold-and-pattern finisher (design.joint_isometry)
+    isometry_accept_tol: float = 1e-3       # the largest edge mismatch a foldable design may have (the spec's)
     stop_rel_drop: float = 1e-3             # the paper's stopping rule, with a relative threshold
     hausdorff_samples: int = 20000
 
@@ -138,7 +142,9 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
 
     Continuation (lambda raised, targets sliding on the input), then the angle-sum projection and exact layout;
     the edge-length fold (design.isometric_fold) finishes from where the projection stops. If that still misses,
-    the continuation's own flip-free pattern is folded exactly instead. The better pair by isometry wins.
+    the pattern and the fold are moved together (design.joint_isometry), which accepts a pair within
+    ``isometry_accept_tol``; failing that, the continuation's own flip-free pattern is folded exactly, and the
+    isometric flow is the last resort. The better pair by isometry wins.
     ``holes``: the boundary loops of interior-cut holes, whose holonomy the projection closes
     (design.developable.HoleHolonomy).
     """
@@ -156,17 +162,31 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     Pn = align_2d(layout(proj.X, F), P)
     t3 = time.perf_counter()
     Xn, Pn, how = proj.X, Pn, "angle-sum projection"
-    if isometry_error(Xn, Pn, F)[1] > params.isometry_tol or len(flipped_faces(Pn, F)):
+
+    def error(X_, P_):  # the largest edge mismatch, infinite for a pattern with a flipped face
+        return np.inf if len(flipped_faces(P_, F)) else isometry_error(X_, P_, F)[1]
+
+    err = error(Xn, Pn)
+    if err > params.isometry_tol:
         fin = isometric_fold(proj.X, Pn, F, max_iterations=params.finish_iterations, progress=progress)
         Xn, how = fin.X, "projection, then fold to the layout"
-        if fin.max_rel_error > params.isometry_tol or len(flipped_faces(Pn, F)):
-            alt = isometric_fold(X, P, F, max_iterations=params.finish_iterations, progress=progress)
-            if alt.max_rel_error < fin.max_rel_error and not len(flipped_faces(P, F)):
-                Xn, Pn, how = alt.X, P, "fold to the continuation's pattern"
-            if min(alt.max_rel_error, fin.max_rel_error) > params.isometry_fallback_tol:
-                flow = isometric_flow(P, F, X, progress=progress)
-                if flow.max_rel_error < isometry_error(Xn, Pn, F)[1]:
-                    Xn, Pn, how = flow.X, P, FLOW_METHOD
+        err = error(Xn, Pn)
+    if err > params.isometry_tol:
+        # both sides move: the robust finisher when the projection crawls (design.joint_isometry)
+        jt = joint_isometry(X, P, F, tol=params.isometry_tol, max_iterations=params.joint_iterations,
+                            progress=progress)
+        if jt.max_rel_error < err:
+            Xn, Pn, how, err = jt.X, jt.P, JOINT_METHOD, error(jt.X, jt.P)
+    if err > params.isometry_accept_tol:
+        alt = isometric_fold(X, P, F, max_iterations=params.finish_iterations, progress=progress)
+        if error(alt.X, P) < err:
+            Xn, Pn, how, err = alt.X, P, "fold to the continuation's pattern", error(alt.X, P)
+    # the last resort is exact but often far from the input: only for a pair that is not foldable yet, or one
+    # that the edge-length folds left above the fallback tolerance
+    if err > params.isometry_accept_tol or (err > params.isometry_fallback_tol and how != JOINT_METHOD):
+        flow = isometric_flow(P, F, X, progress=progress)
+        if flow.max_rel_error < err:
+            Xn, Pn, how = flow.X, P, FLOW_METHOD
     info = dict(method=how, projection_iterations=proj.iterations, max_angle_defect_rad=proj.max_defect_rad,
                 initial_max_angle_defect_rad=proj.initial_max_defect_rad, continuation_s=t1 - t0,
                 projection_s=t2 - t1, layout_s=t3 - t2, finish_s=time.perf_counter() - t3)

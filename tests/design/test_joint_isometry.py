@@ -1,0 +1,43 @@
+"""The fold-and-pattern finisher: restores exact isometry from a perturbed pair, keeps the pattern flip-free."""
+
+import numpy as np
+
+from design.joint_isometry import joint_isometry
+from design.metrics import flipped_faces, isometry_error
+from tests.conftest import grid_mesh
+
+
+def _cylinder_pair(nx=14, ny=8, radius=0.6):
+    """A flat grid (pattern) and the same grid folded along its columns onto a cylinder: an isometric pair.
+
+    Each column sits on the circle one chord of the grid spacing from the last, so every edge keeps its length.
+    """
+    V, F = grid_mesh(nx, ny, size=2.0)
+    P = V[:, :2].copy()
+    h = 2.0 / (nx - 1)
+    a = np.round(P[:, 0] / h) * 2 * np.arcsin(h / (2 * radius))
+    X = np.column_stack([radius * np.sin(a), P[:, 1], radius * (1 - np.cos(a))])
+    return X, P, F
+
+
+def test_exact_pair_is_left_alone():
+    X, P, F = _cylinder_pair()
+    assert isometry_error(X, P, F)[1] < 1e-12
+    r = joint_isometry(X, P, F)
+    assert r.iterations == 0 and np.allclose(r.X, X) and np.allclose(r.P, P)
+
+
+def test_perturbed_pair_becomes_isometric_near_the_start():
+    X, P, F = _cylinder_pair()
+    rng = np.random.default_rng(3)
+    h = 2.0 / 13
+    Xp = X + rng.normal(scale=0.02 * h, size=X.shape)   # both sides off by about 2 % of an edge
+    Pp = P + rng.normal(scale=0.02 * h, size=P.shape)
+    before = isometry_error(Xp, Pp, F)[1]
+    assert before > 1e-2
+    r = joint_isometry(Xp, Pp, F, tol=1e-10)
+    assert r.converged and r.max_rel_error <= 1e-9
+    assert isometry_error(r.X, r.P, F)[1] <= 1e-9          # the independent measure agrees
+    assert not len(flipped_faces(r.P, F))
+    # the nearest isometric pair, not some far one: every vertex moved by a fraction of an edge
+    assert np.abs(r.X - Xp).max() < 0.5 * h and np.abs(r.P - Pp).max() < 0.5 * h
