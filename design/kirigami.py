@@ -294,10 +294,8 @@ class KirigamiSolver:
                 for i in bad:
                     self.banned[cands[i]["input_path"]] = True
                 log.info("round undone: %s", why)
-                # the cuts not to blame are tried again at once, without the culprits; not when the round's
-                # design was only made exact by the isometric flow (far from the input: no cut is to blame alone)
-                rest = [c for i, c in enumerate(cands) if i not in bad] if trial is not None and trial.warm else []
-                if rest:
+                rest = [c for i, c in enumerate(cands) if i not in bad]
+                if rest:  # the cuts not to blame are tried again at once, without the culprits
                     new, why, trial = self.apply(st, rest)
                     self._log_round(routine, rest, new, why, trial)
                 if new is None:
