@@ -14,6 +14,7 @@ import numpy as np
 from design.anderson import anderson
 from design.cholesky import SparseCholesky
 from design.frames import GradientOperator, gradient_coefficients, local_frames
+from design.metrics import signed_areas_2d
 from design.rotations import nearest_rotation_2x2
 
 
@@ -84,25 +85,20 @@ class Flattener:
         Returns the pattern (n, 2) and the number of iterations done.
         """
         P = np.asarray(P0, dtype=np.float64)[:, :2].copy()
-        ok0 = _ccw(P, self.F)
+        _ccw = lambda Q: signed_areas_2d(Q, self.F) > 0  # noqa: E731
+        ok0 = _ccw(P)
 
         def safe(P, Pn):  # the plain step, cut back along the segment until no face turns clockwise
             t = 1.0
             while t > 1e-4:
                 Pt = P + t * (Pn - P)
-                if not (ok0 & ~_ccw(Pt, self.F)).any():
+                if not (ok0 & ~_ccw(Pt)).any():
                     return Pt
                 t *= 0.5
             return None
 
         return anderson(self.step, P, iterations, rel_tol, plain=safe,
-                        admissible=lambda Pa: not (ok0 & ~_ccw(Pa, self.F)).any())
-
-
-def _ccw(P: np.ndarray, F: np.ndarray) -> np.ndarray:
-    a = P[F]
-    return ((a[:, 1, 0] - a[:, 0, 0]) * (a[:, 2, 1] - a[:, 0, 1])
-            - (a[:, 1, 1] - a[:, 0, 1]) * (a[:, 2, 0] - a[:, 0, 0])) > 0
+                        admissible=lambda Pa: not (ok0 & ~_ccw(Pa)).any())
 
 
 def flatten(V: np.ndarray, F: np.ndarray, P0: np.ndarray, iterations: int = 50) -> np.ndarray:

@@ -27,6 +27,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from design.cholesky import factor_again
+from design.metrics import signed_areas_2d
 from design.topology import topology
 
 log = logging.getLogger(__name__)
@@ -65,12 +66,6 @@ class _BlockAssembly:
         return sp.csc_matrix((data, self.indices, self.indptr), shape=(self.size, self.size))
 
 
-def _ccw(P: np.ndarray, F: np.ndarray) -> np.ndarray:
-    a = P[F]
-    return ((a[:, 1, 0] - a[:, 0, 0]) * (a[:, 2, 1] - a[:, 0, 1])
-            - (a[:, 1, 1] - a[:, 0, 1]) * (a[:, 2, 0] - a[:, 0, 0])) > 0
-
-
 def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1e-9, max_iterations: int = 80,
                    progress=None) -> JointResult:
     """The isometric pair nearest (X0, P0) that Levenberg-Marquardt finds; see the module docstring.
@@ -89,7 +84,7 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
                             3 * n + 2 * i, 3 * n + 2 * i + 1, 3 * n + 2 * j, 3 * n + 2 * j + 1])
     size = 5 * n
     asm = _BlockAssembly(cols, size)
-    ok0 = _ccw(P, F)
+    ok0 = signed_areas_2d(P, F) > 0
 
     def residual(X, P):
         dx = X[i] - X[j]
@@ -123,7 +118,7 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
             Xn = X + s[:3 * n].reshape(n, 3)
             Pn = P + s[3 * n:].reshape(n, 2)
             gn, dxn, dpn = residual(Xn, Pn)
-            if float(gn @ gn) < norms[-1] and not (ok0 & ~_ccw(Pn, F)).any():
+            if float(gn @ gn) < norms[-1] and not (ok0 & (signed_areas_2d(Pn, F) <= 0)).any():
                 mu = max(mu / 5, 1e-12)
                 break
             mu *= 10
