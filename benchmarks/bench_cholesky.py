@@ -80,8 +80,7 @@ def main(argv=None) -> None:
         E = es.E
         d = V[E[:, 0]] - V[E[:, 1]]
         c = 2.0 * d / es.L2[:, None]
-        B = c[:, :, None] * c[:, None, :]
-        H = es.asm.matrix(B, 1e-3 * float((c * c).sum()) / len(V) * es.Wd)
+        H = es.asm.matrix(np.hstack([c, -c]), 1e-3 * float((c * c).sum()) / len(V) * es.Wd)
         full = H + sp.triu(H, 1).T
         bench(f"{pathlib.Path(path).stem} edge LM", full, upper_csc=H)
 

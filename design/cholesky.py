@@ -35,7 +35,7 @@ class SparseCholesky:
     ----------
     A : (n, n) scipy sparse matrix, symmetric positive definite
     upper_csc : bool
-        A is already its upper triangle in CSC form with sorted indices (as design.isometric_fold assembles it).
+        A is already its upper triangle in CSC form with sorted indices (as :class:`UpperBlockAssembly` builds it).
     """
 
     def __init__(self, A: sp.spmatrix, upper_csc: bool = False):
@@ -84,3 +84,34 @@ def factor_again(factor: SparseCholesky | None, A: sp.spmatrix, upper_csc: bool 
     if factor is None:
         return SparseCholesky(A, upper_csc=upper_csc)
     return factor.refactor(A)
+
+
+class UpperBlockAssembly:
+    """The upper triangle, in compressed columns, of sum_e c_e c_e^T + diag: a Gauss-Newton matrix J^T J + D.
+
+    Row e of J has its k nonzeros at the fixed columns ``cols[e]`` (an (m, k) int array). The sparsity pattern is
+    analysed once; each :meth:`matrix` call is one outer product per row and one bincount, and gives the form that
+    ``SparseCholesky(A, upper_csc=True)`` reads, so no triangle extraction or format change happens per
+    Levenberg-Marquardt step (design.isometric_fold, design.joint_isometry).
+    """
+
+    def __init__(self, cols: np.ndarray, size: int):
+        k = cols.shape[1]
+        r = np.repeat(cols[:, :, None], k, axis=2).reshape(-1)
+        c = np.repeat(cols[:, None, :], k, axis=1).reshape(-1)
+        rows = np.concatenate([r, np.arange(size)])
+        cols_ = np.concatenate([c, np.arange(size)])
+        upper = rows <= cols_
+        self.keep = np.flatnonzero(upper)
+        key = cols_[upper].astype(np.int64) * size + rows[upper]  # column-major: compressed columns
+        uniq, self.inverse = np.unique(key, return_inverse=True)
+        self.indices = (uniq % size).astype(np.int32)
+        self.indptr = np.searchsorted(uniq // size, np.arange(size + 1)).astype(np.int32)
+        self.size = size
+
+    def matrix(self, C: np.ndarray, diag: np.ndarray) -> sp.csc_matrix:
+        """The upper triangle (CSC) of sum_e C[e] C[e]^T (at the columns given first) plus diag (size,)."""
+        outer = (C[:, :, None] * C[:, None, :]).reshape(-1)
+        w = np.concatenate([outer, diag])[self.keep]
+        data = np.bincount(self.inverse, weights=w, minlength=len(self.indices))
+        return sp.csc_matrix((data, self.indices, self.indptr), shape=(self.size, self.size))

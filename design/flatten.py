@@ -52,7 +52,7 @@ class Flattener:
         a = g0[:, 0] + g1[:, 1]
         b = g0[:, 1] - g1[:, 0]
         r = np.hypot(a, b)
-        energy = float(self.A @ np.maximum(np.einsum("ij,ij->i", gs[:m], gs[:m]) + np.einsum("ij,ij->i", g1, g1)
+        energy = float(self.A @ np.maximum(np.einsum("ij,ij->i", g0, g0) + np.einsum("ij,ij->i", g1, g1)
                                            - 2.0 * r + 2.0, 0.0))
         r[r == 0] = 1.0
         ac = self.A * (a / r)

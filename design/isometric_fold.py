@@ -6,9 +6,10 @@ Levenberg-Marquardt on g_e(X) = |x_i - x_j|^2 / L_e^2 - 1 over all edges, in ver
 
     (G^T G + mu W) dX = -G^T g
 
-G is the (E, 3n) Jacobian; G^T G has the one-ring pattern of a vector Laplacian and is factored by CHOLMOD. A
-solution always exists (the flat pattern itself), so the iteration cannot be asked the impossible; mu W keeps the
-out-of-plane directions of nearly flat regions, where the edge lengths say nothing to first order, damped.
+G is the (E, 3n) Jacobian; G^T G has the one-ring pattern of a vector Laplacian, is assembled by
+design.cholesky.UpperBlockAssembly and factored by design.cholesky. A solution always exists (the flat pattern
+itself), so the iteration cannot be asked the impossible; mu W keeps the out-of-plane directions of nearly flat
+regions, where the edge lengths say nothing to first order, damped.
 """
 
 from __future__ import annotations
@@ -17,9 +18,8 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 
-from design.cholesky import SparseCholesky, factor_again
+from design.cholesky import SparseCholesky, UpperBlockAssembly, factor_again
 from design.frames import vertex_areas
 from design.topology import topology
 
@@ -39,36 +39,6 @@ def _residual(X, E, L2):
     return (d * d).sum(1) / L2 - 1.0, d
 
 
-class _Assembly:
-    """The fixed sparsity pattern of G^T G for an edge set, assembled from (E, 3, 3) blocks by one bincount.
-
-    Only the upper triangle is kept, in compressed columns: what the LDL^T factorization reads, so no triangle
-    extraction or format change happens per Levenberg-Marquardt step.
-    """
-
-    def __init__(self, E: np.ndarray, n: int):
-        ri = 3 * E[:, 0][:, None] + np.arange(3)
-        rj = 3 * E[:, 1][:, None] + np.arange(3)
-        r = lambda a: np.repeat(a, 3, axis=1).ravel()  # noqa: E731
-        c = lambda a: np.tile(a, (1, 3)).ravel()  # noqa: E731
-        rows = np.concatenate([r(ri), r(rj), r(ri), r(rj), np.arange(3 * n)])
-        cols = np.concatenate([c(ri), c(rj), c(rj), c(ri), np.arange(3 * n)])
-        self.n3 = 3 * n
-        upper = rows <= cols
-        self.keep = np.flatnonzero(upper)
-        key = cols[upper] * self.n3 + rows[upper]  # column-major: compressed columns
-        uniq, self.inverse = np.unique(key, return_inverse=True)
-        self.indices = (uniq % self.n3).astype(np.int32)
-        self.indptr = np.searchsorted(uniq // self.n3, np.arange(self.n3 + 1)).astype(np.int32)
-
-    def matrix(self, B: np.ndarray, diag: np.ndarray) -> sp.csc_matrix:
-        """The upper triangle (CSC) of sum_e blocks plus diag."""
-        b = B.ravel()
-        w = np.concatenate([b, b, -b, -b, diag])[self.keep]
-        data = np.bincount(self.inverse, weights=w, minlength=len(self.indices))
-        return sp.csc_matrix((data, self.indices, self.indptr), shape=(self.n3, self.n3))
-
-
 class _EdgeSystem:
     """What depends only on the pattern: edges, target squared lengths, vertex weights, the assembly pattern.
 
@@ -83,7 +53,9 @@ class _EdgeSystem:
         self.L2 = ((P3[self.E[:, 0]] - P3[self.E[:, 1]]) ** 2).sum(1)
         w = vertex_areas(P3, F)
         self.Wd = np.repeat(w / w.mean(), 3)
-        self.asm = _Assembly(self.E, n)
+        i, j = 3 * self.E[:, 0][:, None], 3 * self.E[:, 1][:, None]
+        # row e of G: c_e at vertex i's three coordinates, -c_e at vertex j's
+        self.asm = UpperBlockAssembly(np.hstack([i + np.arange(3), j + np.arange(3)]), 3 * n)
         self.factor: SparseCholesky | None = None  # one symbolic analysis for every step against this pattern
 
 
@@ -112,7 +84,7 @@ def isometric_fold(X0: np.ndarray, P: np.ndarray, F: np.ndarray, tol: float = 1e
         if len(history) > 8 and min(history[-8:]) > 0.9 * min(history[:-8]):
             break
         c = 2.0 * d / L2[:, None]  # row e of G: c at vertex i, -c at vertex j
-        B = c[:, :, None] * c[:, None, :]
+        C = np.hstack([c, -c])
         grad = np.zeros((n, 3))
         np.add.at(grad, i0, c * g[:, None])
         np.add.at(grad, j0, -c * g[:, None])
@@ -120,7 +92,7 @@ def isometric_fold(X0: np.ndarray, P: np.ndarray, F: np.ndarray, tol: float = 1e
         f0 = float(g @ g)
         scale = 2.0 * float((c * c).sum()) / (3 * n)  # the mean diagonal of G^T G
         for _ in range(16):
-            H = asm.matrix(B, mu * scale * Wd)
+            H = asm.matrix(C, mu * scale * Wd)
             sysm.factor = factor_again(sysm.factor, H, upper_csc=True)
             step = sysm.factor.solve(-grad)
             Xn = X + step.reshape(n, 3)

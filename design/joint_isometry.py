@@ -14,8 +14,8 @@ diag(J^T J)) dz = -J^T g: with the input's sliver triangles (edges 1/50 of the m
 the long edges' rows swamped and the iteration stalls; the scaled one does not. A step that would flip a
 pattern triangle is refused like one that raises the residual, so the pattern stays flip-free.
 
-J^T J is assembled once per step from (10, 10) edge blocks into a fixed upper-triangular CSC pattern (one
-bincount), and factored by design.cholesky.
+J^T J is assembled once per step from (10, 10) edge blocks (design.cholesky.UpperBlockAssembly) and factored by
+design.cholesky.
 """
 
 from __future__ import annotations
@@ -24,9 +24,8 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 
-from design.cholesky import factor_again
+from design.cholesky import UpperBlockAssembly, factor_again
 from design.metrics import signed_areas_2d
 from design.topology import topology
 
@@ -40,30 +39,6 @@ class JointResult:
     iterations: int
     max_rel_error: float   # largest | |x_i - x_j| / |p_i - p_j| - 1 |
     converged: bool
-
-
-class _BlockAssembly:
-    """Upper-triangular CSC pattern of sum_e c_e c_e^T over edges, c_e with 10 entries at fixed columns."""
-
-    def __init__(self, cols: np.ndarray, size: int):
-        k = cols.shape[1]
-        r = np.repeat(cols[:, :, None], k, axis=2).reshape(-1)
-        c = np.repeat(cols[:, None, :], k, axis=1).reshape(-1)
-        rows = np.concatenate([r, np.arange(size)])
-        cols_ = np.concatenate([c, np.arange(size)])
-        upper = rows <= cols_
-        self.keep = np.flatnonzero(upper)
-        key = cols_[upper].astype(np.int64) * size + rows[upper]
-        uniq, self.inverse = np.unique(key, return_inverse=True)
-        self.indices = (uniq % size).astype(np.int32)
-        self.indptr = np.searchsorted(uniq // size, np.arange(size + 1)).astype(np.int32)
-        self.size = size
-
-    def matrix(self, C: np.ndarray, diag: np.ndarray) -> sp.csc_matrix:
-        outer = (C[:, :, None] * C[:, None, :]).reshape(-1)
-        w = np.concatenate([outer, diag])[self.keep]
-        data = np.bincount(self.inverse, weights=w, minlength=len(self.indices))
-        return sp.csc_matrix((data, self.indices, self.indptr), shape=(self.size, self.size))
 
 
 def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1e-9, max_iterations: int = 80,
@@ -83,7 +58,7 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
     cols = np.column_stack([3 * i, 3 * i + 1, 3 * i + 2, 3 * j, 3 * j + 1, 3 * j + 2,
                             3 * n + 2 * i, 3 * n + 2 * i + 1, 3 * n + 2 * j, 3 * n + 2 * j + 1])
     size = 5 * n
-    asm = _BlockAssembly(cols, size)
+    asm = UpperBlockAssembly(cols, size)
     ok0 = signed_areas_2d(P, F) > 0
 
     def residual(X, P):

@@ -179,8 +179,9 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
             Xn, Pn, how, err = jt.X, jt.P, JOINT_METHOD, error(jt.X, jt.P)
     if err > params.isometry_accept_tol:
         alt = isometric_fold(X, P, F, max_iterations=params.finish_iterations, progress=progress)
-        if error(alt.X, P) < err:
-            Xn, Pn, how, err = alt.X, P, "fold to the continuation's pattern", error(alt.X, P)
+        alt_err = error(alt.X, P)
+        if alt_err < err:
+            Xn, Pn, how, err = alt.X, P, "fold to the continuation's pattern", alt_err
     # the last resort is exact but often far from the input: only for a pair that is not foldable yet, or one
     # that the edge-length folds left above the fallback tolerance
     if err > params.isometry_accept_tol or (err > params.isometry_fallback_tol and how != JOINT_METHOD):
