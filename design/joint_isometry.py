@@ -14,8 +14,11 @@ diag(J^T J)) dz = -J^T g: with the input's sliver triangles (edges 1/50 of the m
 the long edges' rows swamped and the iteration stalls; the scaled one does not. A step that would flip a
 pattern triangle is refused like one that raises the residual, so the pattern stays flip-free.
 
-J^T J is assembled once per step from (10, 10) edge blocks (design.cholesky.UpperBlockAssembly) and factored by
-design.cholesky.
+The step is solved in edge space: with D = mu diag(J^T J) + floor, (J^T J + D) s = -J^T g is the same as
+s = -D^-1 J^T y, (J D^-1 J^T + I) y = g. That system has one row per edge (about 3n) where J^T J has 5n, and
+fewer nonzeros per row (the edges that share a vertex). On the face with four boundary cuts (86k unknowns, 51k
+edges) it factors in 0.5 s where J^T J took 2 s (benchmarks/results_cuts.md). It is assembled on its fixed
+pattern (design.cholesky.RowGramAssembly) and factored by design.cholesky.
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from design.cholesky import UpperBlockAssembly, factor_again
+from design.cholesky import RowGramAssembly, factor_again
 from design.metrics import signed_areas_2d
 from design.topology import topology
 
@@ -58,7 +61,8 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
     cols = np.column_stack([3 * i, 3 * i + 1, 3 * i + 2, 3 * j, 3 * j + 1, 3 * j + 2,
                             3 * n + 2 * i, 3 * n + 2 * i + 1, 3 * n + 2 * j, 3 * n + 2 * j + 1])
     size = 5 * n
-    asm = UpperBlockAssembly(cols, size)
+    asm = RowGramAssembly(cols, size)
+    ones = np.ones(len(E))
     ok0 = signed_areas_2d(P, F) > 0
 
     def residual(X, P):
@@ -83,13 +87,13 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
         if len(norms) > 6 and norms[-1] > 0.98 * norms[-7]:
             break
         C = np.column_stack([2 * dx, -2 * dx, -2 * dp, 2 * dp]) / L2[:, None]  # row e of J at its 10 columns
-        grad = np.bincount(cols.ravel(), weights=(C * g[:, None]).ravel(), minlength=size)
         diag = np.bincount(cols.ravel(), weights=(C * C).ravel(), minlength=size)
         floor = 1e-9 * float(diag.mean())
         for _ in range(12):
-            A = asm.matrix(C, mu * diag + floor)
-            factor = factor_again(factor, A, upper_csc=True)
-            s = factor.solve(-grad)
+            dinv = 1.0 / (mu * diag + floor)
+            factor = factor_again(factor, asm.matrix(C, dinv, ones), upper_csc=True)
+            y = factor.solve(g)
+            s = -dinv * np.bincount(cols.ravel(), weights=(C * y[:, None]).ravel(), minlength=size)
             Xn = X + s[:3 * n].reshape(n, 3)
             Pn = P + s[3 * n:].reshape(n, 2)
             gn, dxn, dpn = residual(Xn, Pn)
