@@ -19,6 +19,18 @@ Safety. After each round the whole pattern is checked for overlap (design.overla
 isometry; a round that fails, or makes the Hausdorff mean worse, is undone. Each overlapping face is blamed on the
 cut nearest to it; the culprits (all of the round's cuts when it cannot tell) are banned and the others are tried
 again at once, on their own, before the round counts as a failure.
+
+Surfaces that do not fold without cuts (the uncut design is exact only through the isometric flow, nearly flat:
+the face, the head). Interior slits relieve hyperbolic excess, not the elliptic deficit that blocks the
+exactification there, so:
+
+- routine A stops at its first failed round whose design, too, needed the flow (or was not exact), and B starts;
+- while the design is exact only through the flow, routine B cuts from the boundary at every vertex it picks, of
+  either sign (the prior practice, which makes such a surface foldable), and mixes in interior cuts afterwards;
+- a mixed round of B that could not be made exact is tried again with its boundary cuts alone; its interior cuts
+  come back in later rounds, from an exact design;
+- a round from a design exact without the flow is not given the flow either: its nearly flat pair would be
+  undone anyway, and the flow is the slowest step. Such a round is undone for its isometry.
 """
 
 from __future__ import annotations
@@ -133,8 +145,10 @@ class KirigamiSolver:
         self.banned = np.zeros(len(mesh.V), dtype=bool)
 
     # ---- one exact design on a cut mesh -------------------------------------------------------------------
-    def solve(self, F, source, P0, X0, params=None):
-        """Warm-started exact design of the cut mesh (F, source) from P0, X0: (P, X, info)."""
+    def solve(self, F, source, P0, X0, params=None, flow=True):
+        """Warm-started exact design of the cut mesh (F, source) from P0, X0: (P, X, info).
+
+        ``flow=False``: no isometric flow as the last resort (see design.optimize.exactify)."""
         params = params or self.round_params
         Vc = self.mesh.V[source]
         if P0 is None:  # no trustworthy warm pattern (the previous design was not isometric): start from LSCM
@@ -142,7 +156,7 @@ class KirigamiSolver:
         P1, _ = Flattener(Vc, F).run(P0, params.flatten_iterations)
         _, Xb, Pb, _ = inner_loop(Vc, F, Vc, P1, params)
         holes = hole_loops(F, len(source), self.input_boundary[source])
-        return exactify(Pb, Xb, F, self.tree, params, holes=holes or None)
+        return exactify(Pb, Xb, F, self.tree, params, holes=holes or None, flow=flow)
 
     def measure(self, P, X, F, source, samples):
         m = pair_metrics(P, X, F, self.mesh, source, self.tree, samples)
@@ -182,7 +196,9 @@ class KirigamiSolver:
         dist = pred = None
         out, used = [], np.zeros(n, dtype=bool)
         for v in picks:
-            kind = "interior" if (routine == "A" or (routine == "B" and dev[v] > 0)) else "boundary"
+            # a design exact only through the flow is cut from the boundary wherever it is cut: interior slits
+            # do not make such a surface foldable (module docstring)
+            kind = "interior" if (routine == "A" or (routine == "B" and dev[v] > 0 and st.warm)) else "boundary"
             if kind == "interior":
                 path = interior_cut(v, Vc, adj, allowed & ~used, c.slit_half_rel * self.diag)
             else:
@@ -227,7 +243,10 @@ class KirigamiSolver:
         src = st.source[cm.parent]
         warm = st.warm and st.metrics["iso_rel_max"] <= 1e-3 and not st.metrics["flipped_faces"]
         try:
-            P, X, info = self.solve(cm.F, src, st.P[cm.parent] if warm else None, st.X[cm.parent])
+            # from a design exact without the flow, a round that needs it is lost anyway (the flow's pair is
+            # nearly flat, far from the input): the round is undone for its isometry instead, sooner
+            P, X, info = self.solve(cm.F, src, st.P[cm.parent] if warm else None, st.X[cm.parent],
+                                    flow=not warm)
         except (ValueError, np.linalg.LinAlgError) as exc:  # a degenerate fold (factorization failed): undo
             log.info("round solve failed: %s", exc)
             self.timings["cut_solve_s"] += time.perf_counter() - t
@@ -290,11 +309,31 @@ class KirigamiSolver:
             new, why, trial = self.apply(st, cands)
             self._log_round(routine, cands, new, why, trial)
             if new is None:
+                unexact = _unexact(trial)
+                log.info("round undone: %s", why)
+                if routine == "A" and unexact and not st.warm:
+                    # the design before the round was exact only through the isometric flow (the surface does
+                    # not fold without cuts), and interior cuts did not change that: slits relieve hyperbolic
+                    # excess, not the elliptic deficit that blocks the exactification; routine B comes next. No
+                    # vertex is banned: the flow's pattern overlaps everywhere, which blames no cut in particular,
+                    # and B may well cut there from the boundary
+                    log.info("interior cuts leave the design exact only through the isometric flow; "
+                             "routine A stops")
+                    if self.progress:
+                        self.progress("cuts", None, "routine A: interior cuts alone do not make this surface "
+                                      "foldable; on to routine B")
+                    break
                 bad = self.culprits(trial, cands) if trial is not None else list(range(len(cands)))
                 for i in bad:
                     self.banned[cands[i]["input_path"]] = True
-                log.info("round undone: %s", why)
                 rest = [c for i, c in enumerate(cands) if i not in bad]
+                kinds = {c["type"] for c in cands}
+                if routine == "B" and kinds == {"boundary", "interior"} and unexact:
+                    # a mixed round that could not be made exact (without the flow) is tried again with its
+                    # boundary cuts alone: on a mostly elliptic surface they are what lets the exactification
+                    # succeed at all; the interior cuts come back in later rounds, from an exact design. (A
+                    # pattern that only the flow made exact overlaps everywhere: the blame says nothing then.)
+                    rest = [c for c in cands if c["type"] == "boundary"]
                 if rest:  # the cuts not to blame are tried again at once, without the culprits
                     new, why, trial = self.apply(st, rest)
                     self._log_round(routine, rest, new, why, trial)
@@ -381,6 +420,11 @@ class KirigamiSolver:
             recs.append(dict(type="manual", vertices=_polyline(e), length=L))
         return _State(F=cm.F, source=src, P=P, X=X, metrics=m, max_error=emax, cuts=st.cuts + recs,
                       warm=info.get("method") != FLOW_METHOD)
+
+
+def _unexact(trial: _State | None) -> bool:
+    """Whether a round's design is exact only through the isometric flow, or not exact at all."""
+    return trial is None or not trial.warm or trial.metrics["iso_rel_max"] > 1e-3
 
 
 def _polyline(e: np.ndarray) -> list[int]:

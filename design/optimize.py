@@ -137,7 +137,7 @@ def inner_loop(V0: np.ndarray, F: np.ndarray, target: np.ndarray, P0: np.ndarray
 
 
 def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, params: DesignParameters,
-             holes=None, progress=None) -> tuple[np.ndarray, np.ndarray, dict]:
+             holes=None, progress=None, flow: bool = True) -> tuple[np.ndarray, np.ndarray, dict]:
     """Make a near-isometric (pattern, folded) pair exactly isometric, staying near the input surface.
 
     Continuation (lambda raised, targets sliding on the input), then the angle-sum projection and exact layout;
@@ -146,7 +146,8 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     ``isometry_accept_tol``; failing that, the continuation's own flip-free pattern is folded exactly, and the
     isometric flow is the last resort. The better pair by isometry wins.
     ``holes``: the boundary loops of interior-cut holes, whose holonomy the projection closes
-    (design.developable.HoleHolonomy).
+    (design.developable.HoleHolonomy). ``flow=False`` leaves the last resort out (a cut round from an exact
+    design: the flow's nearly flat pair would be undone anyway, and it is the slowest step).
     """
     t0 = time.perf_counter()
     for lam in params.continuation_lams:
@@ -184,7 +185,7 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
             Xn, Pn, how, err = alt.X, P, "fold to the continuation's pattern", alt_err
     # the last resort is exact but often far from the input: only for a pair that is not foldable yet, or one
     # that the edge-length folds left above the fallback tolerance
-    if err > params.isometry_accept_tol or (err > params.isometry_fallback_tol and how != JOINT_METHOD):
+    if flow and (err > params.isometry_accept_tol or (err > params.isometry_fallback_tol and how != JOINT_METHOD)):
         flow = isometric_flow(P, F, X, progress=progress)
         if flow.max_rel_error < err:
             Xn, Pn, how = flow.X, P, FLOW_METHOD

@@ -171,3 +171,60 @@ def test_a_round_with_one_bad_cut_keeps_the_others():
     assert out.cuts == ["good"]
     assert solver.banned[paths["bad"]].all() and not solver.banned[paths["good"]].any()
     assert [r["accepted"] for r in solver.log] == [False, True]
+
+
+def _scripted_solver(V, F, outcome, **cut_kw):
+    """A KirigamiSolver whose rounds are decided by ``outcome(names) -> (kept, flowed)``, recording what it tried."""
+    from design.kirigami import CutParameters, KirigamiSolver, _State
+    from design.mesh import Mesh
+    from design.optimize import DesignParameters
+
+    class Scripted(KirigamiSolver):
+        def candidates(self, st, routine):
+            self.rounds += 1
+            return [dict(name=f"{t}{self.rounds}", path=np.array([22 + k, 23 + k]), type=t, length=0.1)
+                    for k, t in enumerate(self.kinds)]
+
+        def apply(self, st, cands):
+            names = [c["name"] for c in cands]
+            self.tried.append(names)
+            kept, flowed = outcome(names)
+            new = _State(F=st.F, source=st.source, P=st.P, X=st.X, max_error=st.max_error / 2, warm=not flowed,
+                         metrics=dict(st.metrics, overlapping_face_pairs=[]), cuts=st.cuts + names)
+            return (new, "", new) if kept else (None, "pattern overlaps", new)
+
+    solver = Scripted(Mesh(V, F), DesignParameters(), CutParameters(**cut_kw))
+    solver.t0, solver.rounds, solver.tried = 0.0, 0, []
+    return solver
+
+
+def test_a_failed_mixed_round_is_tried_again_with_its_boundary_cuts_alone():
+    from design.kirigami import _State
+
+    V, F = grid_mesh(21, 21, size=2.0)
+    # anything with an interior cut ends in the flow and overlaps; boundary cuts alone are kept
+    solver = _scripted_solver(V, F, lambda names: (all(n.startswith("boundary") for n in names),
+                                                   any(n.startswith("interior") for n in names)),
+                              max_rounds=1, max_failures=1)
+    solver.kinds = ["boundary", "interior", "boundary"]
+    st = _State(F=F, source=np.arange(len(V)), P=V[:, :2], X=V, max_error=1.0,
+                metrics={"hausdorff_mean": 1.0, "iso_rel_max": 0.0, "flipped_faces": 0})
+    out = solver.routine(st, "B")
+    assert solver.tried == [["boundary1", "interior1", "boundary1"], ["boundary1", "boundary1"]]
+    assert out.cuts == ["boundary1", "boundary1"]
+
+
+def test_routine_a_stops_when_interior_cuts_cannot_avoid_the_flow():
+    from design.kirigami import _State
+
+    V, F = grid_mesh(21, 21, size=2.0)
+    for start_warm, rounds in ((False, 1), (True, 3)):
+        solver = _scripted_solver(V, F, lambda names: (False, True), max_rounds=4, max_failures=3)
+        solver.kinds = ["interior", "interior"]
+        st = _State(F=F, source=np.arange(len(V)), P=V[:, :2], X=V, max_error=1.0, warm=start_warm,
+                    metrics={"hausdorff_mean": 1.0, "iso_rel_max": 0.0, "flipped_faces": 0})
+        out = solver.routine(st, "A")
+        # from a design that only the isometric flow made exact, one failed round (and its retry) ends routine
+        # A; from an exact design, it uses its whole failure budget
+        assert solver.rounds == rounds and out.cuts == []
+        assert solver.banned.any() == start_warm  # stopping bans nothing: B may cut there from the boundary
