@@ -29,8 +29,8 @@ exactification there, so:
   either sign (the prior practice, which makes such a surface foldable), and mixes in interior cuts afterwards;
 - a mixed round of B that could not be made exact is tried again with its boundary cuts alone; its interior cuts
   come back in later rounds, from an exact design;
-- a round from a design exact without the flow is not given the flow either: its nearly flat pair would be
-  undone anyway, and the flow is the slowest step. Such a round is undone for its isometry.
+- no round is given the flow: its nearly flat pair would be undone anyway, and the flow is the slowest step.
+  A round the finishers cannot make exact is undone for its isometry.
 """
 
 from __future__ import annotations
@@ -243,10 +243,10 @@ class KirigamiSolver:
         src = st.source[cm.parent]
         warm = st.warm and st.metrics["iso_rel_max"] <= 1e-3 and not st.metrics["flipped_faces"]
         try:
-            # from a design exact without the flow, a round that needs it is lost anyway (the flow's pair is
-            # nearly flat, far from the input): the round is undone for its isometry instead, sooner
-            P, X, info = self.solve(cm.F, src, st.P[cm.parent] if warm else None, st.X[cm.parent],
-                                    flow=not warm)
+            # no isometric flow in a round: its nearly flat pair, far from the input, would be undone anyway
+            # (every such round of the face, the head and the saddle so far was), and it is the slowest step. A
+            # round the finishers cannot make exact is undone for its isometry instead, sooner
+            P, X, info = self.solve(cm.F, src, st.P[cm.parent] if warm else None, st.X[cm.parent], flow=False)
         except (ValueError, np.linalg.LinAlgError) as exc:  # a degenerate fold (factorization failed): undo
             log.info("round solve failed: %s", exc)
             self.timings["cut_solve_s"] += time.perf_counter() - t

@@ -62,6 +62,7 @@ class DesignParameters:
     isometry_fallback_tol: float = 1e-6     # above this after the finisher, fold the flat pattern up instead
     joint_iterations: int = 40              # steps of the fold-and-pattern finisher (design.joint_isometry)
     isometry_accept_tol: float = 1e-3       # the largest edge mismatch a foldable design may have (the spec's)
+    layout_fold_max_error: float = 0.2      # fold to the projection's layout only from a mismatch below this
     stop_rel_drop: float = 1e-3             # the paper's stopping rule, with a relative threshold
     hausdorff_samples: int = 20000
 
@@ -168,10 +169,14 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
         return np.inf if len(flipped_faces(P_, F)) else isometry_error(X_, P_, F)[1]
 
     err = error(Xn, Pn)
-    if err > params.isometry_tol:
+    log.info("layout of the projected shape: largest edge error %.3g", err)
+    # a fold keeps the pattern, so it can only take up a small mismatch: from a layout that is far off (a
+    # stagnated projection on a big mesh leaves 0.8) its steps, the costliest of all here, lead nowhere
+    if params.isometry_tol < err <= params.layout_fold_max_error:
         fin = isometric_fold(proj.X, Pn, F, max_iterations=params.finish_iterations, progress=progress)
         Xn, how = fin.X, "projection, then fold to the layout"
         err = error(Xn, Pn)
+        log.info("fold to the layout: %d steps, largest edge error %.3g", fin.iterations, err)
     if err > params.isometry_tol:
         # both sides move: the robust finisher when the projection crawls (design.joint_isometry)
         jt = joint_isometry(X, P, F, tol=params.isometry_tol, max_iterations=params.joint_iterations,
