@@ -120,9 +120,10 @@ class UpperBlockAssembly:
 class RowGramAssembly:
     """The upper triangle, in compressed columns, of J diag(w) J^T + diag(d), for a J of fixed sparsity pattern.
 
-    Row e of J (m rows) has its k nonzeros at the columns ``cols[e]`` (an (m, k) int array, distinct within a
-    row). Two rows meet where they share a column, so the pattern is analysed once, as the list of every pair of
-    nonzeros in one column; each :meth:`matrix` call is one product per pair and one bincount. The pattern never
+    Row e of J (m rows) has its nonzeros at the columns ``cols[e]`` (an (m, k) int array, distinct within a row;
+    -1 pads a row with fewer). Two rows meet where they share a column, so the pattern is analysed once, as the
+    list of every pair of nonzeros in one column; each :meth:`matrix` call is one product per pair and one
+    bincount. The pattern never
     changes with the values (a numerical zero stays a stored entry), so a factorization can be redone on it
     (:func:`factor_again`). This is the smaller system of a least-squares step when J has fewer rows than
     columns: (J^T J + D) s = -J^T g is solved as s = -D^-1 J^T y with (J D^-1 J^T + I) y = g (design.joint_isometry).
@@ -131,10 +132,11 @@ class RowGramAssembly:
     def __init__(self, cols: np.ndarray, size: int):
         m, k = cols.shape
         self.m, self.size = m, size
-        col = cols.ravel().astype(np.int64)
-        row = np.repeat(np.arange(m, dtype=np.int64), k)
-        order = np.argsort(col, kind="stable")
-        col_s, row_s = col[order], row[order]
+        flat = cols.ravel().astype(np.int64)
+        entry = np.flatnonzero(flat >= 0)  # index into cols.ravel() (and C.ravel()) of each stored nonzero
+        col = flat[entry]
+        order = entry[np.argsort(col, kind="stable")]
+        col_s = flat[order]
         start = np.searchsorted(col_s, col_s, side="left")  # first nonzero of each one's column
         count = np.bincount(col_s, minlength=size)[col_s]
         pos = np.arange(len(col_s)) - start
@@ -145,8 +147,8 @@ class RowGramAssembly:
             second.append(order[ok + off])
         a = np.concatenate(first + [np.zeros(0, np.int64)])
         b = np.concatenate(second + [np.zeros(0, np.int64)])
-        self.a, self.b, self.col = a, b, col[a]
-        ra, rb = row[a], row[b]
+        self.a, self.b, self.col = a, b, flat[a]
+        ra, rb = a // k, b // k
         lo, hi = np.minimum(ra, rb), np.maximum(ra, rb)
         key = np.concatenate([hi * m + lo, np.arange(m, dtype=np.int64) * (m + 1)])  # + the diagonal of d
         uniq, self.inverse = np.unique(key, return_inverse=True)

@@ -120,10 +120,10 @@ def isometric_flow(P: np.ndarray, F: np.ndarray, X_goal: np.ndarray, steps: int 
     X_goal, and restore the edge lengths by :func:`isometric_fold` from that nearby point. A restore that fails
     halves the fraction, one that succeeds lets it grow again (by 1.5, up to the ``alpha`` given): without the
     growth a flow that had to start small stayed small and ended close to flat. It starts at ``alpha_start``:
-    from the flat sheet long steps nearly always fail, and each failed restore costs its full iteration budget. Every restore starts
-    close to the constraint set, so it cannot be asked to leap across infeasible shapes; the flow ends at an
-    isometric shape that approaches X_goal as far as the pattern allows. The fallback when folding X_goal's
-    neighbourhood directly stalls in a local minimum.
+    from the flat sheet long steps nearly always fail, and each failed restore costs its full iteration budget.
+    Every restore starts close to the constraint set, so it cannot be asked to leap across infeasible shapes;
+    the flow ends at an isometric shape that approaches X_goal as far as the pattern allows. The fallback when
+    folding X_goal's neighbourhood directly stalls in a local minimum.
     """
     n = len(P)
     alpha_max, alpha = alpha, min(alpha_start, alpha)

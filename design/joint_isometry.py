@@ -14,11 +14,18 @@ diag(J^T J)) dz = -J^T g: with the input's sliver triangles (edges 1/50 of the m
 the long edges' rows swamped and the iteration stalls; the scaled one does not. A step that would flip a
 pattern triangle is refused like one that raises the residual, so the pattern stays flip-free.
 
+Thin faces also get an area row, (signed pattern area - folded area) / (|p_b - p_a|^2 + |p_c - p_a|^2), zero
+exactly when the face is congruent and not flipped, so it changes no solution. Edge lengths barely see a sliver's
+orientation (its mirror image has the same edges to second order), so without the row the steps push a sliver
+flat, every step that lowers the residual would flip it, and the damping grows without end: on the face with
+eight boundary cuts one sliver (area 3e-9 of the median) held the finisher at 7.05e-3 for 100 steps. With area
+rows on the faces with a corner below 10 degrees (7 % of them) it goes on to 6.8e-4 in 40 steps.
+
 The step is solved in edge space: with D = mu diag(J^T J) + floor, (J^T J + D) s = -J^T g is the same as
-s = -D^-1 J^T y, (J D^-1 J^T + I) y = g. That system has one row per edge (about 3n) where J^T J has 5n, and
-fewer nonzeros per row (the edges that share a vertex). On the face with four boundary cuts (86k unknowns, 51k
-edges) it factors in 0.5 s where J^T J took 2 s (benchmarks/results_cuts.md). It is assembled on its fixed
-pattern (design.cholesky.RowGramAssembly) and factored by design.cholesky.
+s = -D^-1 J^T y, (J D^-1 J^T + I) y = g. That system has one row per edge and per thin face (about 3.2n) where
+J^T J has 5n, and fewer nonzeros per row (the rows that share a vertex). On the face with four boundary cuts (86k
+unknowns, 51k edges) it factors in 0.5 s where J^T J took 2 s (benchmarks/results_design.md). It is assembled on
+its fixed pattern (design.cholesky.RowGramAssembly) and factored by design.cholesky.
 """
 
 from __future__ import annotations
@@ -28,11 +35,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from design.angle_sums import corner_angles
 from design.cholesky import RowGramAssembly, factor_again
 from design.metrics import signed_areas_2d
 from design.topology import topology
 
 log = logging.getLogger(__name__)
+
+# faces with a pattern corner below this get an area row too (module docstring)
+THIN_FACE_DEG = 10.0
 
 
 @dataclass(frozen=True)
@@ -45,11 +56,12 @@ class JointResult:
 
 
 def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1e-9, max_iterations: int = 80,
-                   progress=None) -> JointResult:
+                   progress=None, thin_deg: float = THIN_FACE_DEG) -> JointResult:
     """The isometric pair nearest (X0, P0) that Levenberg-Marquardt finds; see the module docstring.
 
     Stops when the largest relative edge mismatch is below ``tol``, when the residual norm has dropped by less
-    than 2 % over six steps, or after ``max_iterations`` steps.
+    than 2 % over six steps, or after ``max_iterations`` steps. Faces whose smallest pattern corner is below
+    ``thin_deg`` degrees also get their area row.
     """
     n = len(X0)
     E = topology(F, n).E
@@ -58,22 +70,49 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
     i, j = E[:, 0], E[:, 1]
     dp = P[i] - P[j]
     L2 = (dp * dp).sum(1)
-    cols = np.column_stack([3 * i, 3 * i + 1, 3 * i + 2, 3 * j, 3 * j + 1, 3 * j + 2,
-                            3 * n + 2 * i, 3 * n + 2 * i + 1, 3 * n + 2 * j, 3 * n + 2 * j + 1])
+    ecols = np.column_stack([3 * i, 3 * i + 1, 3 * i + 2, 3 * j, 3 * j + 1, 3 * j + 2,
+                             3 * n + 2 * i, 3 * n + 2 * i + 1, 3 * n + 2 * j, 3 * n + 2 * j + 1])
+    corners = corner_angles(np.column_stack([P, np.zeros(n)]), F)
+    thin = F[corners.min(axis=1) < np.radians(thin_deg)]
+    a, b, c = thin[:, 0], thin[:, 1], thin[:, 2]
+    S2 = ((P[b] - P[a]) ** 2).sum(1) + ((P[c] - P[a]) ** 2).sum(1)  # the area rows' scale: squared lengths
+    fcols = np.column_stack([3 * a, 3 * a + 1, 3 * a + 2, 3 * b, 3 * b + 1, 3 * b + 2, 3 * c, 3 * c + 1, 3 * c + 2,
+                             3 * n + 2 * a, 3 * n + 2 * a + 1, 3 * n + 2 * b, 3 * n + 2 * b + 1,
+                             3 * n + 2 * c, 3 * n + 2 * c + 1])
+    cols = np.vstack([np.hstack([ecols, -np.ones((len(E), 5), dtype=ecols.dtype)]), fcols])
     size = 5 * n
     asm = RowGramAssembly(cols, size)
-    ones = np.ones(len(E))
+    ones = np.ones(len(cols))
+    valid = cols >= 0
     ok0 = signed_areas_2d(P, F) > 0
 
     def residual(X, P):
+        """Edge rows, then area rows: (2D signed area - 3D area) / S2, zero exactly when the face is congruent
+        and not flipped; with the 3D cross products and the 2D edge vectors the Jacobian needs."""
         dx = X[i] - X[j]
         dp = P[i] - P[j]
-        return ((dx * dx).sum(1) - (dp * dp).sum(1)) / L2, dx, dp
+        u, v = X[b] - X[a], X[c] - X[a]
+        cr = np.cross(u, v)
+        pu, pv = P[b] - P[a], P[c] - P[a]
+        area2 = 0.5 * (pu[:, 0] * pv[:, 1] - pu[:, 1] * pv[:, 0])
+        area3 = 0.5 * np.linalg.norm(cr, axis=1)
+        g = np.concatenate([((dx * dx).sum(1) - (dp * dp).sum(1)) / L2, (area2 - area3) / S2])
+        return g, dx, dp, (u, v, cr, area3, pu, pv)
+
+    def jacobian_rows(dx, dp, faces):
+        u, v, cr, area3, pu, pv = faces
+        Ce = np.column_stack([2 * dx, -2 * dx, -2 * dp, 2 * dp, np.zeros((len(dx), 5))]) / L2[:, None]
+        nrm = cr / np.maximum(2 * area3, 1e-300)[:, None]
+        gb, gc = 0.5 * np.cross(v, nrm), 0.5 * np.cross(nrm, u)  # d area3 / d x_b, d x_c
+        pb = 0.5 * np.column_stack([pv[:, 1], -pv[:, 0]])  # d area2 / d p_b
+        pc = 0.5 * np.column_stack([-pu[:, 1], pu[:, 0]])
+        Cf = np.column_stack([gb + gc, -gb, -gc, -(pb + pc), pb, pc]) / S2[:, None]
+        return np.vstack([Ce, Cf])
 
     def rel(dx, dp):
         return float(np.abs(np.sqrt((dx * dx).sum(1) / np.maximum((dp * dp).sum(1), 1e-300)) - 1.0).max())
 
-    g, dx, dp = residual(X, P)
+    g, dx, dp, faces = residual(X, P)
     err = rel(dx, dp)
     mu = 1e-4
     factor = None
@@ -86,17 +125,17 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
         norms.append(float(g @ g))
         if len(norms) > 6 and norms[-1] > 0.98 * norms[-7]:
             break
-        C = np.column_stack([2 * dx, -2 * dx, -2 * dp, 2 * dp]) / L2[:, None]  # row e of J at its 10 columns
-        diag = np.bincount(cols.ravel(), weights=(C * C).ravel(), minlength=size)
+        C = jacobian_rows(dx, dp, faces)  # row r of J at its columns cols[r]
+        diag = np.bincount(cols[valid], weights=(C * C)[valid], minlength=size)
         floor = 1e-9 * float(diag.mean())
         for _ in range(12):
             dinv = 1.0 / (mu * diag + floor)
             factor = factor_again(factor, asm.matrix(C, dinv, ones), upper_csc=True)
             y = factor.solve(g)
-            s = -dinv * np.bincount(cols.ravel(), weights=(C * y[:, None]).ravel(), minlength=size)
+            s = -dinv * np.bincount(cols[valid], weights=(C * y[:, None])[valid], minlength=size)
             Xn = X + s[:3 * n].reshape(n, 3)
             Pn = P + s[3 * n:].reshape(n, 2)
-            gn, dxn, dpn = residual(Xn, Pn)
+            gn, dxn, dpn, facesn = residual(Xn, Pn)
             if float(gn @ gn) < norms[-1] and not (ok0 & (signed_areas_2d(Pn, F) <= 0)).any():
                 mu = max(mu / 5, 1e-12)
                 break
@@ -104,7 +143,7 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
         else:
             log.info("joint isometry stalled at relative edge error %.3g", err)
             break
-        X, P, g, dx, dp = Xn, Pn, gn, dxn, dpn
+        X, P, g, dx, dp, faces = Xn, Pn, gn, dxn, dpn, facesn
         err = rel(dx, dp)
         if progress and it % 5 == 0:
             progress("isometry", None, f"fold and pattern together, step {it}: largest edge error {err:.2e}")

@@ -50,3 +50,24 @@ def test_upper_csc_input_is_taken_as_the_upper_triangle(n):
     U.sort_indices()
     b = np.arange(float(n))
     assert np.allclose(SparseCholesky(U, upper_csc=True).solve(b), SparseCholesky(A).solve(b), atol=1e-8)
+
+
+@pytest.mark.parametrize("pad", [False, True])
+def test_row_gram_assembly_matches_the_sparse_product(pad):
+    """RowGramAssembly gives the upper triangle of J diag(w) J^T + diag(d), rows padded with -1 or not."""
+    rng = np.random.default_rng(4)
+    m, size, k = 80, 50, 5
+    cols = np.array([rng.choice(size, k, replace=False) for _ in range(m)])
+    if pad:
+        cols[::3, 3:] = -1  # every third row has three nonzeros
+    C, w, d = rng.normal(size=(m, k)), rng.random(size), rng.random(m)
+    keep = cols >= 0
+    J = sp.csr_matrix((C[keep], (np.nonzero(keep)[0], cols[keep])), shape=(m, size))
+    K = (J @ sp.diags(w) @ J.T + sp.diags(d)).toarray()
+    asm = dc.RowGramAssembly(cols, size)
+    U = asm.matrix(C, w, d)
+    assert np.abs(U.toarray() - np.triu(K)).max() < 1e-12
+    # the pattern holds whatever the values: a row of zeros keeps its entries, so a factorization can be redone
+    C0 = C.copy()
+    C0[0] = 0.0
+    assert asm.matrix(C0, w, d).nnz == U.nnz

@@ -41,3 +41,19 @@ def test_perturbed_pair_becomes_isometric_near_the_start():
     assert not len(flipped_faces(r.P, F))
     # the nearest isometric pair, not some far one: every vertex moved by a fraction of an edge
     assert np.abs(r.X - Xp).max() < 0.5 * h and np.abs(r.P - Pp).max() < 0.5 * h
+
+
+def test_area_rows_have_the_right_jacobian():
+    """With every face given its area row, the finisher still converges in as few steps as Gauss-Newton does
+    (a wrong Jacobian for those rows would slow it to a crawl) and to the same exact pair."""
+    X, P, F = _cylinder_pair()
+    rng = np.random.default_rng(3)
+    h = 2.0 / 13
+    Xp = X + rng.normal(scale=0.02 * h, size=X.shape)
+    Pp = P + rng.normal(scale=0.02 * h, size=P.shape)
+    plain = joint_isometry(Xp, Pp, F, tol=1e-10, thin_deg=0.0)
+    every = joint_isometry(Xp, Pp, F, tol=1e-10, thin_deg=90.0)
+    assert every.converged and isometry_error(every.X, every.P, F)[1] <= 1e-9
+    assert every.iterations <= plain.iterations + 2
+    assert not len(flipped_faces(every.P, F))
+
