@@ -123,10 +123,10 @@ class RowGramAssembly:
     Row e of J (m rows) has its nonzeros at the columns ``cols[e]`` (an (m, k) int array, distinct within a row;
     -1 pads a row with fewer). Two rows meet where they share a column, so the pattern is analysed once, as the
     list of every pair of nonzeros in one column; each :meth:`matrix` call is one product per pair and one
-    bincount. The pattern never
-    changes with the values (a numerical zero stays a stored entry), so a factorization can be redone on it
-    (:func:`factor_again`). This is the smaller system of a least-squares step when J has fewer rows than
-    columns: (J^T J + D) s = -J^T g is solved as s = -D^-1 J^T y with (J D^-1 J^T + I) y = g (design.joint_isometry).
+    bincount. The pattern never changes with the values (a numerical zero stays a stored entry), so a
+    factorization can be redone on it (:func:`factor_again`). This is the smaller system of a least-squares step
+    when J has fewer rows than columns: (J^T J + D) s = -J^T g is solved as s = -D^-1 J^T y with
+    (J D^-1 J^T + I) y = g (design.joint_isometry).
     """
 
     def __init__(self, cols: np.ndarray, size: int):

@@ -24,7 +24,7 @@ Surfaces that do not fold without cuts (the uncut design is exact only through t
 the face, the head). Interior slits relieve hyperbolic excess, not the elliptic deficit that blocks the
 exactification there, so:
 
-- routine A stops at its first failed round whose design, too, needed the flow (or was not exact), and B starts;
+- routine A stops at its first failed round that could not be made exact either, and B starts;
 - while the design is exact only through the flow, routine B cuts from the boundary at every vertex it picks, of
   either sign (the prior practice, which makes such a surface foldable), and mixes in interior cuts afterwards;
 - a mixed round of B that could not be made exact is tried again with its boundary cuts alone; its interior cuts
@@ -315,10 +315,9 @@ class KirigamiSolver:
                     # the design before the round was exact only through the isometric flow (the surface does
                     # not fold without cuts), and interior cuts did not change that: slits relieve hyperbolic
                     # excess, not the elliptic deficit that blocks the exactification; routine B comes next. No
-                    # vertex is banned: the flow's pattern overlaps everywhere, which blames no cut in particular,
-                    # and B may well cut there from the boundary
-                    log.info("interior cuts leave the design exact only through the isometric flow; "
-                             "routine A stops")
+                    # vertex is banned: a pattern that is not exact overlaps anywhere, which blames no cut in
+                    # particular, and B may well cut there from the boundary
+                    log.info("interior cuts do not make the design exact; routine A stops")
                     if self.progress:
                         self.progress("cuts", None, "routine A: interior cuts alone do not make this surface "
                                       "foldable; on to routine B")
@@ -329,10 +328,10 @@ class KirigamiSolver:
                 rest = [c for i, c in enumerate(cands) if i not in bad]
                 kinds = {c["type"] for c in cands}
                 if routine == "B" and kinds == {"boundary", "interior"} and unexact:
-                    # a mixed round that could not be made exact (without the flow) is tried again with its
-                    # boundary cuts alone: on a mostly elliptic surface they are what lets the exactification
-                    # succeed at all; the interior cuts come back in later rounds, from an exact design. (A
-                    # pattern that only the flow made exact overlaps everywhere: the blame says nothing then.)
+                    # a mixed round that could not be made exact is tried again with its boundary cuts alone: on
+                    # a mostly elliptic surface they are what lets the exactification succeed at all; the
+                    # interior cuts come back in later rounds, from an exact design. (A pattern that is not exact
+                    # overlaps anywhere: the blame says nothing then.)
                     rest = [c for c in cands if c["type"] == "boundary"]
                 if rest:  # the cuts not to blame are tried again at once, without the culprits
                     new, why, trial = self.apply(st, rest)

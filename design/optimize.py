@@ -147,8 +147,8 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     ``isometry_accept_tol``; failing that, the continuation's own flip-free pattern is folded exactly, and the
     isometric flow is the last resort. The better pair by isometry wins.
     ``holes``: the boundary loops of interior-cut holes, whose holonomy the projection closes
-    (design.developable.HoleHolonomy). ``flow=False`` leaves the last resort out (a cut round from an exact
-    design: the flow's nearly flat pair would be undone anyway, and it is the slowest step).
+    (design.developable.HoleHolonomy). ``flow=False`` leaves the last resort out (a cut round: the flow's nearly
+    flat pair would be undone anyway, and it is the slowest step).
     """
     t0 = time.perf_counter()
     for lam in params.continuation_lams:
@@ -191,9 +191,9 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     # the last resort is exact but often far from the input: only for a pair that is not foldable yet, or one
     # that the edge-length folds left above the fallback tolerance
     if flow and (err > params.isometry_accept_tol or (err > params.isometry_fallback_tol and how != JOINT_METHOD)):
-        flow = isometric_flow(P, F, X, progress=progress)
-        if flow.max_rel_error < err:
-            Xn, Pn, how = flow.X, P, FLOW_METHOD
+        flowed = isometric_flow(P, F, X, progress=progress)
+        if flowed.max_rel_error < err:
+            Xn, Pn, how = flowed.X, P, FLOW_METHOD
     info = dict(method=how, projection_iterations=proj.iterations, max_angle_defect_rad=proj.max_defect_rad,
                 initial_max_angle_defect_rad=proj.initial_max_defect_rad, continuation_s=t1 - t0,
                 projection_s=t2 - t1, layout_s=t3 - t2, finish_s=time.perf_counter() - t3)
