@@ -319,8 +319,9 @@ class KirigamiSolver:
                     # particular, and B may well cut there from the boundary
                     log.info("interior cuts do not make the design exact; routine A stops")
                     if self.progress:
-                        self.progress("cuts", None, "routine A: interior cuts alone do not make this surface "
-                                      "foldable; on to routine B")
+                        then = "; on to routine B" if self.cut.mode == "hybrid" else ""
+                        self.progress("cuts", None, f"routine A: interior cuts alone do not make this surface "
+                                      f"foldable{then}")
                     break
                 bad = self.culprits(trial, cands) if trial is not None else list(range(len(cands)))
                 for i in bad:
