@@ -92,7 +92,7 @@ class UpperBlockAssembly:
     Row e of J has its k nonzeros at the fixed columns ``cols[e]`` (an (m, k) int array). The sparsity pattern is
     analysed once; each :meth:`matrix` call is one outer product per row and one bincount, and gives the form that
     ``SparseCholesky(A, upper_csc=True)`` reads, so no triangle extraction or format change happens per
-    Levenberg-Marquardt step (design.isometric_fold, design.joint_isometry).
+    Levenberg-Marquardt step (design.isometric_fold; design.joint_isometry uses :class:`RowGramAssembly`).
     """
 
     def __init__(self, cols: np.ndarray, size: int):
