@@ -84,6 +84,7 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
     asm = RowGramAssembly(cols, size)
     ones = np.ones(len(cols))
     valid = cols >= 0
+    stored = cols[valid]  # the column of each stored nonzero of J, row by row
     ok0 = signed_areas_2d(P, F) > 0
 
     def residual(X, P):
@@ -126,13 +127,13 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
         if len(norms) > 6 and norms[-1] > 0.98 * norms[-7]:
             break
         C = jacobian_rows(dx, dp, faces)  # row r of J at its columns cols[r]
-        diag = np.bincount(cols[valid], weights=(C * C)[valid], minlength=size)
+        diag = np.bincount(stored, weights=(C * C)[valid], minlength=size)
         floor = 1e-9 * float(diag.mean())
         for _ in range(12):
             dinv = 1.0 / (mu * diag + floor)
             factor = factor_again(factor, asm.matrix(C, dinv, ones), upper_csc=True)
             y = factor.solve(g)
-            s = -dinv * np.bincount(cols[valid], weights=(C * y[:, None])[valid], minlength=size)
+            s = -dinv * np.bincount(stored, weights=(C * y[:, None])[valid], minlength=size)
             Xn = X + s[:3 * n].reshape(n, 3)
             Pn = P + s[3 * n:].reshape(n, 2)
             gn, dxn, dpn, facesn = residual(Xn, Pn)
