@@ -305,6 +305,11 @@ class GcodeClient:
         checksum. A board that resets on the reopen (DTR) comes up with the light off, which is as good. When
         the commands go unacknowledged, ``M112`` follows (the emergency parser acts even on a hung firmware).
 
+        The oks are no proof: a line that was out when the link failed may be answered after the reopen (a busy
+        board answers the exposure's light-on late), and its ok would pass for the light-off's. So ``M115``
+        follows the commands as a fence, as in :meth:`_resync`: the board runs lines in order, and its
+        ``FIRMWARE_NAME`` line, which no line of a run asks for, comes only after ``commands`` have run.
+
         Returns
         -------
         str
@@ -320,9 +325,8 @@ class GcodeClient:
                 pass
             self.port = self.reopen()
             self._partial = b""
-            for command in commands:
+            for command in commands + ["M115"]:
                 self._raw(command)
-            acked = 0
             deadline = self.clock.monotonic() + timeout_s
             while self.clock.monotonic() < deadline:
                 text = self._read_line()
@@ -333,10 +337,8 @@ class GcodeClient:
                     return "rebooted"
                 if kind is Kind.FATAL:
                     return "emergency_stop" if "M112" in commands else "acknowledged"
-                if kind is Kind.OK:
-                    acked += 1
-                    if acked >= len(commands):
-                        return "acknowledged"
+                if "FIRMWARE_NAME" in text:
+                    return "acknowledged"
             self._raw("M112")
             return "emergency_stop"
         except Exception as exc:  # noqa: BLE001 - the link is gone for good

@@ -124,3 +124,13 @@ def test_dialects_complete_with_checksum_noise(job_dir, tmp_path, dialect):
     printer, error = dry_run(job_dir, tmp_path / "run", "checksum:0.1", seed=4, dialect=dialect)
     assert error is None, error
     assert check_outcome(printer, error, tmp_path / "run") == "completed"
+
+
+def test_a_late_ok_for_the_light_on_does_not_pass_for_the_rescue_light_off(job_dir, tmp_path):
+    """Found by the property test: the link drops while the board is busy with the light-on of an exposure; after
+    the reopen its ok for that line arrives first. Taking it for the ok of the rescue's M107 left the light on."""
+    printer, exc = dry_run(job_dir, tmp_path / "run", "busy:0.02,disconnect@26.00s,checksum@1,checksum@2",
+                           seed=24196, dialect="marlin")
+    assert type(exc).__name__ == "PortError", exc
+    check_outcome(printer, exc, tmp_path / "run")
+    assert not printer.ledger.light_is_on()
