@@ -78,8 +78,13 @@ def _ids(value, limit, where, what):
     return a
 
 
-def select_region(entry, V: np.ndarray, F: np.ndarray, where: str) -> np.ndarray:
-    """(n,) bool: the input vertices a region entry selects."""
+def _no_ids(where, kind, no_ids):
+    return DesignError(f"{where}: '{kind}' names ids of the input mesh, which {no_ids}; select by sphere or box "
+                       f"instead, or keep every face with --max-faces 0")
+
+
+def select_region(entry, V: np.ndarray, F: np.ndarray, where: str, no_ids: str | None = None) -> np.ndarray:
+    """(n,) bool: the input vertices a region entry selects. ``no_ids``: why vertex and face ids are refused."""
     if not isinstance(entry, dict):
         raise DesignError(f"{where}: a region must be a mapping with one of {', '.join(SELECTORS)}")
     for key in entry:
@@ -90,6 +95,8 @@ def select_region(entry, V: np.ndarray, F: np.ndarray, where: str) -> np.ndarray
         raise DesignError(f"{where}: a region needs exactly one of {', '.join(SELECTORS)}, got {sel or 'none'}")
     kind, val = sel[0], entry[sel[0]]
     mask = np.zeros(len(V), dtype=bool)
+    if no_ids and kind in ("vertices", "faces"):
+        raise _no_ids(where, kind, no_ids)
     if kind == "vertices":
         mask[_ids(val, len(V), where, "vertices")] = True
     elif kind == "faces":
@@ -120,13 +127,15 @@ def _weight(entry, where, default):
     return w
 
 
-def _manual_cut(entry, n, where):
+def _manual_cut(entry, n, where, no_ids=None):
     if not isinstance(entry, dict) or len(entry) != 1 or next(iter(entry)) not in ("edges", "path"):
         key = next(iter(entry)) if isinstance(entry, dict) and entry else None
         if key is not None and key not in ("edges", "path"):
             raise _unknown(key, ("edges", "path"), where)
         raise DesignError(f"{where}: a cut is {{edges: [[a, b], ...]}} or {{path: [a, b, c, ...]}}")
     key, val = next(iter(entry.items()))
+    if no_ids:
+        raise _no_ids(where, key, no_ids)
     ids = _ids(val, n, where, "vertices")
     if key == "edges":
         if len(ids) % 2 or not len(ids):
@@ -137,8 +146,13 @@ def _manual_cut(entry, n, where):
     return np.column_stack([ids[:-1], ids[1:]])
 
 
-def parse_constraints(data, V: np.ndarray, F: np.ndarray, source: str = "constraints") -> CutConstraints:
-    """Build CutConstraints from parsed YAML ``data`` for the input mesh (V, F)."""
+def parse_constraints(data, V: np.ndarray, F: np.ndarray, source: str = "constraints",
+                      no_ids: str | None = None) -> CutConstraints:
+    """Build CutConstraints from parsed YAML ``data`` for the input mesh (V, F).
+
+    ``no_ids``, when given, says why (V, F) has other ids than the user's mesh (it was simplified): then vertex and
+    face selectors and hand-picked cuts are refused with that reason, and only geometric selectors work.
+    """
     n = len(V)
     out = CutConstraints.none(n)
     if data is None:
@@ -155,7 +169,7 @@ def parse_constraints(data, V: np.ndarray, F: np.ndarray, source: str = "constra
             raise DesignError(f"{source}: '{name}' must be a list of regions")
         for i, entry in enumerate(entries):
             where = f"{source}: {name}[{i}]"
-            mask = select_region(entry, V, F, where)
+            mask = select_region(entry, V, F, where, no_ids)
             if name == "forbidden":
                 if "weight" in entry:
                     raise DesignError(f"{where}: a forbidden region takes no weight")
@@ -171,7 +185,7 @@ def parse_constraints(data, V: np.ndarray, F: np.ndarray, source: str = "constra
     cuts = data.get("cuts") or []
     if not isinstance(cuts, list):
         raise DesignError(f"{source}: 'cuts' must be a list")
-    manual = [_manual_cut(c, n, f"{source}: cuts[{i}]") for i, c in enumerate(cuts)]
+    manual = [_manual_cut(c, n, f"{source}: cuts[{i}]", no_ids) for i, c in enumerate(cuts)]
     for i, c in enumerate(manual):
         if forbidden[c.ravel()].any():
             v = int(c.ravel()[forbidden[c.ravel()]][0])
@@ -179,8 +193,8 @@ def parse_constraints(data, V: np.ndarray, F: np.ndarray, source: str = "constra
     return CutConstraints(forbidden, pref, ew, manual)
 
 
-def load_constraints(path, V: np.ndarray, F: np.ndarray) -> CutConstraints:
-    """Read a constraints YAML file for the input mesh (V, F)."""
+def load_constraints(path, V: np.ndarray, F: np.ndarray, no_ids: str | None = None) -> CutConstraints:
+    """Read a constraints YAML file for the input mesh (V, F); ``no_ids`` as in :func:`parse_constraints`."""
     import yaml
 
     try:
@@ -190,4 +204,4 @@ def load_constraints(path, V: np.ndarray, F: np.ndarray) -> CutConstraints:
         raise DesignError(f"cannot read constraints file {path}: {exc.strerror}") from None
     except yaml.YAMLError as exc:
         raise DesignError(f"{path}: not valid YAML: {exc}") from None
-    return parse_constraints(data, V, F, source=str(path))
+    return parse_constraints(data, V, F, source=str(path), no_ids=no_ids)

@@ -397,7 +397,7 @@ class KirigamiSolver:
         metrics = dict(base.metrics, final=final)
         return Design(input=self.mesh, P=st.P, X=st.X, F=st.F, vertex_source=st.source,
                       hinges=fold_angles(st.X, st.F), metrics=metrics, iterations=iterations, timings=timings,
-                      parameters=self.params, cuts=st.cuts, stages=stages)
+                      parameters=self.params, cuts=st.cuts, stages=stages, shapes=base.shapes)
 
     def _stage_metrics(self, st: _State, base: Design, n_before: int) -> dict:
         """Full-sample figures of a stage (the uncut design's own when the routine cut nothing)."""

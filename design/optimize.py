@@ -88,6 +88,7 @@ class Design:
     parameters: DesignParameters = field(default_factory=DesignParameters)
     cuts: list = field(default_factory=list)
     stages: list = field(default_factory=list)
+    shapes: dict = field(default_factory=dict)   # other folded shapes by name, as (X, F): "M1"
 
 
 def pair_metrics(P, X, F, mesh: Mesh, source, tree: ClosestPoint, samples: int, overlaps: bool = True) -> dict:
@@ -257,4 +258,5 @@ def design_surface(mesh: Mesh, params: DesignParameters = DesignParameters(), pr
     iterations = dict(flatten_initial=flat_its, inner_rounds=rounds, final_from=chose,
                       exact_M1=info1, exact_final=infof, **iterations_extra)
     return Design(input=mesh, P=Pf, X=Xf, F=F.copy(), vertex_source=source, hinges=fold_angles(Xf, F),
-                  metrics=metrics, iterations=iterations, timings=timings, parameters=params)
+                  metrics=metrics, iterations=iterations, timings=timings, parameters=params,
+                  shapes={"M1": (X1, F.copy())})

@@ -13,6 +13,9 @@ from fab.progress import Progress
 
 log = logging.getLogger(__name__)
 
+# more faces than this are simplified first (design/simplify.py says why); --max-faces 0 keeps them all
+DEFAULT_MAX_FACES = 50_000
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("design", help="optimize a surface into a foldable pattern (the design bundle)",
@@ -25,6 +28,9 @@ def add_parser(sub) -> None:
     p.add_argument("--lambda", dest="lam", type=float, default=10.0, help="rigidity weight of the fold (paper: 10)")
     p.add_argument("--max-rounds", type=int, default=20, help="flatten/fold rounds of the inner loop at most")
     p.add_argument("--samples", type=int, default=20000, help="Hausdorff samples per surface")
+    p.add_argument("--max-faces", type=int, default=DEFAULT_MAX_FACES, metavar="N",
+                   help="simplify a mesh with more faces than this first (design.simplify; the report measures "
+                        f"what it cost); 0 keeps every face (default {DEFAULT_MAX_FACES})")
     p.add_argument("--json", action="store_true", help="print the final figures as JSON on stdout")
     # cut insertion (kirigami, paper section 4)
     p.add_argument("--cuts", choices=("none", "interior", "hybrid", "boundary"), default="none",
@@ -40,13 +46,14 @@ def add_parser(sub) -> None:
     p.set_defaults(run=run)
 
 
-def build_report(design, intake, unit_mm: float, elapsed_s: float) -> dict:
+def build_report(design, intake, unit_mm: float, elapsed_s: float, simplified: dict | None = None) -> dict:
     return {
         "software_version": __version__,
         "python": platform.python_version(),
         "units": {"model_unit_mm": unit_mm},
         "input": {"vertices": int(len(design.input.V)), "faces": int(len(design.input.F)),
-                  "bbox_diagonal": design.input.bbox_diagonal, "intake": intake.as_dict()},
+                  "bbox_diagonal": design.input.bbox_diagonal, "intake": intake.as_dict(),
+                  "simplified": simplified},
         "vertex_source": design.vertex_source.tolist(),
         "metrics": design.metrics,
         "iterations": design.iterations,
@@ -77,20 +84,38 @@ def run(args) -> int:
     from design.intake import load_mesh
     from design.optimize import DesignParameters, design_surface
     from design.errors import DesignError
+    from design.hausdorff import hausdorff
+    from design.simplify import simplify
 
     if args.unit_mm <= 0:
         raise DesignError(f"--unit-mm must be positive, got {args.unit_mm}")
     t0 = time.perf_counter()
     progress = Progress(enabled=not args.quiet)
+    if args.max_faces < 0:
+        raise DesignError(f"--max-faces must be 0 (keep every face) or a face count, got {args.max_faces}")
     mesh, intake = load_mesh(args.mesh)
     progress("intake", None, f"{len(mesh.V)} vertices, {len(mesh.F)} faces; merged {intake.merged_vertices} "
                              f"duplicate vertices, dropped {intake.dropped_degenerate_faces} degenerate faces")
+    original, simplified = mesh, None
+    if args.max_faces and len(mesh.F) > args.max_faces:
+        mesh, simp = simplify(mesh, args.max_faces, source=str(args.mesh), samples=args.samples)
+        h = simp.hausdorff
+        progress("intake", None, f"simplified to {len(mesh.F)} faces (--max-faces {args.max_faces}): Hausdorff to "
+                                 f"the input mean {100 * h['hausdorff_mean_rel']:.3f} % max "
+                                 f"{100 * h['hausdorff_max_rel']:.3f} % of its diagonal")
+        simplified = simp.as_dict()
     params = DesignParameters(lam=args.lam, max_inner_iterations=args.max_rounds, hausdorff_samples=args.samples)
     if args.cuts != "none" or args.constraints:
-        design = _design_with_cuts(mesh, params, args, progress)
+        design = _design_with_cuts(mesh, params, args, progress, simplified=simplified is not None)
     else:
         design = design_surface(mesh, params, progress=progress)
-    report = build_report(design, intake, args.unit_mm, time.perf_counter() - t0)
+    if simplified is not None:
+        # the figures that matter to the designer: the folded shapes against the mesh they gave
+        shapes = dict(design.shapes, final=(design.X, design.F))
+        simplified["metrics_vs_input"] = {
+            key: hausdorff(X, F, original.V, original.F, samples=args.samples).as_dict()
+            for key, (X, F) in shapes.items()}
+    report = build_report(design, intake, args.unit_mm, time.perf_counter() - t0, simplified)
     progress("writing", None, str(args.out))
     write_bundle(args.out, design, report, unit_mm=args.unit_mm)
     progress.done()
@@ -106,7 +131,7 @@ def run(args) -> int:
     return 0
 
 
-def _design_with_cuts(mesh, params, args, progress):
+def _design_with_cuts(mesh, params, args, progress, simplified: bool = False):
     from design.constraints import CutConstraints, load_constraints
     from design.errors import DesignError
     from design.kirigami import CutParameters, design_kirigami, parse_tolerance
@@ -118,7 +143,9 @@ def _design_with_cuts(mesh, params, args, progress):
 
     cut = CutParameters(mode=args.cuts, tolerance=tol,
                         tolerance_rel=tol_rel if tol_rel is not None else 0.01, xi_rad=math.radians(args.xi_deg))
-    cons = load_constraints(args.constraints, mesh.V, mesh.F) if args.constraints else CutConstraints.none(len(mesh.V))
+    no_ids = f"--max-faces {args.max_faces} simplified away" if simplified else None
+    cons = (load_constraints(args.constraints, mesh.V, mesh.F, no_ids=no_ids) if args.constraints
+            else CutConstraints.none(len(mesh.V)))
     return design_kirigami(mesh, params, cut, cons, progress=progress)
 
 

@@ -22,7 +22,7 @@ def test_design_writes_a_consistent_bundle(tmp_path, capsys):
     assert rep["metrics"]["final"]["iso_rel_max"] <= 1e-3
     rows = (out / "hinges.csv").read_text().splitlines()
     assert rows[0] == "v0,v1,angle_rad,length" and len(rows) - 1 == rep["hinges"]["count"]
-    assert "final" in capsys.readouterr().out or True
+    assert "final" in capsys.readouterr().out
 
 
 def test_closed_mesh_is_one_line_error_exit_1_and_no_output(tmp_path, capsys):
