@@ -59,7 +59,6 @@ class DesignParameters:
     projection_tol_rad: float = 1e-10
     finish_iterations: int = 60             # edge-length fold steps at most
     isometry_tol: float = 1e-9              # finish when the largest relative edge mismatch is below this
-    isometry_fallback_tol: float = 1e-6     # above this after the finisher, fold the flat pattern up instead
     joint_iterations: int = 40              # steps of the fold-and-pattern finisher (design.joint_isometry)
     isometry_accept_tol: float = 1e-3       # the largest edge mismatch a foldable design may have (the spec's)
     layout_fold_max_error: float = 0.2      # fold to the projection's layout only from a mismatch below this
@@ -143,9 +142,9 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     """Make a near-isometric (pattern, folded) pair exactly isometric, staying near the input surface.
 
     Continuation (lambda raised, targets sliding on the input), then the angle-sum projection and exact layout;
-    the edge-length fold (design.isometric_fold) finishes from where the projection stops. If that still misses,
-    the pattern and the fold are moved together (design.joint_isometry), which accepts a pair within
-    ``isometry_accept_tol``; failing that, the continuation's own flip-free pattern is folded exactly, and the
+    the edge-length fold (design.isometric_fold) finishes from where the projection stops. A pair within
+    ``isometry_accept_tol`` is kept as it is. Otherwise the pattern and the fold are moved together
+    (design.joint_isometry); failing that, the continuation's own flip-free pattern is folded exactly, and the
     isometric flow is the last resort. The better pair by isometry wins.
     ``holes``: the boundary loops of interior-cut holes, whose holonomy the projection closes
     (design.developable.HoleHolonomy). ``flow=False`` leaves the last resort out (a cut round: the flow's nearly
@@ -178,7 +177,11 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
         Xn, how = fin.X, "projection, then fold to the layout"
         err = error(Xn, Pn)
         log.info("fold to the layout: %d steps, largest edge error %.3g", fin.iterations, err)
-    if err > params.isometry_tol:
+    # a pair within isometry_accept_tol is foldable (1e-3 of a 10 mm panel edge is 10 um, a fifth of a projector
+    # pixel): the finishers below only run for one that is not. On sub_mountain_loop1 simplified to 50k faces
+    # the fold to the layout ends at 1.4e-4; polishing it took the joint finisher's 40 steps and then the
+    # isometric flow, whose exact but nearly flat pair would have won on isometry alone
+    if err > params.isometry_accept_tol:
         # both sides move: the robust finisher when the projection crawls (design.joint_isometry)
         jt = joint_isometry(X, P, F, tol=params.isometry_tol, max_iterations=params.joint_iterations,
                             progress=progress)
@@ -189,9 +192,8 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
         alt_err = error(alt.X, P)
         if alt_err < err:
             Xn, Pn, how, err = alt.X, P, "fold to the continuation's pattern", alt_err
-    # the last resort is exact but often far from the input: only for a pair that is not foldable yet, or one
-    # that the edge-length folds left above the fallback tolerance
-    if flow and (err > params.isometry_accept_tol or (err > params.isometry_fallback_tol and how != JOINT_METHOD)):
+    # the last resort is exact but often far from the input: only for a pair that is not foldable yet
+    if flow and err > params.isometry_accept_tol:
         flowed = isometric_flow(P, F, X, progress=progress)
         if flowed.max_rel_error < err:
             Xn, Pn, how = flowed.X, P, FLOW_METHOD
