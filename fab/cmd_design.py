@@ -76,6 +76,11 @@ def summary_lines(report: dict) -> list[str]:
             out.append(f"{label:40s} Hausdorff mean {f['hausdorff_mean']:.4g} ({100 * f['hausdorff_mean_rel']:.3f} %)"
                        f"  max {f['hausdorff_max']:.4g} ({100 * f['hausdorff_max_rel']:.3f} %)"
                        f"  isometry max {f['iso_rel_max']:.1e}")
+    simp = report["input"].get("simplified")
+    for key, f in (simp or {}).get("metrics_vs_input", {}).items():
+        label = f"{key}, against the {simp['from_faces']}-face mesh given"
+        out.append(f"{label:40s} Hausdorff mean {f['hausdorff_mean']:.4g} ({100 * f['hausdorff_mean_rel']:.3f} %)"
+                   f"  max {f['hausdorff_max']:.4g} ({100 * f['hausdorff_max_rel']:.3f} %)")
     return out
 
 

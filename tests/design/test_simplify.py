@@ -42,6 +42,8 @@ def test_design_with_max_faces_measures_against_the_input(tmp_path, capsys):
     out = tmp_path / "b"
     rc = main(["-q", "design", str(CAP), "-o", str(out), "--max-faces", "500", "--samples", "3000"])
     assert rc == 0
+    printed = capsys.readouterr().out
+    assert "final, against the 1280-face mesh given" in printed
     Vi, Fi = read_obj(out / "input.obj")
     Vp, Fp = read_obj(out / "pattern.obj")
     assert len(Fi) <= 500 and np.array_equal(Fi, Fp)
