@@ -182,8 +182,10 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     # the fold to the layout ends at 1.4e-4; polishing it took the joint finisher's 40 steps and then the
     # isometric flow, whose exact but nearly flat pair would have won on isometry alone
     if err > params.isometry_accept_tol:
-        # both sides move: the robust finisher when the projection crawls (design.joint_isometry)
-        jt = joint_isometry(X, P, F, tol=params.isometry_tol, max_iterations=params.joint_iterations,
+        # both sides move: the robust finisher when the projection crawls (design.joint_isometry). It starts
+        # from the closer of the continuation's pair and the fold to the layout
+        start = (Xn, Pn) if err < error(X, P) else (X, P)
+        jt = joint_isometry(*start, F, tol=params.isometry_tol, max_iterations=params.joint_iterations,
                             progress=progress)
         if jt.max_rel_error < err:
             Xn, Pn, how, err = jt.X, jt.P, JOINT_METHOD, error(jt.X, jt.P)
