@@ -215,13 +215,9 @@ def project_developable(X0: np.ndarray, F: np.ndarray, holes: list[np.ndarray] |
         if cmax <= tol_rad:
             it -= 1
             break
-        history.append((cmax, float(np.linalg.norm(c))))
+        history.append(cmax)
         k = stagnation_steps
-        # stagnation: neither the largest defect nor the residual norm (which every step lowers) has dropped by
-        # 10 % in k steps. The largest defect alone is not enough: the first steps often raise it while the norm
-        # falls (on the mountain simplified to 35k faces 0.07 -> 0.21 -> 0.18 -> 0.085 rad, then on to 1e-11)
-        if len(history) > k and all(min(h[q] for h in history[-k:]) > 0.9 * min(h[q] for h in history[:-k])
-                                    for q in (0, 1)):
+        if len(history) > k and min(history[-k:]) > 0.9 * min(history[:-k]):
             log.info("developable projection stagnates at max defect %.3g rad", cmax)
             break  # a local minimum of the residual: design.isometric_fold finishes from here
         JW = J.multiply(winv[None, :]).tocsr()
