@@ -28,7 +28,9 @@ exactification there, so:
 - while the design is exact only through the flow, routine B cuts from the boundary at every vertex it picks, of
   either sign (the prior practice, which makes such a surface foldable), and mixes in interior cuts afterwards;
 - a mixed round of B that could not be made exact is tried again with its boundary cuts alone; its interior cuts
-  come back in later rounds, from an exact design;
+  come back in later rounds, from an exact design. After ``slit_strikes`` (2) such rounds B stops cutting
+  hyperbolic regions at all: on the face every one of seven mixed rounds had failed so, about 50 s each, and
+  only boundary-only retries were ever kept;
 - no round is given the flow: its nearly flat pair would be undone anyway, and the flow is the slowest step.
   A round the finishers cannot make exact is undone for its isometry.
 """
@@ -77,6 +79,7 @@ class CutParameters:
     cuts_per_round: int = 4
     max_rounds: int = 8                     # accepted rounds per routine at most
     max_failures: int = 5                   # rejected rounds per routine at most
+    slit_strikes: int = 2                   # mixed rounds of B that fail unexact before B stops cutting slits
     round_inner_iterations: int = 5         # flatten/fold rounds of the inner loop after a cut, at most
     round_samples: int = 5000
     time_budget_s: float | None = None      # no new round starts after this long in the cut loop
@@ -143,6 +146,7 @@ class KirigamiSolver:
         self.timings = {"cut_search_s": 0.0, "cut_solve_s": 0.0, "cut_check_s": 0.0}
         self.log: list[dict] = []
         self.banned = np.zeros(len(mesh.V), dtype=bool)
+        self.slit_failures = 0  # mixed rounds of routine B that could not be made exact
 
     # ---- one exact design on a cut mesh -------------------------------------------------------------------
     def solve(self, F, source, P0, X0, params=None, flow=True):
@@ -195,7 +199,10 @@ class KirigamiSolver:
         adj = neighbours(topo.E, n)
         dist = pred = None
         out, used = [], np.zeros(n, dtype=bool)
+        no_slits = routine == "B" and self.slit_failures >= c.slit_strikes
         for v in picks:
+            if no_slits and dev[v] > 0:
+                continue  # a hyperbolic pick, and slits have broken this surface's rounds (module docstring)
             # a design exact only through the flow is cut from the boundary wherever it is cut: interior slits
             # do not make such a surface foldable (module docstring)
             kind = "interior" if (routine == "A" or (routine == "B" and dev[v] > 0 and st.warm)) else "boundary"
@@ -334,6 +341,10 @@ class KirigamiSolver:
                     # interior cuts come back in later rounds, from an exact design. (A pattern that is not exact
                     # overlaps anywhere: the blame says nothing then.)
                     rest = [c for c in cands if c["type"] == "boundary"]
+                    self.slit_failures += 1
+                    if self.slit_failures == self.cut.slit_strikes:
+                        log.info("slits kept %d mixed rounds from being made exact; routine B cuts only elliptic "
+                                 "regions from now on", self.slit_failures)
                 if rest:  # the cuts not to blame are tried again at once, without the culprits
                     new, why, trial = self.apply(st, rest)
                     self._log_round(routine, rest, new, why, trial)

@@ -8,7 +8,7 @@ from design.cuts import hole_loops, open_edges, path_edges
 from design.developable import AngleSumConstraints
 from design.errors import DesignError
 from design.topology import boundary_loops, face_components, topology, vertex_fans
-from tests.conftest import grid_mesh
+from tests.conftest import DATA, grid_mesh
 
 
 def saddle(n=9):
@@ -228,3 +228,33 @@ def test_routine_a_stops_when_interior_cuts_cannot_avoid_the_flow():
         # A; from an exact design, it uses its whole failure budget
         assert solver.rounds == rounds and out.cuts == []
         assert solver.banned.any() == start_warm  # stopping bans nothing: B may cut there from the boundary
+
+
+def test_after_two_mixed_rounds_broken_by_slits_routine_b_cuts_only_elliptic_regions():
+    from design.intake import load_mesh
+    from design.kirigami import CutParameters, KirigamiSolver, _State
+    from design.optimize import DesignParameters
+
+    V, F = grid_mesh(21, 21, size=2.0)
+    # every mixed round fails unexact and its boundary-only retry is kept: each counts as a strike
+    solver = _scripted_solver(V, F, lambda names: (all(n.startswith("boundary") for n in names),
+                                                   any(n.startswith("interior") for n in names)),
+                              max_rounds=2, max_failures=2)
+    solver.kinds = ["boundary", "interior"]
+    st = _State(F=F, source=np.arange(len(V)), P=V[:, :2], X=V, max_error=1.0,
+                metrics={"hausdorff_mean": 1.0, "iso_rel_max": 0.0, "flipped_faces": 0})
+    solver.routine(st, "B")
+    assert solver.slit_failures == 2
+
+    # the real candidate search on a face (mixed curvature): slits at hyperbolic picks until the strikes are
+    # spent, then those picks are left out and only boundary cuts at elliptic ones remain
+    mesh, _ = load_mesh(DATA / "face_mask_mediapipe.obj")
+    real = KirigamiSolver(mesh, DesignParameters(), CutParameters(cuts_per_round=8, xi_rad=0.05))
+    st = _State(F=mesh.F, source=np.arange(len(mesh.V)), P=mesh.V[:, :2], X=mesh.V, max_error=1.0,
+                metrics={"hausdorff_mean": 1.0, "iso_rel_max": 0.0, "flipped_faces": 0})
+    before = real.candidates(st, "B")
+    assert {c["type"] for c in before} == {"interior", "boundary"}
+    assert all((c["defect_rad"] > 0) == (c["type"] == "interior") for c in before)
+    real.slit_failures = 2
+    after = real.candidates(st, "B")
+    assert after and all(c["type"] == "boundary" and c["defect_rad"] < 0 for c in after)
