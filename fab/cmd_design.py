@@ -14,9 +14,9 @@ from fab.progress import Progress
 log = logging.getLogger(__name__)
 
 # more faces than this are simplified first (design/simplify.py says why); --max-faces 0 keeps them all. Measured
-# on sub_mountain_loop1 (202k faces; benchmarks/results_design.md): simplified to 25k it designs in 52 s, to 35k
-# in about two minutes, to 50k in about ten (its M^(1) then needs the isometric flow). 35k keeps the largest
-# mesh the cut benchmarks use (face_mask_bff, 34k) as it is
+# on sub_mountain_loop1 (202k faces; benchmarks/results_design.md): simplified to 25k it designs in 61 s, to 35k
+# in 89 s, to 50k in about ten minutes (its M^(1) then needs the isometric flow). 35k keeps the largest mesh the
+# cut benchmarks use (face_mask_bff, 34k) as it is
 DEFAULT_MAX_FACES = 35_000
 
 
