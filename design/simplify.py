@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from design.closest_point import ClosestPoint
 from design.errors import DesignError
 from design.hausdorff import hausdorff
 from design.intake import clean
@@ -46,8 +47,11 @@ class SimplifyReport:
         return dict(self.__dict__)
 
 
-def simplify(mesh: Mesh, max_faces: int, source: str = "mesh", samples: int = 20000) -> tuple[Mesh, SimplifyReport]:
+def simplify(mesh: Mesh, max_faces: int, source: str = "mesh", samples: int = 20000,
+             tree: ClosestPoint | None = None) -> tuple[Mesh, SimplifyReport]:
     """``mesh`` with at most ``max_faces`` faces, still one open two-manifold with as many boundary loops.
+
+    ``tree``: closest points on ``mesh``, when the caller measures against it too (built here otherwise).
 
     Raises
     ------
@@ -74,7 +78,7 @@ def simplify(mesh: Mesh, max_faces: int, source: str = "mesh", samples: int = 20
     if got != loops:
         raise DesignError(f"{source}: simplified to {max_faces} faces it has {got} boundary loops instead of {loops}; "
                           f"give a larger --max-faces, or 0 to keep every face")
-    h = hausdorff(out.V, out.F, mesh.V, mesh.F, samples=samples)
+    h = hausdorff(out.V, out.F, mesh.V, mesh.F, samples=samples, tree_b=tree)
     log.info("simplified %d -> %d faces, Hausdorff to the original mean %.3g %% max %.3g %% of the diagonal",
              len(mesh.F), len(out.F), 100 * h.mean_rel, 100 * h.max_rel)
     return out, SimplifyReport(int(len(mesh.V)), int(len(mesh.F)), int(len(out.V)), int(len(out.F)), METHOD,

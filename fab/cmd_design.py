@@ -92,6 +92,7 @@ def run(args) -> int:
     from design.intake import load_mesh
     from design.optimize import DesignParameters, design_surface
     from design.errors import DesignError
+    from design.closest_point import ClosestPoint
     from design.hausdorff import hausdorff
     from design.simplify import simplify
 
@@ -106,7 +107,8 @@ def run(args) -> int:
                              f"duplicate vertices, dropped {intake.dropped_degenerate_faces} degenerate faces")
     original, simplified = mesh, None
     if args.max_faces and len(mesh.F) > args.max_faces:
-        mesh, simp = simplify(mesh, args.max_faces, source=str(args.mesh), samples=args.samples)
+        given_tree = ClosestPoint(original.V, original.F)  # for the simplification's and the designs' figures
+        mesh, simp = simplify(mesh, args.max_faces, source=str(args.mesh), samples=args.samples, tree=given_tree)
         h = simp.hausdorff
         progress("intake", None, f"simplified to {len(mesh.F)} faces (--max-faces {args.max_faces}): Hausdorff to "
                                  f"the input mean {100 * h['hausdorff_mean_rel']:.3f} % max "
@@ -121,7 +123,7 @@ def run(args) -> int:
         # the figures that matter to the designer: the folded shapes against the mesh they gave
         shapes = dict(design.shapes, final=(design.X, design.F))
         simplified["metrics_vs_input"] = {
-            key: hausdorff(X, F, original.V, original.F, samples=args.samples).as_dict()
+            key: hausdorff(X, F, original.V, original.F, samples=args.samples, tree_b=given_tree).as_dict()
             for key, (X, F) in shapes.items()}
     report = build_report(design, intake, args.unit_mm, time.perf_counter() - t0, simplified)
     progress("writing", None, str(args.out))
