@@ -11,7 +11,14 @@ and the residual of edge e = (i, j) is
 which an isometric pair zeroes whatever its shape: the solution set is every developable shape with its layout,
 so there is almost always one close by. Levenberg-Marquardt with Marquardt's diagonal scaling, (J^T J + mu
 diag(J^T J)) dz = -J^T g: with the input's sliver triangles (edges 1/50 of the median) a scalar damping leaves
-the long edges' rows swamped and the iteration stalls; the scaled one does not. A step that would flip a
+the long edges' rows swamped and the iteration stalls; the scaled one does not. The scaling is per vertex, not
+per coordinate: each vertex's three folded coordinates share the mean of their diagonal entries, and so do its
+two pattern coordinates. Per coordinate, the normal coordinate of a nearly flat vertex, which the edge lengths
+see only to second order, had almost no damping; its long steps raised the residual and were refused, half of
+all steps, and mu stayed high. mu follows Nielsen's rule (scaled by how well the linear model predicted the
+decrease, doubled-and-doubling on a refusal), which refuses fewer steps than dividing by 5 and multiplying by
+10. On a cut round of the face (17k vertices) the two together took the largest mismatch from 1e-1 below 1e-3
+in 17 steps and to 1.3e-4 in 40 (28 s); before, 40 steps ended at 9.0e-4 (43 s). A step that would flip a
 pattern triangle is refused like one that raises the residual, so the pattern stays flip-free.
 
 Thin faces also get an area row, (signed pattern area - folded area) / (|p_b - p_a|^2 + |p_c - p_a|^2), zero
@@ -56,12 +63,13 @@ class JointResult:
 
 
 def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1e-9, max_iterations: int = 80,
-                   progress=None, thin_deg: float = THIN_FACE_DEG) -> JointResult:
+                   progress=None, thin_deg: float = THIN_FACE_DEG, good_enough: float = 0.0) -> JointResult:
     """The isometric pair nearest (X0, P0) that Levenberg-Marquardt finds; see the module docstring.
 
     Stops when the largest relative edge mismatch is below ``tol``, when the residual norm has dropped by less
-    than 2 % over six steps, or after ``max_iterations`` steps. Faces whose smallest pattern corner is below
-    ``thin_deg`` degrees also get their area row.
+    than 2 % over six steps, when the mismatch is below ``good_enough`` and has not dropped by 10 % over five
+    steps, or after ``max_iterations`` steps. Faces whose smallest pattern corner is below ``thin_deg`` degrees
+    also get their area row.
     """
     n = len(X0)
     E = topology(F, n).E
@@ -115,19 +123,27 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
 
     g, dx, dp, faces = residual(X, P)
     err = rel(dx, dp)
-    mu = 1e-4
+    mu, nu = 1e-4, 2.0
     factor = None
-    norms = []
+    norms, errs = [], []
     it = 0
     for it in range(1, max_iterations + 1):
         if err <= tol:
             it -= 1
             break
         norms.append(float(g @ g))
+        errs.append(err)
         if len(norms) > 6 and norms[-1] > 0.98 * norms[-7]:
+            break
+        if err <= good_enough and len(errs) > 5 and err > 0.9 * errs[-6]:
             break
         C = jacobian_rows(dx, dp, faces)  # row r of J at its columns cols[r]
         diag = np.bincount(stored, weights=(C * C)[valid], minlength=size)
+        # Marquardt's scaling, but one weight per vertex and side (the mean over its coordinates): per
+        # coordinate, the out-of-plane coordinate of a nearly flat vertex, which the edge lengths barely see,
+        # was hardly damped, and its long steps were refused one after another (the module docstring's figures)
+        diag = np.concatenate([np.repeat(diag[:3 * n].reshape(n, 3).mean(1), 3),
+                               np.repeat(diag[3 * n:].reshape(n, 2).mean(1), 2)])
         floor = 1e-9 * float(diag.mean())
         for _ in range(12):
             dinv = 1.0 / (mu * diag + floor)
@@ -137,10 +153,14 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
             Xn = X + s[:3 * n].reshape(n, 3)
             Pn = P + s[3 * n:].reshape(n, 2)
             gn, dxn, dpn, facesn = residual(Xn, Pn)
-            if float(gn @ gn) < norms[-1] and not (ok0 & (signed_areas_2d(Pn, F) <= 0)).any():
-                mu = max(mu / 5, 1e-12)
+            fn = float(gn @ gn)
+            if fn < norms[-1] and not (ok0 & (signed_areas_2d(Pn, F) <= 0)).any():
+                # Nielsen's update: the damping follows how well the linear model predicted the decrease
+                predicted = norms[-1] - float(((g + (C * s[cols]).sum(1)) ** 2).sum())
+                rho = (norms[-1] - fn) / max(predicted, 1e-300)
+                mu, nu = max(mu * max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), 1e-12), 2.0
                 break
-            mu *= 10
+            mu, nu = mu * nu, 2.0 * nu
         else:
             log.info("joint isometry stalled at relative edge error %.3g", err)
             break

@@ -16,7 +16,10 @@ Cost. Every cut means a new exact design, and the exactification is the expensiv
 - measuring inside the loop uses fewer Hausdorff samples; the final design is measured in full.
 
 Safety. After each round the whole pattern is checked for overlap (design.overlap, an STR tree), flipped faces and
-isometry; a round that fails, or makes the Hausdorff mean worse, is undone. Each overlapping face is blamed on the
+isometry; a round that fails, or makes the Hausdorff mean worse, is undone. A round warm-started from an exact
+design is checked for overlap once before its exactification as well, on the inner loop's pattern, and undone at
+once when that overlaps (``screen_overlaps``): on the face its verdict matched the exact pattern's in all 16
+rounds measured, and it saves the half of the rounds that overlap their exactification (about 60 s each). Each overlapping face is blamed on the
 cut nearest to it; the culprits (all of the round's cuts when it cannot tell) are banned and the others are tried
 again at once, on their own, before the round counts as a failure.
 
@@ -55,6 +58,7 @@ from design.fold_angles import fold_angles
 from design.hausdorff import vertex_errors
 from design.lscm import lscm
 from design.mesh import Mesh
+from design.overlap import pattern_overlaps
 from design.optimize import (FLOW_METHOD, Design, DesignParameters, design_surface, exactify, inner_loop,
                              pair_metrics)
 from design.topology import topology
@@ -84,6 +88,7 @@ class CutParameters:
     round_samples: int = 5000
     time_budget_s: float | None = None      # no new round starts after this long in the cut loop
     undo_overlaps: bool = True              # False only to show what unchecked cuts do (the benchmark's baseline)
+    screen_overlaps: bool = True            # undo a warm round whose weak-form pattern overlaps, unexactified
 
     def __post_init__(self):
         if self.mode not in MODES:
@@ -124,6 +129,9 @@ class _State:
     # a pair made exact only by the last-resort isometric flow is exact but far from the input: cut rounds
     # start afresh from the cut mesh's LSCM instead of inheriting it
     warm: bool = True
+    # the weak form's pair of a round undone for its overlap before the exactification (CutParameters
+    # .screen_overlaps): it says nothing about whether the round could have been made exact
+    screened: bool = False
 
 
 class KirigamiSolver:
@@ -147,18 +155,24 @@ class KirigamiSolver:
         self.log: list[dict] = []
         self.banned = np.zeros(len(mesh.V), dtype=bool)
         self.slit_failures = 0  # mixed rounds of routine B that could not be made exact
+        self.screened_rounds = 0  # rounds undone for their weak-form overlap, before the exactification
 
     # ---- one exact design on a cut mesh -------------------------------------------------------------------
-    def solve(self, F, source, P0, X0, params=None, flow=True):
+    def solve(self, F, source, P0, X0, params=None, flow=True, screen=False):
         """Warm-started exact design of the cut mesh (F, source) from P0, X0: (P, X, info).
 
-        ``flow=False``: no isometric flow as the last resort (see design.optimize.exactify)."""
+        ``flow=False``: no isometric flow as the last resort (see design.optimize.exactify). ``screen``: when
+        the inner loop's pattern overlaps, return that weak pair at once, with ``info["screened"]`` the overlap."""
         params = params or self.round_params
         Vc = self.mesh.V[source]
         if P0 is None:  # no trustworthy warm pattern (the previous design was not isometric): start from LSCM
             P0 = lscm(Vc, F)
         P1, _ = Flattener(Vc, F).run(P0, params.flatten_iterations)
         _, Xb, Pb, _ = inner_loop(Vc, F, Vc, P1, params)
+        if screen:
+            ov = pattern_overlaps(Pb, F)
+            if len(ov.pairs):
+                return Pb, Xb, dict(method="screened", screened=ov)
         holes = hole_loops(F, len(source), self.input_boundary[source])
         return exactify(Pb, Xb, F, self.tree, params, holes=holes or None, flow=flow)
 
@@ -253,16 +267,29 @@ class KirigamiSolver:
             # no isometric flow in a round: its nearly flat pair, far from the input, would be undone anyway
             # (every such round of the face, the head and the saddle so far was), and it is the slowest step. A
             # round the finishers cannot make exact is undone for its isometry instead, sooner
-            P, X, info = self.solve(cm.F, src, st.P[cm.parent] if warm else None, st.X[cm.parent], flow=False)
+            P, X, info = self.solve(cm.F, src, st.P[cm.parent] if warm else None, st.X[cm.parent], flow=False,
+                                    screen=warm and self.cut.undo_overlaps and self.cut.screen_overlaps)
         except (ValueError, np.linalg.LinAlgError) as exc:  # a degenerate fold (factorization failed): undo
             log.info("round solve failed: %s", exc)
             self.timings["cut_solve_s"] += time.perf_counter() - t
             return None, f"solver failed ({exc})", None
         t1 = time.perf_counter()
         self.timings["cut_solve_s"] += t1 - t
+        records = [dict(type=c["type"], vertices=st.source[c["path"]].tolist(), length=c["length"]) for c in cands]
+        ov = info.get("screened")
+        if ov is not None:
+            # the weak form's pattern overlaps: on the face, in each of 16 rounds the exact pattern overlapped
+            # exactly when this one did (4-2647 face pairs), so the round is undone without its exactification,
+            # the costliest step; the overlapping pairs blame the culprits as an exact pattern's would
+            m = pair_metrics(P, X, cm.F, self.mesh, src, self.tree, self.cut.round_samples, overlaps=False)
+            m.update(overlap_area=ov.area, overlap_ratio=ov.ratio, overlapping_face_pairs=ov.pairs.tolist())
+            self.timings["cut_check_s"] += time.perf_counter() - t1
+            self.screened_rounds += 1
+            trial = _State(F=cm.F, source=src, P=P, X=X, metrics=m, max_error=float(vertex_errors(X, self.tree).max()),
+                           cuts=st.cuts + records, screened=True)
+            return None, f"weak-form pattern overlaps ({len(ov.pairs)} face pairs), not exactified", trial
         m, emax = self.measure(P, X, cm.F, src, self.cut.round_samples)
         self.timings["cut_check_s"] += time.perf_counter() - t1
-        records = [dict(type=c["type"], vertices=st.source[c["path"]].tolist(), length=c["length"]) for c in cands]
         new = _State(F=cm.F, source=src, P=P, X=X, metrics=m, max_error=emax, cuts=st.cuts + records,
                      warm=info.get("method") != FLOW_METHOD)
         bad = []
@@ -404,7 +431,7 @@ class KirigamiSolver:
         timings = dict(base.timings, **self.timings, final_metrics_s=time.perf_counter() - t)
         # the uncut design's solver time, then the whole cut loop (its final measuring excluded)
         timings["solver_s"] = base.timings.get("solver_s", 0.0) + (t - self.t0)
-        iterations = dict(base.iterations, cut_rounds=self.log)
+        iterations = dict(base.iterations, cut_rounds=self.log, screened_rounds=self.screened_rounds)
         metrics = dict(base.metrics, final=final)
         return Design(input=self.mesh, P=st.P, X=st.X, F=st.F, vertex_source=st.source,
                       hinges=fold_angles(st.X, st.F), metrics=metrics, iterations=iterations, timings=timings,
@@ -434,7 +461,10 @@ class KirigamiSolver:
 
 
 def _unexact(trial: _State | None) -> bool:
-    """Whether a round's design is exact only through the isometric flow, or not exact at all."""
+    """Whether a round's design is exact only through the isometric flow, or not exact at all (a screened round
+    was never tried: it is neither)."""
+    if trial is not None and trial.screened:
+        return False
     return trial is None or not trial.warm or trial.metrics["iso_rel_max"] > 1e-3
 
 

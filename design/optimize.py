@@ -60,6 +60,7 @@ class DesignParameters:
     finish_iterations: int = 60             # edge-length fold steps at most
     isometry_tol: float = 1e-9              # finish when the largest relative edge mismatch is below this
     joint_iterations: int = 40              # steps of the fold-and-pattern finisher (design.joint_isometry)
+    joint_good_enough: float = 2.5e-4       # ... which stops below this largest edge mismatch once it stagnates
     isometry_accept_tol: float = 1e-3       # the largest edge mismatch a foldable design may have (the spec's)
     layout_fold_max_error: float = 0.2      # fold to the projection's layout only from a mismatch below this
     stop_rel_drop: float = 1e-3             # the paper's stopping rule, with a relative threshold
@@ -142,10 +143,10 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     """Make a near-isometric (pattern, folded) pair exactly isometric, staying near the input surface.
 
     Continuation (lambda raised, targets sliding on the input), then the angle-sum projection and exact layout;
-    the edge-length fold (design.isometric_fold) finishes from where the projection stops. A pair within
-    ``isometry_accept_tol`` is kept as it is. Otherwise the pattern and the fold are moved together
-    (design.joint_isometry); failing that, the continuation's own flip-free pattern is folded exactly, and the
-    isometric flow is the last resort. The better pair by isometry wins.
+    the pattern and the fold, moved together (design.joint_isometry), finish from where the projection stops.
+    Only for a pair still not within ``isometry_accept_tol`` come the fallbacks: the layout's fold
+    (design.isometric_fold), the continuation's own flip-free pattern folded exactly, and the isometric flow as
+    the last resort. The better pair by isometry wins.
     ``holes``: the boundary loops of interior-cut holes, whose holonomy the projection closes
     (design.developable.HoleHolonomy). ``flow=False`` leaves the last resort out (a cut round: the flow's nearly
     flat pair would be undone anyway, and it is the slowest step).
@@ -169,26 +170,27 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
         return np.inf if len(flipped_faces(P_, F)) else isometry_error(X_, P_, F)[1]
 
     err = error(Xn, Pn)
+    err_layout, P_layout = err, Pn
     log.info("layout of the projected shape: largest edge error %.3g", err)
-    # a fold keeps the pattern, so it can only take up a small mismatch: from a layout that is far off (a
-    # stagnated projection on a big mesh leaves 0.8) its steps, the costliest of all here, lead nowhere
-    if params.isometry_tol < err <= params.layout_fold_max_error:
-        fin = isometric_fold(proj.X, Pn, F, max_iterations=params.finish_iterations, progress=progress)
-        Xn, how = fin.X, "projection, then fold to the layout"
-        err = error(Xn, Pn)
-        log.info("fold to the layout: %d steps, largest edge error %.3g", fin.iterations, err)
-    # a pair within isometry_accept_tol is foldable (1e-3 of a 10 mm panel edge is 10 um, a fifth of a projector
-    # pixel): the finishers below only run for one that is not. On sub_mountain_loop1 simplified to 50k faces
-    # the fold to the layout ends at 1.4e-4; polishing it took the joint finisher's 40 steps and then the
-    # isometric flow, whose exact but nearly flat pair would have won on isometry alone
-    if err > params.isometry_accept_tol:
-        # both sides move: the robust finisher when the projection crawls (design.joint_isometry). It starts
-        # from the closer of the continuation's pair and the fold to the layout
+    # both sides move (design.joint_isometry): from the closer of the layout and the continuation's pair. It
+    # polishes a layout already within isometry_accept_tol too, and stops on its own where it stagnates below
+    # joint_good_enough. It used to come after a fold to the layout, which keeps the pattern: on
+    # sub_mountain_loop1 simplified to 25k faces that fold took 39 and 51 steps (35 and 54 s), the joint
+    # finisher 18 and 40 steps (8 and 20 s) from the same layouts
+    if err > params.isometry_tol:
         start = (Xn, Pn) if err < error(X, P) else (X, P)
         jt = joint_isometry(*start, F, tol=params.isometry_tol, max_iterations=params.joint_iterations,
-                            progress=progress)
+                            progress=progress, good_enough=params.joint_good_enough)
         if jt.max_rel_error < err:
             Xn, Pn, how, err = jt.X, jt.P, JOINT_METHOD, error(jt.X, jt.P)
+    # a fold keeps the pattern, so it can only take up a small mismatch: from a layout that is far off (a
+    # stagnated projection on a big mesh leaves 0.8) its steps, the costliest of all here, lead nowhere
+    if err > params.isometry_accept_tol and params.isometry_tol < err_layout <= params.layout_fold_max_error:
+        fin = isometric_fold(proj.X, P_layout, F, max_iterations=params.finish_iterations, progress=progress)
+        fin_err = error(fin.X, P_layout)
+        log.info("fold to the layout: %d steps, largest edge error %.3g", fin.iterations, fin_err)
+        if fin_err < err:
+            Xn, Pn, how, err = fin.X, P_layout, "projection, then fold to the layout", fin_err
     if err > params.isometry_accept_tol:
         alt = isometric_fold(X, P, F, max_iterations=params.finish_iterations, progress=progress)
         alt_err = error(alt.X, P)

@@ -258,3 +258,37 @@ def test_after_two_mixed_rounds_broken_by_slits_routine_b_cuts_only_elliptic_reg
     real.slit_failures = 2
     after = real.candidates(st, "B")
     assert after and all(c["type"] == "boundary" and c["defect_rad"] < 0 for c in after)
+
+
+def test_a_round_whose_weak_pattern_overlaps_is_undone_before_its_exactification(monkeypatch):
+    """The overlap screen: a warm round whose inner-loop pattern overlaps is undone without the exactification
+    (the costliest step), blames its cuts by those faces, and does not count as a round that could not be made
+    exact; with the screen off the same round is exactified."""
+    import design.kirigami as K
+    from design.mesh import Mesh
+    from design.optimize import DesignParameters, design_surface
+    from design.overlap import Overlap
+
+    V, F = saddle(13)
+    mesh = Mesh(V, F)
+    base = design_surface(mesh, DesignParameters())
+    c = 6 * 13 + 6
+    cut = dict(type="interior", path=np.array([c - 2, c - 1, c, c + 1, c + 2]), length=1.0)
+    fake = Overlap(pairs=np.array([[0, 1], [2, 3]]), areas=np.array([1e-3, 1e-3]), total_area=1.0)
+    calls = []
+    real_exactify = K.exactify
+    monkeypatch.setattr(K, "exactify", lambda *a, **k: (calls.append(1), real_exactify(*a, **k))[1])
+    monkeypatch.setattr(K, "pattern_overlaps", lambda P, F_: fake)
+    for screen in (True, False):
+        calls.clear()
+        solver = K.KirigamiSolver(mesh, DesignParameters(), K.CutParameters(screen_overlaps=screen), base=base)
+        st = K._State(F=base.F, source=np.arange(len(V)), P=base.P, X=base.X, metrics=base.metrics["final"],
+                      max_error=1.0)
+        new, why, trial = solver.apply(st, [cut])
+        if screen:
+            assert new is None and "weak-form pattern overlaps (2 face pairs)" in why and not calls
+            assert trial.screened and not K._unexact(trial) and solver.screened_rounds == 1
+            assert trial.metrics["overlapping_face_pairs"] == [[0, 1], [2, 3]]
+            assert len(trial.F) == len(F) and np.isfinite(trial.metrics["hausdorff_mean"])
+        else:
+            assert calls == [1] and not trial.screened and solver.screened_rounds == 0

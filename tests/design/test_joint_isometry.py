@@ -57,3 +57,30 @@ def test_area_rows_have_the_right_jacobian():
     assert every.iterations <= plain.iterations + 2
     assert not len(flipped_faces(every.P, F))
 
+
+
+def test_the_steps_do_not_depend_on_the_folded_shape_s_orientation():
+    """The damping is per vertex, not per coordinate, so a rotated folded shape takes the same steps: the same
+    iterations and the same pattern, and the rotated shape. (Per coordinate, the normal direction of a nearly flat
+    region was hardly damped; see the module docstring.)"""
+    X, P, F = _cylinder_pair()
+    rng = np.random.default_rng(5)
+    h = 2.0 / 13
+    Xp = X + rng.normal(scale=0.02 * h, size=X.shape)
+    Pp = P + rng.normal(scale=0.02 * h, size=P.shape)
+    Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    a = joint_isometry(Xp, Pp, F, tol=1e-10, max_iterations=3)   # three steps, still far from converged
+    b = joint_isometry(Xp @ Q.T, Pp, F, tol=1e-10, max_iterations=3)
+    assert a.iterations == b.iterations == 3 and a.max_rel_error > 1e-10
+    assert np.allclose(b.P, a.P, atol=1e-9) and np.allclose(b.X, a.X @ Q.T, atol=1e-9)
+
+
+def test_good_enough_does_not_cut_a_converging_run_short():
+    """Below ``good_enough`` the finisher stops only once it stagnates: a run that converges goes on to tol."""
+    X, P, F = _cylinder_pair()
+    rng = np.random.default_rng(3)
+    h = 2.0 / 13
+    Xp = X + rng.normal(scale=0.02 * h, size=X.shape)
+    Pp = P + rng.normal(scale=0.02 * h, size=P.shape)
+    r = joint_isometry(Xp, Pp, F, tol=1e-10, good_enough=0.5)
+    assert r.converged and r.max_rel_error <= 1e-9
