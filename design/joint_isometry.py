@@ -18,8 +18,13 @@ see only to second order, had almost no damping; its long steps raised the resid
 all steps, and mu stayed high. mu follows Nielsen's rule (scaled by how well the linear model predicted the
 decrease, doubled-and-doubling on a refusal), which refuses fewer steps than dividing by 5 and multiplying by
 10. On a cut round of the face (17k vertices) the two together took the largest mismatch from 1e-1 below 1e-3
-in 17 steps and to 1.3e-4 in 40 (28 s); before, 40 steps ended at 9.0e-4 (43 s). A step that would flip a
-pattern triangle is refused like one that raises the residual, so the pattern stays flip-free.
+in 17 steps and to 1.3e-4 in 40 (28 s); before, 40 steps ended at 9.0e-4 (43 s).
+
+The pattern stays flip-free: a step that would flip a pattern triangle is cut to the longest of its halves,
+quarters, eighths and sixteenths that flips none, and refused like one that raises the residual if that does not
+lower it. Cut rounds leave a few caps (corners of 0.01 and 179.96 degrees, none in the input) that nearly every
+full step flips; refusing those steps raised the damping without end, and face rounds stalled at 8e-3 to 3e-2.
+From one such pair the shortened steps reach 1.3e-3 in 30 steps, where it had stalled at 2.7e-2 in 10.
 
 Thin faces also get an area row, (signed pattern area - folded area) / (|p_b - p_a|^2 + |p_c - p_a|^2), zero
 exactly when the face is congruent and not flipped, so it changes no solution. Edge lengths barely see a sliver's
@@ -154,7 +159,21 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
             Pn = P + s[3 * n:].reshape(n, 2)
             gn, dxn, dpn, facesn = residual(Xn, Pn)
             fn = float(gn @ gn)
-            if fn < norms[-1] and not (ok0 & (signed_areas_2d(Pn, F) <= 0)).any():
+            if (ok0 & (signed_areas_2d(Pn, F) <= 0)).any():
+                # the step flips a pattern face: it is refused, unless the longest of its halves, quarters, ...
+                # that flips none lowers the residual (no new factorization; module docstring)
+                fn = np.inf
+                for frac in (0.5, 0.25, 0.125, 0.0625):
+                    Pa = P + frac * s[3 * n:].reshape(n, 2)
+                    if (ok0 & (signed_areas_2d(Pa, F) <= 0)).any():
+                        continue
+                    Xa = X + frac * s[:3 * n].reshape(n, 3)
+                    ga, dxa, dpa, facesa = residual(Xa, Pa)
+                    if float(ga @ ga) < norms[-1]:
+                        Xn, Pn, gn, dxn, dpn, facesn, fn = Xa, Pa, ga, dxa, dpa, facesa, float(ga @ ga)
+                        s = frac * s
+                    break
+            if fn < norms[-1]:
                 # Nielsen's update: the damping follows how well the linear model predicted the decrease
                 predicted = norms[-1] - float(((g + (C * s[cols]).sum(1)) ** 2).sum())
                 rho = (norms[-1] - fn) / max(predicted, 1e-300)

@@ -56,6 +56,7 @@ from design.errors import DesignError
 from design.flatten import Flattener
 from design.fold_angles import fold_angles
 from design.hausdorff import vertex_errors
+from design.joint_isometry import joint_isometry
 from design.lscm import lscm
 from design.mesh import Mesh
 from design.overlap import pattern_overlaps
@@ -86,6 +87,7 @@ class CutParameters:
     slit_strikes: int = 2                   # mixed rounds of B that fail unexact before B stops cutting slits
     round_inner_iterations: int = 5         # flatten/fold rounds of the inner loop after a cut, at most
     round_samples: int = 5000
+    round_isometry_tol: float = 5e-4        # a round's finisher stops below this mismatch; the final pair is polished
     time_budget_s: float | None = None      # no new round starts after this long in the cut loop
     undo_overlaps: bool = True              # False only to show what unchecked cuts do (the benchmark's baseline)
     screen_overlaps: bool = True            # undo a warm round whose weak-form pattern overlaps, unexactified
@@ -150,7 +152,8 @@ class KirigamiSolver:
         self.input_boundary = topo.boundary_vertex
         self.round_params = replace(params, max_inner_iterations=min(cut.round_inner_iterations,
                                                                      params.max_inner_iterations),
-                                    hausdorff_samples=cut.round_samples)
+                                    hausdorff_samples=cut.round_samples,
+                                    isometry_tol=max(cut.round_isometry_tol, params.isometry_tol))
         self.timings = {"cut_search_s": 0.0, "cut_solve_s": 0.0, "cut_check_s": 0.0}
         self.log: list[dict] = []
         self.banned = np.zeros(len(mesh.V), dtype=bool)
@@ -362,12 +365,16 @@ class KirigamiSolver:
                     self.banned[cands[i]["input_path"]] = True
                 rest = [c for i, c in enumerate(cands) if i not in bad]
                 kinds = {c["type"] for c in cands}
-                if routine == "B" and kinds == {"boundary", "interior"} and unexact:
+                slit_blamed = trial is not None and trial.screened and any(cands[i]["type"] == "interior"
+                                                                           for i in bad)
+                if routine == "B" and kinds == {"boundary", "interior"} and (unexact or slit_blamed):
                     # a mixed round that could not be made exact is tried again with its boundary cuts alone: on
                     # a mostly elliptic surface they are what lets the exactification succeed at all; the
                     # interior cuts come back in later rounds, from an exact design. (A pattern that is not exact
-                    # overlaps anywhere: the blame says nothing then.)
-                    rest = [c for c in cands if c["type"] == "boundary"]
+                    # overlaps anywhere: the blame says nothing then.) So is one whose weak pattern overlaps at
+                    # a slit, except for the boundary cuts blamed too: on the face every slit of B overlapped
+                    # (160-4603 face pairs), while its boundary cuts were kept
+                    rest = [c for i, c in enumerate(cands) if c["type"] == "boundary" and (unexact or i not in bad)]
                     self.slit_failures += 1
                     if self.slit_failures == self.cut.slit_strikes:
                         log.info("slits kept %d mixed rounds from being made exact; routine B cuts only elliptic "
@@ -422,20 +429,44 @@ class KirigamiSolver:
             stages.append(_stage("boundary cuts", st.metrics, len(st.cuts), _length(st.cuts)))
         t = time.perf_counter()
         if st.cuts:
-            final, emax = self.measure(st.P, st.X, st.F, st.source, self.params.hausdorff_samples)
+            final, emax = self.polish_and_measure(st)
         else:
             final, emax = base.metrics["final"], st.max_error
         final = dict(final, max_vertex_error=emax)
         stages[-1].update(hausdorff_mean=final["hausdorff_mean"], hausdorff_max=final["hausdorff_max"],
-                          hausdorff_mean_rel=final["hausdorff_mean_rel"], hausdorff_max_rel=final["hausdorff_max_rel"])
-        timings = dict(base.timings, **self.timings, final_metrics_s=time.perf_counter() - t)
-        # the uncut design's solver time, then the whole cut loop (its final measuring excluded)
-        timings["solver_s"] = base.timings.get("solver_s", 0.0) + (t - self.t0)
+                          hausdorff_mean_rel=final["hausdorff_mean_rel"], hausdorff_max_rel=final["hausdorff_max_rel"],
+                          iso_rel_max=final["iso_rel_max"])
+        polish_s = self.timings.get("polish_s", 0.0)
+        timings = dict(base.timings, **self.timings, final_metrics_s=time.perf_counter() - t - polish_s)
+        # the uncut design's solver time, then the whole cut loop with the final polish (its measuring excluded)
+        timings["solver_s"] = base.timings.get("solver_s", 0.0) + (t - self.t0) + polish_s
         iterations = dict(base.iterations, cut_rounds=self.log, screened_rounds=self.screened_rounds)
         metrics = dict(base.metrics, final=final)
         return Design(input=self.mesh, P=st.P, X=st.X, F=st.F, vertex_source=st.source,
                       hinges=fold_angles(st.X, st.F), metrics=metrics, iterations=iterations, timings=timings,
                       parameters=self.params, cuts=st.cuts, stages=stages, shapes=base.shapes)
+
+    def polish_and_measure(self, st: _State) -> tuple[dict, float]:
+        """The final cut design's figures, after its pair has been polished toward exact isometry.
+
+        A round's finisher stops once the largest edge mismatch is below ``round_isometry_tol`` (5e-4, half the
+        accepted 1e-3): the last steps are the slow ones, and every round paid for them. The design that is kept
+        gets them once, here (the joint finisher with the full tolerance); a polished pair that overlaps or flips a
+        face is not taken. Updates ``st`` in place."""
+        t = time.perf_counter()
+        before = st.metrics["iso_rel_max"]
+        if before > self.params.isometry_tol:
+            jt = joint_isometry(st.X, st.P, st.F, tol=self.params.isometry_tol,
+                                max_iterations=self.params.joint_iterations, good_enough=self.params.joint_good_enough)
+            if jt.max_rel_error < before:
+                m, emax = self.measure(jt.P, jt.X, st.F, st.source, self.params.hausdorff_samples)
+                if not m["flipped_faces"] and not (m["overlap_area"] > 0 and self.cut.undo_overlaps):
+                    log.info("final pair polished: largest edge mismatch %.2g -> %.2g", before, m["iso_rel_max"])
+                    st.P, st.X, st.metrics, st.max_error = jt.P, jt.X, m, emax
+                    self.timings["polish_s"] = time.perf_counter() - t
+                    return m, emax
+        self.timings["polish_s"] = time.perf_counter() - t
+        return self.measure(st.P, st.X, st.F, st.source, self.params.hausdorff_samples)
 
     def _stage_metrics(self, st: _State, base: Design, n_before: int) -> dict:
         """Full-sample figures of a stage (the uncut design's own when the routine cut nothing)."""

@@ -292,3 +292,65 @@ def test_a_round_whose_weak_pattern_overlaps_is_undone_before_its_exactification
             assert len(trial.F) == len(F) and np.isfinite(trial.metrics["hausdorff_mean"])
         else:
             assert calls == [1] and not trial.screened and solver.screened_rounds == 0
+
+
+def test_a_mixed_round_whose_slit_overlaps_before_exactification_is_a_slit_strike():
+    """A screened mixed round (its weak pattern overlaps) that blames a slit is a strike against slits, like one
+    that could not be made exact: two of them and routine B cuts only elliptic regions."""
+    from design.kirigami import CutParameters, KirigamiSolver, _State
+    from design.mesh import Mesh
+    from design.optimize import DesignParameters
+
+    V, F = grid_mesh(21, 21, size=2.0)
+    centres = V[F].mean(axis=1)
+    slit_faces = np.flatnonzero(np.linalg.norm(centres - V[22 * 15], axis=1) < 0.1)
+
+    class Scripted(KirigamiSolver):
+        def candidates(self, st, routine):
+            self.rounds += 1
+            return [dict(name=f"boundary{self.rounds}", path=np.array([23, 24]), type="boundary", length=0.1),
+                    dict(name=f"interior{self.rounds}", path=np.array([22 * 15, 22 * 15 + 1]), type="interior",
+                         length=0.1)]
+
+        def apply(self, st, cands):
+            names = [c["name"] for c in cands]
+            self.tried.append(names)
+            slit = any(c["type"] == "interior" for c in cands)
+            pairs = np.column_stack([slit_faces[:-1], slit_faces[1:]]) if slit else np.zeros((0, 2))
+            new = _State(F=st.F, source=st.source, P=st.P, X=st.X, max_error=st.max_error / 2, screened=slit,
+                         metrics=dict(st.metrics, overlapping_face_pairs=pairs.tolist()), cuts=st.cuts + names)
+            return (None, "weak-form pattern overlaps", new) if slit else (new, "", new)
+
+    solver = Scripted(Mesh(V, F), DesignParameters(), CutParameters(max_rounds=2, max_failures=2))
+    solver.t0, solver.rounds, solver.tried = 0.0, 0, []
+    st = _State(F=F, source=np.arange(len(V)), P=V[:, :2], X=V, max_error=1.0,
+                metrics={"hausdorff_mean": 1.0, "iso_rel_max": 0.0, "flipped_faces": 0})
+    out = solver.routine(st, "B")
+    assert solver.slit_failures == 2
+    assert solver.tried == [["boundary1", "interior1"], ["boundary1"], ["boundary2", "interior2"], ["boundary2"]]
+    assert out.cuts == ["boundary1", "boundary2"]
+
+
+def test_the_final_cut_design_is_polished_toward_exact_isometry():
+    """Cut rounds stop their finisher at round_isometry_tol; the design kept is polished with the full tolerance,
+    and its figures are those of the polished pair."""
+    from design.kirigami import CutParameters, KirigamiSolver, _State
+    from design.mesh import Mesh
+    from design.metrics import isometry_error
+    from design.optimize import DesignParameters, design_surface
+
+    V, F = saddle(9)
+    mesh = Mesh(V, F)
+    base = design_surface(mesh, DesignParameters())
+    rng = np.random.default_rng(0)
+    h = np.median(np.linalg.norm(V[F[:, 0]] - V[F[:, 1]], axis=1))
+    P = base.P + rng.normal(scale=2e-4 * h, size=base.P.shape)   # a round's pair: within 1e-3, not exact
+    solver = KirigamiSolver(mesh, DesignParameters(), CutParameters(), base=base)
+    m0, e0 = solver.measure(P, base.X, base.F, np.arange(len(V)), 2000)
+    assert 1e-5 < m0["iso_rel_max"] <= 1e-3
+    st = _State(F=base.F, source=np.arange(len(V)), P=P, X=base.X, metrics=m0, max_error=e0, cuts=["a cut"])
+    m, _ = solver.polish_and_measure(st)
+    assert m["iso_rel_max"] < 1e-8 and isometry_error(st.X, st.P, st.F)[1] < 1e-8
+    assert m["flipped_faces"] == 0 and m["overlap_area"] == 0
+    assert np.abs(st.P - P).max() < 0.05 * h          # polished where it was, not moved elsewhere
+    assert solver.timings["polish_s"] > 0
