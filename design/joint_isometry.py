@@ -20,11 +20,14 @@ decrease, doubled-and-doubling on a refusal), which refuses fewer steps than div
 10. On a cut round of the face (17k vertices) the two together took the largest mismatch from 1e-1 below 1e-3
 in 17 steps and to 1.3e-4 in 40 (28 s); before, 40 steps ended at 9.0e-4 (43 s).
 
-The pattern stays flip-free: a step that would flip a pattern triangle is cut to the longest of its halves,
-quarters, eighths and sixteenths that flips none, and refused like one that raises the residual if that does not
-lower it. Cut rounds leave a few caps (corners of 0.01 and 179.96 degrees, none in the input) that nearly every
-full step flips; refusing those steps raised the damping without end, and face rounds stalled at 8e-3 to 3e-2.
-From one such pair the shortened steps reach 1.3e-3 in 30 steps, where it had stalled at 2.7e-2 in 10.
+The pattern stays flip-free: a step that would flip a pattern triangle is refused like one that raises the
+residual. With ``shorten_flips`` it is first cut to the longest of its halves, quarters, eighths and sixteenths
+that flips none, and taken if that lowers the residual. Cut rounds leave a few caps (corners of 0.01 and 179.96
+degrees, none in the input) that nearly every full step flips; refusing those steps raised the damping without
+end, and face rounds stalled at 8e-3 to 3e-2. From one such pair the shortened steps reach 5e-4 in 20 steps
+where refusing had stalled at 8.2e-3 in 11. But they are no better in general: on the uncut face's M^(1) they
+end at 0.49 where refusing reaches 6.5e-4 in 40 steps. So design.optimize.exactify runs the finisher without
+them, and again with them from the same start only when that fails.
 
 Thin faces also get an area row, (signed pattern area - folded area) / (|p_b - p_a|^2 + |p_c - p_a|^2), zero
 exactly when the face is congruent and not flipped, so it changes no solution. Edge lengths barely see a sliver's
@@ -68,13 +71,15 @@ class JointResult:
 
 
 def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1e-9, max_iterations: int = 80,
-                   progress=None, thin_deg: float = THIN_FACE_DEG, good_enough: float = 0.0) -> JointResult:
+                   progress=None, thin_deg: float = THIN_FACE_DEG, good_enough: float = 0.0,
+                   shorten_flips: bool = False) -> JointResult:
     """The isometric pair nearest (X0, P0) that Levenberg-Marquardt finds; see the module docstring.
 
     Stops when the largest relative edge mismatch is below ``tol``, when the residual norm has dropped by less
     than 2 % over six steps, when the mismatch is below ``good_enough`` and has not dropped by 10 % over five
     steps, or after ``max_iterations`` steps. Faces whose smallest pattern corner is below ``thin_deg`` degrees
-    also get their area row.
+    also get their area row. ``shorten_flips``: a step that would flip a pattern face is shortened rather than
+    refused (module docstring).
     """
     n = len(X0)
     E = topology(F, n).E
@@ -160,10 +165,10 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
             gn, dxn, dpn, facesn = residual(Xn, Pn)
             fn = float(gn @ gn)
             if (ok0 & (signed_areas_2d(Pn, F) <= 0)).any():
-                # the step flips a pattern face: it is refused, unless the longest of its halves, quarters, ...
-                # that flips none lowers the residual (no new factorization; module docstring)
+                # the step flips a pattern face: it is refused, unless (shorten_flips) the longest of its halves,
+                # quarters, ... that flips none lowers the residual (no new factorization; module docstring)
                 fn = np.inf
-                for frac in (0.5, 0.25, 0.125, 0.0625):
+                for frac in (0.5, 0.25, 0.125, 0.0625) if shorten_flips else ():
                     Pa = P + frac * s[3 * n:].reshape(n, 2)
                     if (ok0 & (signed_areas_2d(Pa, F) <= 0)).any():
                         continue

@@ -13,7 +13,9 @@ Cost. Every cut means a new exact design, and the exactification is the expensiv
 - a round warm-starts from the previous exact pair (positions copied onto the duplicated vertices): a short
   flattening of the input geometry with the new cuts, a short inner loop (``round_inner_iterations``), then the
   exactification with fewer local/global iterations per continuation step;
-- measuring inside the loop uses fewer Hausdorff samples; the final design is measured in full.
+- measuring inside the loop uses fewer Hausdorff samples; the final design is measured in full;
+- a round's finisher stops once the largest edge mismatch is below ``round_isometry_tol`` (5e-4, half the
+  accepted 1e-3); the design that is kept is polished once at the end with the full tolerance.
 
 Safety. After each round the whole pattern is checked for overlap (design.overlap, an STR tree), flipped faces and
 isometry; a round that fails, or makes the Hausdorff mean worse, is undone. A round warm-started from an exact

@@ -181,6 +181,12 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
         start = (Xn, Pn) if err < error(X, P) else (X, P)
         jt = joint_isometry(*start, F, tol=params.isometry_tol, max_iterations=params.joint_iterations,
                             progress=progress, good_enough=params.joint_good_enough)
+        if jt.max_rel_error > params.isometry_accept_tol:
+            # flipping steps shortened instead of refused: what a pair with caps needs, and only then
+            # (design.joint_isometry docstring)
+            jt2 = joint_isometry(*start, F, tol=params.isometry_tol, max_iterations=params.joint_iterations,
+                                 progress=progress, good_enough=params.joint_good_enough, shorten_flips=True)
+            jt = jt2 if jt2.max_rel_error < jt.max_rel_error else jt
         if jt.max_rel_error < err:
             Xn, Pn, how, err = jt.X, jt.P, JOINT_METHOD, error(jt.X, jt.P)
     # a fold keeps the pattern, so it can only take up a small mismatch: from a layout that is far off (a

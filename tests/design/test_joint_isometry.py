@@ -84,3 +84,21 @@ def test_good_enough_does_not_cut_a_converging_run_short():
     Pp = P + rng.normal(scale=0.02 * h, size=P.shape)
     r = joint_isometry(Xp, Pp, F, tol=1e-10, good_enough=0.5)
     assert r.converged and r.max_rel_error <= 1e-9
+
+
+def test_shortened_flipping_steps_keep_the_pattern_flip_free():
+    """With shorten_flips a step that would flip a face is cut short, never taken whole: from a pattern with a
+    nearly collapsed face (a cap) the result has no flipped face and is closer to isometric than the start."""
+    X, P, F = _cylinder_pair()
+    rng = np.random.default_rng(7)
+    h = 2.0 / 13
+    Pp = P + rng.normal(scale=0.03 * h, size=P.shape)
+    a, b, c = F[40]
+    Pp[c] = Pp[a] + 0.5 * (Pp[b] - Pp[a]) + 1e-4 * h * np.array([-(Pp[b] - Pp[a])[1], (Pp[b] - Pp[a])[0]])
+    from design.metrics import signed_areas_2d
+
+    assert (signed_areas_2d(Pp, F) > 0).all()  # the apex almost on the opposite edge: a cap, not flipped
+    before = isometry_error(X, Pp, F)[1]
+    r = joint_isometry(X, Pp, F, tol=1e-10, max_iterations=30, shorten_flips=True)
+    assert not len(flipped_faces(r.P, F))
+    assert r.max_rel_error < before
