@@ -155,7 +155,11 @@ class KirigamiSolver:
         self.round_params = replace(params, max_inner_iterations=min(cut.round_inner_iterations,
                                                                      params.max_inner_iterations),
                                     hausdorff_samples=cut.round_samples,
-                                    isometry_tol=max(cut.round_isometry_tol, params.isometry_tol))
+                                    isometry_tol=max(cut.round_isometry_tol, params.isometry_tol),
+                                    # cut rounds leave caps that plain steps flip (design.joint_isometry): on the
+                                    # face, shortened steps at once gave 0.338 % in 507 s of rounds; as a retry
+                                    # after each plain run that failed, 0.456 % in 746 s
+                                    joint_shorten_flips=True)
         self.timings = {"cut_search_s": 0.0, "cut_solve_s": 0.0, "cut_check_s": 0.0}
         self.log: list[dict] = []
         self.banned = np.zeros(len(mesh.V), dtype=bool)

@@ -61,6 +61,7 @@ class DesignParameters:
     isometry_tol: float = 1e-9              # finish when the largest relative edge mismatch is below this
     joint_iterations: int = 40              # steps of the fold-and-pattern finisher (design.joint_isometry)
     joint_good_enough: float = 2.5e-4       # ... which stops below this largest edge mismatch once it stagnates
+    joint_shorten_flips: bool = False       # True: shortened flipping steps at once (cut rounds), not as a retry
     isometry_accept_tol: float = 1e-3       # the largest edge mismatch a foldable design may have (the spec's)
     layout_fold_max_error: float = 0.2      # fold to the projection's layout only from a mismatch below this
     stop_rel_drop: float = 1e-3             # the paper's stopping rule, with a relative threshold
@@ -180,8 +181,9 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     if err > params.isometry_tol:
         start = (Xn, Pn) if err < error(X, P) else (X, P)
         jt = joint_isometry(*start, F, tol=params.isometry_tol, max_iterations=params.joint_iterations,
-                            progress=progress, good_enough=params.joint_good_enough)
-        if jt.max_rel_error > params.isometry_accept_tol:
+                            progress=progress, good_enough=params.joint_good_enough,
+                            shorten_flips=params.joint_shorten_flips)
+        if jt.max_rel_error > params.isometry_accept_tol and not params.joint_shorten_flips:
             # flipping steps shortened instead of refused: what a pair with caps needs, and only then
             # (design.joint_isometry docstring)
             jt2 = joint_isometry(*start, F, tol=params.isometry_tol, max_iterations=params.joint_iterations,
