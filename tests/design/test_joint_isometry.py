@@ -20,6 +20,16 @@ def _cylinder_pair(nx=14, ny=8, radius=0.6):
     return X, P, F
 
 
+def _perturbed_pair(seed):
+    """The cylinder pair with both sides moved by about 2 % of an edge: (X, P, F, Xp, Pp, edge length)."""
+    X, P, F = _cylinder_pair()
+    rng = np.random.default_rng(seed)
+    h = 2.0 / 13
+    Xp = X + rng.normal(scale=0.02 * h, size=X.shape)
+    Pp = P + rng.normal(scale=0.02 * h, size=P.shape)
+    return X, P, F, Xp, Pp, h
+
+
 def test_exact_pair_is_left_alone():
     X, P, F = _cylinder_pair()
     assert isometry_error(X, P, F)[1] < 1e-12
@@ -28,11 +38,7 @@ def test_exact_pair_is_left_alone():
 
 
 def test_perturbed_pair_becomes_isometric_near_the_start():
-    X, P, F = _cylinder_pair()
-    rng = np.random.default_rng(3)
-    h = 2.0 / 13
-    Xp = X + rng.normal(scale=0.02 * h, size=X.shape)   # both sides off by about 2 % of an edge
-    Pp = P + rng.normal(scale=0.02 * h, size=P.shape)
+    X, P, F, Xp, Pp, h = _perturbed_pair(3)
     before = isometry_error(Xp, Pp, F)[1]
     assert before > 1e-2
     r = joint_isometry(Xp, Pp, F, tol=1e-10)
@@ -46,11 +52,7 @@ def test_perturbed_pair_becomes_isometric_near_the_start():
 def test_area_rows_have_the_right_jacobian():
     """With every face given its area row, the finisher still converges in as few steps as Gauss-Newton does
     (a wrong Jacobian for those rows would slow it to a crawl) and to the same exact pair."""
-    X, P, F = _cylinder_pair()
-    rng = np.random.default_rng(3)
-    h = 2.0 / 13
-    Xp = X + rng.normal(scale=0.02 * h, size=X.shape)
-    Pp = P + rng.normal(scale=0.02 * h, size=P.shape)
+    X, P, F, Xp, Pp, h = _perturbed_pair(3)
     plain = joint_isometry(Xp, Pp, F, tol=1e-10, thin_deg=0.0)
     every = joint_isometry(Xp, Pp, F, tol=1e-10, thin_deg=90.0)
     assert every.converged and isometry_error(every.X, every.P, F)[1] <= 1e-9
@@ -63,12 +65,8 @@ def test_the_steps_do_not_depend_on_the_folded_shape_s_orientation():
     """The damping is per vertex, not per coordinate, so a rotated folded shape takes the same steps: the same
     iterations and the same pattern, and the rotated shape. (Per coordinate, the normal direction of a nearly flat
     region was hardly damped; see the module docstring.)"""
-    X, P, F = _cylinder_pair()
-    rng = np.random.default_rng(5)
-    h = 2.0 / 13
-    Xp = X + rng.normal(scale=0.02 * h, size=X.shape)
-    Pp = P + rng.normal(scale=0.02 * h, size=P.shape)
-    Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    X, P, F, Xp, Pp, h = _perturbed_pair(5)
+    Q, _ = np.linalg.qr(np.random.default_rng(6).normal(size=(3, 3)))
     a = joint_isometry(Xp, Pp, F, tol=1e-10, max_iterations=3)   # three steps, still far from converged
     b = joint_isometry(Xp @ Q.T, Pp, F, tol=1e-10, max_iterations=3)
     assert a.iterations == b.iterations == 3 and a.max_rel_error > 1e-10
@@ -77,11 +75,7 @@ def test_the_steps_do_not_depend_on_the_folded_shape_s_orientation():
 
 def test_good_enough_does_not_cut_a_converging_run_short():
     """Below ``good_enough`` the finisher stops only once it stagnates: a run that converges goes on to tol."""
-    X, P, F = _cylinder_pair()
-    rng = np.random.default_rng(3)
-    h = 2.0 / 13
-    Xp = X + rng.normal(scale=0.02 * h, size=X.shape)
-    Pp = P + rng.normal(scale=0.02 * h, size=P.shape)
+    X, P, F, Xp, Pp, h = _perturbed_pair(3)
     r = joint_isometry(Xp, Pp, F, tol=1e-10, good_enough=0.5)
     assert r.converged and r.max_rel_error <= 1e-9
 
