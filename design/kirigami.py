@@ -20,10 +20,10 @@ Cost. Every cut means a new exact design, and the exactification is the expensiv
 Safety. After each round the whole pattern is checked for overlap (design.overlap, an STR tree), flipped faces and
 isometry; a round that fails, or makes the Hausdorff mean worse, is undone. A round warm-started from an exact
 design is checked for overlap once before its exactification as well, on the inner loop's pattern, and undone at
-once when that overlaps (``screen_overlaps``): on the face its verdict matched the exact pattern's in all 16
-rounds measured, and it saves the half of the rounds that overlap their exactification (about 60 s each). Each overlapping face is blamed on the
-cut nearest to it; the culprits (all of the round's cuts when it cannot tell) are banned and the others are tried
-again at once, on their own, before the round counts as a failure.
+once when that overlaps (``screen_overlaps``): on the face its verdict matched the exact pattern's in all 20
+rounds measured, and it saves the rounds that overlap their exactification (about 60 s each). Each overlapping
+face is blamed on the cut nearest to it; the culprits (all of the round's cuts when it cannot tell) are banned
+and the others are tried again at once, on their own, before the round counts as a failure.
 
 Surfaces that do not fold without cuts (the uncut design is exact only through the isometric flow, nearly flat:
 the face, the head). Interior slits relieve hyperbolic excess, not the elliptic deficit that blocks the
@@ -157,7 +157,7 @@ class KirigamiSolver:
                                     hausdorff_samples=cut.round_samples,
                                     isometry_tol=max(cut.round_isometry_tol, params.isometry_tol),
                                     # cut rounds leave caps that plain steps flip (design.joint_isometry): on the
-                                    # face, shortened steps at once gave 0.338 % in 507 s of rounds; as a retry
+                                    # face, shortened steps at once gave 0.338 % in 472 s of rounds; as a retry
                                     # after each plain run that failed, 0.456 % in 746 s
                                     joint_shorten_flips=True)
         self.timings = {"cut_search_s": 0.0, "cut_solve_s": 0.0, "cut_check_s": 0.0}
@@ -287,8 +287,8 @@ class KirigamiSolver:
         records = [dict(type=c["type"], vertices=st.source[c["path"]].tolist(), length=c["length"]) for c in cands]
         ov = info.get("screened")
         if ov is not None:
-            # the weak form's pattern overlaps: on the face, in each of 16 rounds the exact pattern overlapped
-            # exactly when this one did (4-2647 face pairs), so the round is undone without its exactification,
+            # the weak form's pattern overlaps: on the face, in each of 20 rounds the exact pattern overlapped
+            # exactly when this one did (4-3098 face pairs), so the round is undone without its exactification,
             # the costliest step; the overlapping pairs blame the culprits as an exact pattern's would
             m = pair_metrics(P, X, cm.F, self.mesh, src, self.tree, self.cut.round_samples, overlaps=False)
             m.update(overlap_area=ov.area, overlap_ratio=ov.ratio, overlapping_face_pairs=ov.pairs.tolist())
