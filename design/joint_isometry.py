@@ -174,8 +174,9 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
                         continue
                     Xa = X + frac * s[:3 * n].reshape(n, 3)
                     ga, dxa, dpa, facesa = residual(Xa, Pa)
-                    if float(ga @ ga) < norms[-1]:
-                        Xn, Pn, gn, dxn, dpn, facesn, fn = Xa, Pa, ga, dxa, dpa, facesa, float(ga @ ga)
+                    fa = float(ga @ ga)
+                    if fa < norms[-1]:
+                        Xn, Pn, gn, dxn, dpn, facesn, fn = Xa, Pa, ga, dxa, dpa, facesa, fa
                         s = frac * s
                     break
             if fn < norms[-1]:

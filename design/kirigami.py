@@ -185,8 +185,8 @@ class KirigamiSolver:
         holes = hole_loops(F, len(source), self.input_boundary[source])
         return exactify(Pb, Xb, F, self.tree, params, holes=holes or None, flow=flow)
 
-    def measure(self, P, X, F, source, samples):
-        m = pair_metrics(P, X, F, self.mesh, source, self.tree, samples)
+    def measure(self, P, X, F, source, samples, overlap=None):
+        m = pair_metrics(P, X, F, self.mesh, source, self.tree, samples, overlap=overlap)
         return m, float(vertex_errors(X, self.tree).max())
 
     # ---- candidates ----------------------------------------------------------------------------------------
@@ -290,12 +290,11 @@ class KirigamiSolver:
             # the weak form's pattern overlaps: on the face, in each of 20 rounds the exact pattern overlapped
             # exactly when this one did (4-3098 face pairs), so the round is undone without its exactification,
             # the costliest step; the overlapping pairs blame the culprits as an exact pattern's would
-            m = pair_metrics(P, X, cm.F, self.mesh, src, self.tree, self.cut.round_samples, overlaps=False)
-            m.update(overlap_area=ov.area, overlap_ratio=ov.ratio, overlapping_face_pairs=ov.pairs.tolist())
+            m, emax = self.measure(P, X, cm.F, src, self.cut.round_samples, overlap=ov)
             self.timings["cut_check_s"] += time.perf_counter() - t1
             self.screened_rounds += 1
-            trial = _State(F=cm.F, source=src, P=P, X=X, metrics=m, max_error=float(vertex_errors(X, self.tree).max()),
-                           cuts=st.cuts + records, screened=True)
+            trial = _State(F=cm.F, source=src, P=P, X=X, metrics=m, max_error=emax, cuts=st.cuts + records,
+                           screened=True)
             return None, f"weak-form pattern overlaps ({len(ov.pairs)} face pairs), not exactified", trial
         m, emax = self.measure(P, X, cm.F, src, self.cut.round_samples)
         self.timings["cut_check_s"] += time.perf_counter() - t1

@@ -92,8 +92,10 @@ class Design:
     shapes: dict = field(default_factory=dict)   # other folded shapes by name, as (X, F): "M1"
 
 
-def pair_metrics(P, X, F, mesh: Mesh, source, tree: ClosestPoint, samples: int, overlaps: bool = True) -> dict:
-    """Every figure of a (pattern, folded) pair against the input mesh."""
+def pair_metrics(P, X, F, mesh: Mesh, source, tree: ClosestPoint, samples: int, overlaps: bool = True,
+                 overlap=None) -> dict:
+    """Every figure of a (pattern, folded) pair against the input mesh. ``overlap``: the pattern's
+    design.overlap.Overlap when already computed."""
     topo = topology(F, len(X))
     iso_mean, iso_max = isometry_error(X, P, F, topo)
     h = hausdorff(X, F, mesh.V, mesh.F, samples=samples, tree_b=tree)
@@ -101,7 +103,7 @@ def pair_metrics(P, X, F, mesh: Mesh, source, tree: ClosestPoint, samples: int, 
                E_iso=e_iso(X, P, F, topo),
                E_rgd=e_rgd(P, X, F), E_apx=e_apx(X, mesh.V[source]), flipped_faces=int(len(flipped_faces(P, F))))
     if overlaps:
-        ov = pattern_overlaps(P, F)
+        ov = overlap if overlap is not None else pattern_overlaps(P, F)
         out.update(overlap_area=ov.area, overlap_ratio=ov.ratio, overlapping_face_pairs=ov.pairs.tolist())
     return out
 
@@ -180,14 +182,17 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     # finisher 18 and 40 steps (8 and 20 s) from the same layouts
     if err > params.isometry_tol:
         start = (Xn, Pn) if err < error(X, P) else (X, P)
-        jt = joint_isometry(*start, F, tol=params.isometry_tol, max_iterations=params.joint_iterations,
-                            progress=progress, good_enough=params.joint_good_enough,
-                            shorten_flips=params.joint_shorten_flips)
+
+        def joint(shorten_flips):
+            return joint_isometry(*start, F, tol=params.isometry_tol, max_iterations=params.joint_iterations,
+                                  progress=progress, good_enough=params.joint_good_enough,
+                                  shorten_flips=shorten_flips)
+
+        jt = joint(params.joint_shorten_flips)
         if jt.max_rel_error > params.isometry_accept_tol and not params.joint_shorten_flips:
             # flipping steps shortened instead of refused: what a pair with caps needs, and only then
             # (design.joint_isometry docstring)
-            jt2 = joint_isometry(*start, F, tol=params.isometry_tol, max_iterations=params.joint_iterations,
-                                 progress=progress, good_enough=params.joint_good_enough, shorten_flips=True)
+            jt2 = joint(True)
             jt = jt2 if jt2.max_rel_error < jt.max_rel_error else jt
         if jt.max_rel_error < err:
             Xn, Pn, how, err = jt.X, jt.P, JOINT_METHOD, error(jt.X, jt.P)
