@@ -29,11 +29,15 @@ def _child(conn, fn, args, kwargs):  # pragma: no cover - runs in the forked chi
 
 
 class Background:
-    """``Background(fn, *args, **kwargs).result()`` is ``fn(*args, **kwargs)``, computed in a forked child."""
+    """``Background(fn, *args, **kwargs).result()`` is ``fn(*args, **kwargs)``, computed in a forked child.
+
+    ``result()`` may be asked for more than once: the value is kept."""
 
     def __init__(self, fn, *args, **kwargs):
         self.fn, self.args, self.kwargs = fn, args, kwargs
         self._proc = self._conn = None
+        self._done = False
+        self._value = None
         self.forked = False
         if os.environ.get("FAB_SERIAL") or "fork" not in multiprocessing.get_all_start_methods() \
                 or sys.platform == "win32":
@@ -48,6 +52,18 @@ class Background:
         self.forked = True
 
     def result(self):
+        if not self._done:
+            try:
+                self._value = ("ok", self._compute())
+            except Exception as exc:  # kept too: asking again raises it again, it does not run fn a second time
+                self._value = ("error", exc)
+            self._done = True
+        status, value = self._value
+        if status == "error":
+            raise value
+        return value
+
+    def _compute(self):
         if self._proc is None:
             return self.fn(*self.args, **self.kwargs)
         try:

@@ -142,7 +142,7 @@ def inner_loop(V0: np.ndarray, F: np.ndarray, target: np.ndarray, P0: np.ndarray
 
 
 def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, params: DesignParameters,
-             holes=None, progress=None, flow: bool = True) -> tuple[np.ndarray, np.ndarray, dict]:
+             holes=None, progress=None, flow: bool = True, exact_elsewhere=None) -> tuple[np.ndarray, np.ndarray, dict]:
     """Make a near-isometric (pattern, folded) pair exactly isometric, staying near the input surface.
 
     Continuation (lambda raised, targets sliding on the input), then the angle-sum projection and exact layout;
@@ -152,7 +152,9 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     the last resort. The better pair by isometry wins.
     ``holes``: the boundary loops of interior-cut holes, whose holonomy the projection closes
     (design.developable.HoleHolonomy). ``flow=False`` leaves the last resort out (a cut round: the flow's nearly
-    flat pair would be undone anyway, and it is the slowest step).
+    flat pair would be undone anyway, and it is the slowest step). ``exact_elsewhere``: called (once, and only
+    when the joint finisher ends above ``isometry_accept_tol``), True when the caller already has an exact
+    design to fall back on; the fallbacks are skipped then (design_surface: the exactified M^(1)).
     """
     t0 = time.perf_counter()
     for lam in params.continuation_lams:
@@ -180,6 +182,7 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     # joint_good_enough. It used to come after a fold to the layout, which keeps the pattern: on
     # sub_mountain_loop1 simplified to 25k faces that fold took 39 and 51 steps (35 and 54 s), the joint
     # finisher 18 and 40 steps (8 and 20 s) from the same layouts
+    fallbacks = True
     if err > params.isometry_tol:
         start = (Xn, Pn) if err < error(X, P) else (X, P)
 
@@ -189,35 +192,61 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
                                   shorten_flips=shorten_flips)
 
         jt = joint(params.joint_shorten_flips)
-        if jt.max_rel_error > params.isometry_accept_tol and not params.joint_shorten_flips:
+        if jt.max_rel_error > params.isometry_accept_tol and exact_elsewhere is not None and exact_elsewhere():
+            # the fallbacks are for a pair that must be made exact; with an exact design at hand they only
+            # compete with it, and lose: on the uncut face (34k faces) they took 120 of the optimum's 151 s of
+            # exactification and ended at 3e-2, while M^(1) was exact at 6.5e-4
+            fallbacks = False
+            log.info("joint finisher ended at %.3g; an exact design is at hand, no fallbacks", jt.max_rel_error)
+        elif jt.max_rel_error > params.isometry_accept_tol and not params.joint_shorten_flips:
             # flipping steps shortened instead of refused: what a pair with caps needs, and only then
             # (design.joint_isometry docstring)
             jt2 = joint(True)
             jt = jt2 if jt2.max_rel_error < jt.max_rel_error else jt
+        joint_error = jt.max_rel_error
         if jt.max_rel_error < err:
             Xn, Pn, how, err = jt.X, jt.P, JOINT_METHOD, error(jt.X, jt.P)
+    else:
+        joint_error = err
+    t4 = time.perf_counter()
     # a fold keeps the pattern, so it can only take up a small mismatch: from a layout that is far off (a
     # stagnated projection on a big mesh leaves 0.8) its steps, the costliest of all here, lead nowhere
-    if err > params.isometry_accept_tol and params.isometry_tol < err_layout <= params.layout_fold_max_error:
+    if fallbacks and err > params.isometry_accept_tol and params.isometry_tol < err_layout <= \
+            params.layout_fold_max_error:
         fin = isometric_fold(proj.X, P_layout, F, max_iterations=params.finish_iterations, progress=progress)
         fin_err = error(fin.X, P_layout)
         log.info("fold to the layout: %d steps, largest edge error %.3g", fin.iterations, fin_err)
         if fin_err < err:
             Xn, Pn, how, err = fin.X, P_layout, "projection, then fold to the layout", fin_err
-    if err > params.isometry_accept_tol:
+    if fallbacks and err > params.isometry_accept_tol:
         alt = isometric_fold(X, P, F, max_iterations=params.finish_iterations, progress=progress)
         alt_err = error(alt.X, P)
         if alt_err < err:
             Xn, Pn, how, err = alt.X, P, "fold to the continuation's pattern", alt_err
     # the last resort is exact but often far from the input: only for a pair that is not foldable yet
-    if flow and err > params.isometry_accept_tol:
+    if fallbacks and flow and err > params.isometry_accept_tol:
         flowed = isometric_flow(P, F, X, progress=progress)
         if flowed.max_rel_error < err:
             Xn, Pn, how = flowed.X, P, FLOW_METHOD
     info = dict(method=how, projection_iterations=proj.iterations, max_angle_defect_rad=proj.max_defect_rad,
                 initial_max_angle_defect_rad=proj.initial_max_defect_rad, continuation_s=t1 - t0,
-                projection_s=t2 - t1, layout_s=t3 - t2, finish_s=time.perf_counter() - t3)
+                projection_s=t2 - t1, layout_s=t3 - t2, finish_s=time.perf_counter() - t3, joint_s=t4 - t3,
+                joint_max_error=joint_error, fallback_s=time.perf_counter() - t4)
     return Pn, Xn, info
+
+
+def design_rank(m: dict, params: DesignParameters) -> tuple:
+    """Sort key of a design by its pair_metrics, best first: a foldable design (within isometry_accept_tol, no
+    flipped face) before any other, whatever their distances; then the closer to isometric; then the closer to
+    the input by Hausdorff mean."""
+    foldable = m["iso_rel_max"] <= params.isometry_accept_tol and not m["flipped_faces"]
+    return (not foldable, 0.0 if foldable else m["iso_rel_max"], m["hausdorff_mean"])
+
+
+def _exact(exactified, F, params: DesignParameters) -> bool:
+    """Whether exactify's (P, X, info) is a foldable design: within isometry_accept_tol, no flipped face."""
+    P, X, _ = exactified
+    return not len(flipped_faces(P, F)) and isometry_error(X, P, F)[1] <= params.isometry_accept_tol
 
 
 def _timed_exactify(*args, **kwargs):
@@ -249,7 +278,10 @@ def design_surface(mesh: Mesh, params: DesignParameters = DesignParameters(), pr
             on_first=lambda X1w: m1_job.append(Background(_timed_exactify, P0, X1w, F, tree, params)))
         timings["inner_loop_s"] = time.perf_counter() - t
         t = time.perf_counter()
-        Pf, Xf, infof = exactify(P_best, X_best, F, tree, params, progress=progress)
+        # where the optimum's joint finisher fails, M^(1)'s exact design (waited for then: it is needed anyway)
+        # makes the optimum's fallbacks moot
+        Pf, Xf, infof = exactify(P_best, X_best, F, tree, params, progress=progress,
+                                 exact_elsewhere=lambda: _exact(m1_job[0].result()[0], F, params))
         timings["exact_final_s"] = time.perf_counter() - t
         t = time.perf_counter()
         (P1, X1, info1), timings["exact_M1_s"] = m1_job[0].result()
@@ -270,7 +302,7 @@ def design_surface(mesh: Mesh, params: DesignParameters = DesignParameters(), pr
     mf = pair_metrics(Pf, Xf, F, mesh, source, tree, params.hausdorff_samples)
     weak = pair_metrics(P0, M1_weak, F, mesh, source, tree, params.hausdorff_samples, overlaps=False)
     chose = "optimized"
-    if m1["hausdorff_mean"] < mf["hausdorff_mean"] and m1["iso_rel_max"] <= max(mf["iso_rel_max"], 1e-3):
+    if design_rank(m1, params) < design_rank(mf, params):
         Pf, Xf, mf, infof, chose = P1, X1, m1, info1, "one step"
     timings["metrics_s"] = time.perf_counter() - t
     metrics = {"M1": m1, "M1_weak": weak, "final": mf}

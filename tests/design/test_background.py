@@ -64,3 +64,13 @@ def test_design_reports_where_m1_was_made_exact(monkeypatch):
     # the same computation either way
     assert np.allclose(a.P, b.P) and np.allclose(a.X, b.X)
     assert a.metrics["M1"]["hausdorff_mean"] == pytest.approx(b.metrics["M1"]["hausdorff_mean"], rel=1e-9)
+
+
+def test_the_result_can_be_asked_for_again():
+    job = Background(_work, np.arange(3))
+    first = job.result()
+    assert job.result() is first  # kept, not computed a second time
+    failing = Background(_fail, "twice")
+    for _ in range(2):
+        with pytest.raises(DesignError, match="twice"):
+            failing.result()

@@ -90,3 +90,70 @@ def test_pipeline_guarantees_on_small_meshes():
         assert isometry_error(d.X, d.P, d.F)[1] <= 1e-3
         assert len(d.hinges.angle_rad) == int((np.bincount(
             np.sort(np.concatenate([d.F[:, [0, 1]], d.F[:, [1, 2]], d.F[:, [2, 0]]]), 1) @ [len(d.X), 1]) == 2).sum())
+
+
+def _dome():
+    """A grid bent onto a sphere of radius 1.5: not developable, so a one-step finisher cannot make it exact."""
+    V, F = grid_mesh(9, 9, size=2.0)
+    x, y = V[:, 0] - 1.0, V[:, 1] - 1.0
+    X = np.column_stack([x, y, np.sqrt(1.5 ** 2 - x * x - y * y) - 1.5])
+    return V[:, :2], X, F
+
+
+def _count_fallbacks(monkeypatch):
+    import design.optimize as opt
+
+    calls = []
+    for name in ("isometric_fold", "isometric_flow"):
+        real = getattr(opt, name)
+        monkeypatch.setattr(opt, name, lambda *a, _real=real, _name=name, **k: calls.append(_name) or _real(*a, **k))
+    return calls
+
+
+def test_exactify_skips_its_fallbacks_only_when_an_exact_design_is_at_hand(monkeypatch):
+    from design.closest_point import ClosestPoint
+    from design.optimize import exactify
+
+    P, X, F = _dome()
+    tree = ClosestPoint(X, F)
+    # no continuation, one projection step and one joint step: the pair stays far from isometric, so the
+    # fallbacks would run
+    params = DesignParameters(continuation_lams=(), projection_iterations=1, joint_iterations=1,
+                              finish_iterations=2)
+    calls = _count_fallbacks(monkeypatch)
+    asked = []
+    _, _, info = exactify(P, X, F, tree, params, exact_elsewhere=lambda: asked.append(1) or True)
+    assert info["joint_max_error"] > params.isometry_accept_tol
+    assert asked == [1] and calls == []
+    assert info["method"] not in ("fold to the continuation's pattern", "isometric flow from the flat pattern")
+    # with nothing exact elsewhere (or no one asked), they run as before
+    _, _, info = exactify(P, X, F, tree, params, exact_elsewhere=lambda: False)
+    assert "isometric_fold" in calls and "isometric_flow" in calls
+    calls.clear()
+    exactify(P, X, F, tree, params, flow=False)
+    assert "isometric_fold" in calls and "isometric_flow" not in calls
+
+
+def test_exactify_does_not_ask_when_the_joint_finisher_succeeds():
+    from design.closest_point import ClosestPoint
+    from design.optimize import exactify
+
+    V, X, F = bent_sheet()
+    tree = ClosestPoint(X, F)
+    asked = []
+    P, Xe, info = exactify(V[:, :2], X, F, tree, DesignParameters(), exact_elsewhere=lambda: asked.append(1))
+    assert asked == [] and isometry_error(Xe, P, F)[1] <= 1e-3
+
+
+def test_a_foldable_design_ranks_before_a_closer_unfoldable_one():
+    from design.optimize import design_rank
+
+    p = DesignParameters()
+    foldable = dict(iso_rel_max=6.5e-4, flipped_faces=0, hausdorff_mean=1.5e-3)
+    closer = dict(iso_rel_max=5e-2, flipped_faces=0, hausdorff_mean=0.5e-3)
+    flipped = dict(iso_rel_max=1e-9, flipped_faces=1, hausdorff_mean=0.1e-3)
+    assert sorted([closer, flipped, foldable], key=lambda m: design_rank(m, p))[0] is foldable
+    better = dict(foldable, hausdorff_mean=1.4e-3)
+    assert design_rank(better, p) < design_rank(foldable, p)
+    # two unfoldable ones: the closer to isometric first
+    assert design_rank(dict(closer, iso_rel_max=2e-2, hausdorff_mean=0.9e-3), p) < design_rank(closer, p)
