@@ -136,6 +136,8 @@ class _State:
     # the weak form's pair of a round undone for its overlap before the exactification (CutParameters
     # .screen_overlaps): it says nothing about whether the round could have been made exact
     screened: bool = False
+    # how the round's pair was made exact (design.optimize.exactify's info: method, timings), and its solve time
+    solve: dict = field(default_factory=dict)
 
 
 class KirigamiSolver:
@@ -167,11 +169,13 @@ class KirigamiSolver:
         self.screened_rounds = 0  # rounds undone for their weak-form overlap, before the exactification
 
     # ---- one exact design on a cut mesh -------------------------------------------------------------------
-    def solve(self, F, source, P0, X0, params=None, flow=True, screen=False):
+    def solve(self, F, source, P0, X0, params=None, flow=True, screen=False, fallbacks=True):
         """Warm-started exact design of the cut mesh (F, source) from P0, X0: (P, X, info).
 
         ``flow=False``: no isometric flow as the last resort (see design.optimize.exactify). ``screen``: when
-        the inner loop's pattern overlaps, return that weak pair at once, with ``info["screened"]`` the overlap."""
+        the inner loop's pattern overlaps, return that weak pair at once, with ``info["screened"]`` the overlap.
+        ``fallbacks=False``: nothing after the joint finisher (the round is undone if that fails; exactify's
+        ``exact_elsewhere``)."""
         params = params or self.round_params
         Vc = self.mesh.V[source]
         if P0 is None:  # no trustworthy warm pattern (the previous design was not isometric): start from LSCM
@@ -183,7 +187,8 @@ class KirigamiSolver:
             if len(ov.pairs):
                 return Pb, Xb, dict(method="screened", screened=ov)
         holes = hole_loops(F, len(source), self.input_boundary[source])
-        return exactify(Pb, Xb, F, self.tree, params, holes=holes or None, flow=flow)
+        return exactify(Pb, Xb, F, self.tree, params, holes=holes or None, flow=flow,
+                        exact_elsewhere=None if fallbacks else (lambda: True))
 
     def measure(self, P, X, F, source, samples, overlap=None):
         m = pair_metrics(P, X, F, self.mesh, source, self.tree, samples, overlap=overlap)
@@ -276,14 +281,20 @@ class KirigamiSolver:
             # no isometric flow in a round: its nearly flat pair, far from the input, would be undone anyway
             # (every such round of the face, the head and the saddle so far was), and it is the slowest step. A
             # round the finishers cannot make exact is undone for its isometry instead, sooner
+            # Nor, from an exact design, the fallbacks after the joint finisher: on the five meshes of the cut
+            # benchmark not one round was made exact by them, and on the face each round they could not save cost
+            # about 30 s more
             P, X, info = self.solve(cm.F, src, st.P[cm.parent] if warm else None, st.X[cm.parent], flow=False,
-                                    screen=warm and self.cut.undo_overlaps and self.cut.screen_overlaps)
+                                    screen=warm and self.cut.undo_overlaps and self.cut.screen_overlaps,
+                                    fallbacks=not warm)
         except (ValueError, np.linalg.LinAlgError) as exc:  # a degenerate fold (factorization failed): undo
             log.info("round solve failed: %s", exc)
             self.timings["cut_solve_s"] += time.perf_counter() - t
             return None, f"solver failed ({exc})", None
         t1 = time.perf_counter()
         self.timings["cut_solve_s"] += t1 - t
+        solve = dict(method=info.get("method"), solve_s=t1 - t,
+                     **{k: v for k, v in info.items() if k.endswith("_s") or k == "joint_max_error"})
         records = [dict(type=c["type"], vertices=st.source[c["path"]].tolist(), length=c["length"]) for c in cands]
         ov = info.get("screened")
         if ov is not None:
@@ -294,12 +305,12 @@ class KirigamiSolver:
             self.timings["cut_check_s"] += time.perf_counter() - t1
             self.screened_rounds += 1
             trial = _State(F=cm.F, source=src, P=P, X=X, metrics=m, max_error=emax, cuts=st.cuts + records,
-                           screened=True)
+                           screened=True, solve=solve)
             return None, f"weak-form pattern overlaps ({len(ov.pairs)} face pairs), not exactified", trial
         m, emax = self.measure(P, X, cm.F, src, self.cut.round_samples)
         self.timings["cut_check_s"] += time.perf_counter() - t1
         new = _State(F=cm.F, source=src, P=P, X=X, metrics=m, max_error=emax, cuts=st.cuts + records,
-                     warm=info.get("method") != FLOW_METHOD)
+                     warm=info.get("method") != FLOW_METHOD, solve=solve)
         bad = []
         if m["overlap_area"] > 0 and self.cut.undo_overlaps:
             bad.append(f"pattern overlaps ({len(m['overlapping_face_pairs'])} face pairs)")
@@ -401,7 +412,8 @@ class KirigamiSolver:
         self.log.append(dict(routine=routine, cuts=len(cands), types=[c["type"] for c in cands],
                              length=sum(c["length"] for c in cands), accepted=new is not None, reason=why,
                              hausdorff_mean=trial.metrics["hausdorff_mean"] if trial else None,
-                             max_vertex_error=trial.max_error if trial else None))
+                             max_vertex_error=trial.max_error if trial else None,
+                             solve=trial.solve if trial else {}))
         if self.progress:
             self.progress("cuts", None, ("kept" if new is not None else f"undone ({why})")
                           + (f": Hausdorff mean {trial.metrics['hausdorff_mean']:.4g}" if trial else ""))
