@@ -10,6 +10,12 @@ matrices; figures in benchmarks/results_design.md):
   factorizations more than pay for at these sizes.
 - CHOLMOD through ``cholespy``, from CHOLMOD_MIN_N unknowns: at 51k the two factor alike, at 100k-300k CHOLMOD
   factors up to 2x and solves 2-3x faster.
+
+That rule is for the Laplacian-like systems factored once and solved many times. A system factored anew at every
+step and solved once (the joint finisher's edge-space system, design.joint_isometry) asks for ``backend="qdldl"``
+at every size: cholespy has no refactorization and redoes its analysis each time, and there QDLDL factored that
+system 2.1-2.6x faster from 10k to 120k rows and 1.2x at 306k (0.21 against 0.44 s at 50k), and refactored it
+in another 15 % less.
 """
 
 from __future__ import annotations
@@ -36,12 +42,16 @@ class SparseCholesky:
     A : (n, n) scipy sparse matrix, symmetric positive definite
     upper_csc : bool
         A is already its upper triangle in CSC form with sorted indices (as :class:`UpperBlockAssembly` builds it).
+    backend : "auto" (by size, CHOLMOD_MIN_N), "qdldl" or "cholmod" (see the module docstring)
     """
 
-    def __init__(self, A: sp.spmatrix, upper_csc: bool = False):
+    def __init__(self, A: sp.spmatrix, upper_csc: bool = False, backend: str = "auto"):
+        if backend not in ("auto", "qdldl", "cholmod"):
+            raise ValueError(f"backend must be auto, qdldl or cholmod, got {backend!r}")
         self.n = A.shape[0]
         self.upper_csc = upper_csc
-        self._cholmod = cholespy is not None and self.n >= CHOLMOD_MIN_N
+        self._cholmod = cholespy is not None and (backend == "cholmod" or
+                                                  (backend == "auto" and self.n >= CHOLMOD_MIN_N))
         self._qdldl = None
         self._factor(A)
 
@@ -79,10 +89,12 @@ class SparseCholesky:
         return np.column_stack([self._qdldl.solve(np.ascontiguousarray(b[:, k])) for k in range(b.shape[1])])
 
 
-def factor_again(factor: SparseCholesky | None, A: sp.spmatrix, upper_csc: bool = False) -> SparseCholesky:
-    """``factor`` refactored with A (same pattern as before), or a new factorization of A when there is none yet."""
+def factor_again(factor: SparseCholesky | None, A: sp.spmatrix, upper_csc: bool = False,
+                 backend: str = "auto") -> SparseCholesky:
+    """``factor`` refactored with A (same pattern as before), or a new factorization of A when there is none yet
+    (with ``backend``)."""
     if factor is None:
-        return SparseCholesky(A, upper_csc=upper_csc)
+        return SparseCholesky(A, upper_csc=upper_csc, backend=backend)
     return factor.refactor(A)
 
 

@@ -40,7 +40,8 @@ The step is solved in edge space: with D = mu diag(J^T J) + floor, (J^T J + D) s
 s = -D^-1 J^T y, (J D^-1 J^T + I) y = g. That system has one row per edge and per thin face (about 3.2n) where
 J^T J has 5n, and fewer nonzeros per row (the rows that share a vertex). On the face with four boundary cuts (86k
 unknowns, 51k edges) it factors in 0.5 s where J^T J took 2 s (benchmarks/results_design.md). It is assembled on
-its fixed pattern (design.cholesky.RowGramAssembly) and factored by design.cholesky.
+its fixed pattern (design.cholesky.RowGramAssembly) and factored by QDLDL, refactored on that pattern at each
+step (design.cholesky: 0.23-0.27 s a step on the face's 54k rows, where cholespy's CHOLMOD took 0.70-0.9 s).
 """
 
 from __future__ import annotations
@@ -157,7 +158,8 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
         floor = 1e-9 * float(diag.mean())
         for _ in range(12):
             dinv = 1.0 / (mu * diag + floor)
-            factor = factor_again(factor, asm.matrix(C, dinv, ones), upper_csc=True)
+            # factored anew at every step: QDLDL at any size (design.cholesky docstring)
+            factor = factor_again(factor, asm.matrix(C, dinv, ones), upper_csc=True, backend="qdldl")
             y = factor.solve(g)
             s = -dinv * np.bincount(stored, weights=(C * y[:, None])[valid], minlength=size)
             Xn = X + s[:3 * n].reshape(n, 3)

@@ -52,6 +52,24 @@ def test_upper_csc_input_is_taken_as_the_upper_triangle(n):
     assert np.allclose(SparseCholesky(U, upper_csc=True).solve(b), SparseCholesky(A).solve(b), atol=1e-8)
 
 
+@pytest.mark.parametrize("backend", ["qdldl", "cholmod"])
+def test_a_chosen_backend_is_used_at_any_size(backend):
+    n = dc.CHOLMOD_MIN_N + 5 if backend == "qdldl" else 300  # the size alone would pick the other one
+    A = _spd(n)
+    U = sp.triu(A, format="csc")
+    U.sort_indices()
+    s = dc.factor_again(None, U, upper_csc=True, backend=backend)
+    assert s._cholmod == (backend == "cholmod")
+    b = np.random.default_rng(2).standard_normal(n)
+    assert np.abs(A @ s.solve(b) - b).max() < 1e-9 * np.abs(b).max() * n
+    B = (A + sp.diags(np.full(n, 3.0))).tocsr()
+    UB = sp.triu(B, format="csc")
+    UB.sort_indices()
+    assert np.abs(B @ dc.factor_again(s, UB, upper_csc=True).solve(b) - b).max() < 1e-9 * np.abs(b).max() * n
+    with pytest.raises(ValueError, match="backend"):
+        SparseCholesky(A, backend="umfpack")
+
+
 @pytest.mark.parametrize("pad", [False, True])
 def test_row_gram_assembly_matches_the_sparse_product(pad):
     """RowGramAssembly gives the upper triangle of J diag(w) J^T + diag(d), rows padded with -1 or not."""
