@@ -64,6 +64,7 @@ from design.mesh import Mesh
 from design.overlap import pattern_overlaps
 from design.optimize import (FLOW_METHOD, Design, DesignParameters, design_surface, exactify, inner_loop,
                              pair_metrics)
+from design.threads import one_blas_thread
 from design.topology import topology
 
 log = logging.getLogger(__name__)
@@ -420,6 +421,10 @@ class KirigamiSolver:
 
     # ---- the whole run -------------------------------------------------------------------------------------
     def run(self) -> Design:
+        with one_blas_thread():  # design.threads
+            return self._run()
+
+    def _run(self) -> Design:
         base = self.base or design_surface(self.mesh, self.params, self.progress)
         self.t0 = time.perf_counter()
         stages = [_stage("before optimization (M1)", base.metrics["M1"], 0, 0.0),

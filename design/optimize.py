@@ -36,6 +36,7 @@ from design.lscm import lscm
 from design.mesh import Mesh
 from design.metrics import e_apx, e_flt, e_iso, e_rgd, flipped_faces, isometry_error
 from design.overlap import pattern_overlaps
+from design.threads import one_blas_thread
 from design.topology import topology
 
 log = logging.getLogger(__name__)
@@ -257,6 +258,11 @@ def _timed_exactify(*args, **kwargs):
 
 def design_surface(mesh: Mesh, params: DesignParameters = DesignParameters(), progress=None) -> Design:
     """Optimize ``mesh`` into a truly foldable (pattern, folded shape) pair; see the module docstring."""
+    with one_blas_thread():  # design.threads: the forked child is the parallelism
+        return _design_surface(mesh, params, progress)
+
+
+def _design_surface(mesh: Mesh, params: DesignParameters, progress) -> Design:
     V, F = mesh.V, mesh.F
     source = np.arange(len(V))
     timings = {}
