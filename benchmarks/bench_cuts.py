@@ -55,9 +55,15 @@ def rows_for(name: str, modes, out, cache=None, extra=None):
         f = d.metrics["final"]
         length = sum(c["length"] for c in d.cuts)
         tm = d.timings
+        rounds = d.iterations.get("cut_rounds", [])
+        screened = [r["solve"] for r in rounds if r.get("solve", {}).get("method") == "screened"]
+        exact = [r["solve"] for r in rounds if r.get("solve") and r["solve"].get("method") != "screened"]
         where = (f"base {t_base:.0f}s (inner {tm.get('inner_loop_s', 0):.0f}, exact {tm.get('exact_M1_s', 0):.0f}"
-                 f"+{tm.get('exact_final_s', 0):.0f}), cut solves {tm.get('cut_solve_s', 0):.0f}s, "
-                 f"checks {tm.get('cut_check_s', 0):.0f}s, search {tm.get('cut_search_s', 0):.1f}s")
+                 f"+{tm.get('exact_final_s', 0):.0f}), cut solves {tm.get('cut_solve_s', 0):.0f}s "
+                 f"({len(screened)} screened {sum(r['solve_s'] for r in screened):.0f}s, {len(exact)} exactified "
+                 f"{sum(r['solve_s'] for r in exact):.0f}s: joint {sum(r.get('joint_s', 0) for r in exact):.0f}s), "
+                 f"checks {tm.get('cut_check_s', 0):.0f}s, search {tm.get('cut_search_s', 0):.1f}s, "
+                 f"polish {tm.get('polish_s', 0):.0f}s")
         stages = d.stages if mode != "none" else []
         for s in stages[2:-1]:
             yield dict(mesh=name, mode=mode, stage=s["name"], h_mean=s["hausdorff_mean_rel"],
