@@ -21,9 +21,10 @@ Safety. After each round the whole pattern is checked for overlap (design.overla
 isometry; a round that fails, or makes the Hausdorff mean worse, is undone. A round warm-started from an exact
 design is checked for overlap once before its exactification as well, on the inner loop's pattern, and undone at
 once when that overlaps (``screen_overlaps``): on the face its verdict matched the exact pattern's in all 20
-rounds measured, and it saves the rounds that overlap their exactification (about 60 s each). Each overlapping
-face is blamed on the cut nearest to it; the culprits (all of the round's cuts when it cannot tell) are banned
-and the others are tried again at once, on their own, before the round counts as a failure.
+rounds measured, and it saves the rounds that overlap their exactification (about 60 s each in session 6, about
+20 s since; a screened round costs about 5 s). Each overlapping face is blamed on the cut nearest to it; the
+culprits (all of the round's cuts when it cannot tell) are banned and the others are tried again at once, on
+their own, before the round counts as a failure.
 
 Surfaces that do not fold without cuts (the uncut design is exact only through the isometric flow, nearly flat:
 the face, the head). Interior slits relieve hyperbolic excess, not the elliptic deficit that blocks the
@@ -37,6 +38,8 @@ exactification there, so:
   hyperbolic regions at all: on the face every one of seven mixed rounds had failed so, about 50 s each, and
   only boundary-only retries were ever kept;
 - no round is given the flow: its nearly flat pair would be undone anyway, and the flow is the slowest step.
+  Nor, from an exact design, the folds exactify falls back on after the joint finisher: on the five meshes of
+  the cut benchmark none ever made a round exact.
   A round the finishers cannot make exact is undone for its isometry.
 """
 
