@@ -142,6 +142,11 @@ def inner_loop(V0: np.ndarray, F: np.ndarray, target: np.ndarray, P0: np.ndarray
     return first, best[1], best[2], rounds
 
 
+def foldability_error(X: np.ndarray, P: np.ndarray, F: np.ndarray) -> float:
+    """The largest relative edge mismatch of a pair, infinite when the pattern has a flipped face."""
+    return np.inf if len(flipped_faces(P, F)) else isometry_error(X, P, F)[1]
+
+
 def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, params: DesignParameters,
              holes=None, progress=None, flow: bool = True, exact_elsewhere=None) -> tuple[np.ndarray, np.ndarray, dict]:
     """Make a near-isometric (pattern, folded) pair exactly isometric, staying near the input surface.
@@ -172,10 +177,7 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     t3 = time.perf_counter()
     Xn, Pn, how = proj.X, Pn, "angle-sum projection"
 
-    def error(X_, P_):  # the largest edge mismatch, infinite for a pattern with a flipped face
-        return np.inf if len(flipped_faces(P_, F)) else isometry_error(X_, P_, F)[1]
-
-    err = error(Xn, Pn)
+    err = foldability_error(Xn, Pn, F)
     err_layout, P_layout = err, Pn
     log.info("layout of the projected shape: largest edge error %.3g", err)
     # both sides move (design.joint_isometry): from the closer of the layout and the continuation's pair. It
@@ -185,7 +187,7 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     # finisher 18 and 40 steps (8 and 20 s) from the same layouts
     fallbacks = True
     if err > params.isometry_tol:
-        start = (Xn, Pn) if err < error(X, P) else (X, P)
+        start = (Xn, Pn) if err < foldability_error(X, P, F) else (X, P)
 
         def joint(shorten_flips):
             return joint_isometry(*start, F, tol=params.isometry_tol, max_iterations=params.joint_iterations,
@@ -206,7 +208,7 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
             jt = jt2 if jt2.max_rel_error < jt.max_rel_error else jt
         joint_error = jt.max_rel_error
         if jt.max_rel_error < err:
-            Xn, Pn, how, err = jt.X, jt.P, JOINT_METHOD, error(jt.X, jt.P)
+            Xn, Pn, how, err = jt.X, jt.P, JOINT_METHOD, foldability_error(jt.X, jt.P, F)
     else:
         joint_error = err
     t4 = time.perf_counter()
@@ -215,13 +217,13 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     if fallbacks and err > params.isometry_accept_tol and params.isometry_tol < err_layout <= \
             params.layout_fold_max_error:
         fin = isometric_fold(proj.X, P_layout, F, max_iterations=params.finish_iterations, progress=progress)
-        fin_err = error(fin.X, P_layout)
+        fin_err = foldability_error(fin.X, P_layout, F)
         log.info("fold to the layout: %d steps, largest edge error %.3g", fin.iterations, fin_err)
         if fin_err < err:
             Xn, Pn, how, err = fin.X, P_layout, "projection, then fold to the layout", fin_err
     if fallbacks and err > params.isometry_accept_tol:
         alt = isometric_fold(X, P, F, max_iterations=params.finish_iterations, progress=progress)
-        alt_err = error(alt.X, P)
+        alt_err = foldability_error(alt.X, P, F)
         if alt_err < err:
             Xn, Pn, how, err = alt.X, P, "fold to the continuation's pattern", alt_err
     # the last resort is exact but often far from the input: only for a pair that is not foldable yet
@@ -247,7 +249,7 @@ def design_rank(m: dict, params: DesignParameters) -> tuple:
 def _exact(exactified, F, params: DesignParameters) -> bool:
     """Whether exactify's (P, X, info) is a foldable design: within isometry_accept_tol, no flipped face."""
     P, X, _ = exactified
-    return not len(flipped_faces(P, F)) and isometry_error(X, P, F)[1] <= params.isometry_accept_tol
+    return foldability_error(X, P, F) <= params.isometry_accept_tol
 
 
 def _timed_exactify(*args, **kwargs):
