@@ -13,7 +13,7 @@ import numpy as np
 
 from design.anderson import anderson
 from design.cholesky import SparseCholesky
-from design.frames import GradientOperator, gradient_coefficients, local_frames
+from design.frames import GradientOperator, gradient_coefficients, local_frames, stiffness_blocks
 from design.metrics import signed_areas_2d
 from design.rotations import nearest_rotation_2x2
 
@@ -30,11 +30,12 @@ class Flattener:
         self.Q = local_frames(self.V, self.F)
         self.D, self.A = gradient_coefficients(self.Q)
         self.grad = GradientOperator(self.F, self.D, n)
-        L = self.grad.laplacian(self.A)
         self.pin = int(self.F[0, 0])
         self.free = np.setdiff1d(np.arange(n), [self.pin])
-        self.L_fp = L[self.free][:, [self.pin]]
-        self.solver = SparseCholesky(L[self.free][:, self.free])
+        blocks = stiffness_blocks(self.D, self.A)
+        asm = self.grad.structure.stiffness(self.pin)
+        self.l_fp = asm.pin_column(blocks)[:, None]  # the pinned vertex's column of the Laplacian, at the others
+        self.solver = SparseCholesky(asm.matrix(blocks), upper_csc=True)
 
     def step(self, P: np.ndarray) -> tuple[np.ndarray, float]:
         """One local/global iteration from P: nearest rotations of every face, then the global solve.
@@ -60,7 +61,7 @@ class Flattener:
         rhs = self.grad.GsT @ np.column_stack([np.concatenate([ac, -as_]), np.concatenate([as_, ac])])
         out = np.empty_like(P)
         out[self.pin] = P[self.pin]
-        out[self.free] = self.solver.solve(rhs[self.free] - self.L_fp @ P[self.pin][None, :])
+        out[self.free] = self.solver.solve(rhs[self.free] - self.l_fp * P[self.pin][None, :])
         return out, energy
 
     def energy(self, P: np.ndarray) -> float:
@@ -73,7 +74,7 @@ class Flattener:
         b = self.grad.rhs(self.A[:, None, None] * R)
         P = np.empty((n, 2))
         P[self.pin] = pin_position
-        P[self.free] = self.solver.solve(b[self.free] - self.L_fp @ pin_position[None, :])
+        P[self.free] = self.solver.solve(b[self.free] - self.l_fp * pin_position[None, :])
         return P
 
     def run(self, P0: np.ndarray, iterations: int = 50, rel_tol: float = 1e-6) -> tuple[np.ndarray, int]:

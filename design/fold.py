@@ -12,11 +12,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 
 from design.anderson import anderson
 from design.cholesky import SparseCholesky
-from design.frames import GradientOperator, gradient_coefficients, vertex_areas
+from design.frames import GradientOperator, gradient_coefficients, stiffness_blocks, vertex_areas
 from design.rotations import nearest_frame_3x2
 
 
@@ -38,8 +37,9 @@ class Folder:
         self.w = m / m.mean()
         self.grad = GradientOperator(self.F, self.D, n)
         self._A2 = np.concatenate([self.A, self.A])[:, None]
-        L = self.grad.laplacian(self.A)
-        self.solver = SparseCholesky(sp.diags(self.w) + self.lam * L)
+        asm = self.grad.structure.stiffness(None)
+        self.solver = SparseCholesky(asm.matrix(self.lam * stiffness_blocks(self.D, self.A), diag=self.w),
+                                     upper_csc=True)
 
     def step(self, X: np.ndarray) -> tuple[np.ndarray, float]:
         """One local/global iteration: nearest 3x2 frames from the gradient columns, then the global solve.
