@@ -4,6 +4,14 @@ Pattern faces are counter-clockwise seen from +z, the front of the sheet. For a 
 folded normals n1, n2 and the shared edge direction e as it runs in f1:
 ``angle = atan2(dot(cross(n2, n1), e), dot(n1, n2))``. Positive: valley seen from the front (the panels rise toward
 the front side); negative: mountain; 0: flat.
+
+:func:`angle_summary` says how strongly a design folds, next to the input surface's own dihedral angles. Every
+edge is a hinge, and the folded shape is only held to the input by distance, so where the surface is not
+developable the panels meet it by folding to and fro at neighbouring hinges, far more than the input bends: on the
+uncut hemisphere (input dihedrals at most 2.5 degrees) 14 % of the hinges fold by more than 60 degrees, and a
+few designs fold hinges by nearly 180 degrees (panels folded onto their neighbours). The Hausdorff figures do not
+see this; the calibrated fold law (calibration/) bounds the angles a hinge can make, and fab's plan says which
+hinges fall outside it.
 """
 
 from __future__ import annotations
@@ -44,3 +52,15 @@ def fold_angles(X: np.ndarray, F: np.ndarray) -> Hinges:
     n1, n2 = n[f1], n[f2]
     ang = np.arctan2((np.cross(n2, n1) * e).sum(1), (n1 * n2).sum(1))
     return Hinges(v0=a, v1=b, f0=f1, f1=f2, angle_rad=ang, length=length)
+
+
+def angle_summary(angle_rad: np.ndarray) -> dict:
+    """How much the hinges fold: count, |angle| median, 90th and 99th percentiles and largest (radians), and the
+    share of hinges folding by more than 60 and 90 degrees."""
+    a = np.abs(np.asarray(angle_rad, dtype=np.float64))
+    if not len(a):
+        return dict(count=0)
+    p50, p90, p99 = np.percentile(a, [50, 90, 99])
+    return dict(count=int(len(a)), abs_median_rad=float(p50), abs_p90_rad=float(p90), abs_p99_rad=float(p99),
+                abs_max_rad=float(a.max()), share_above_60deg=float(np.mean(a > np.pi / 3)),
+                share_above_90deg=float(np.mean(a > np.pi / 2)))

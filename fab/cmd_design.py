@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import platform
 import sys
 import time
@@ -50,6 +51,8 @@ def add_parser(sub) -> None:
 
 
 def build_report(design, intake, unit_mm: float, elapsed_s: float, simplified: dict | None = None) -> dict:
+    from design.fold_angles import angle_summary, fold_angles
+
     return {
         "software_version": __version__,
         "python": platform.python_version(),
@@ -65,7 +68,11 @@ def build_report(design, intake, unit_mm: float, elapsed_s: float, simplified: d
         "cuts": design.cuts,
         "stages": design.stages,
         "hinges": {"count": int(len(design.hinges.angle_rad)),
-                   "sign": "positive = valley seen from the front (+z of the pattern), negative = mountain"},
+                   "sign": "positive = valley seen from the front (+z of the pattern), negative = mountain",
+                   # how much the design folds, against the input surface's own dihedral angles
+                   # (design.fold_angles.angle_summary says why both)
+                   "fold": angle_summary(design.hinges.angle_rad),
+                   "input_dihedral": angle_summary(fold_angles(design.input.V, design.input.F).angle_rad)},
     }
 
 
@@ -79,6 +86,12 @@ def summary_lines(report: dict) -> list[str]:
             out.append(f"{label:40s} Hausdorff mean {f['hausdorff_mean']:.4g} ({100 * f['hausdorff_mean_rel']:.3f} %)"
                        f"  max {f['hausdorff_max']:.4g} ({100 * f['hausdorff_max_rel']:.3f} %)"
                        f"  isometry max {f['iso_rel_max']:.1e}")
+    h = report.get("hinges", {})
+    if h.get("fold", {}).get("count"):
+        deg = lambda d: "median {:.1f}, 99th percentile {:.1f}, max {:.1f} deg".format(  # noqa: E731
+            *(math.degrees(d[k]) for k in ("abs_median_rad", "abs_p99_rad", "abs_max_rad")))
+        out.append(f"{'hinges: |fold angle|':40s} {deg(h['fold'])}; {100 * h['fold']['share_above_60deg']:.1f} % "
+                   f"above 60 deg (the input surface bends {deg(h['input_dihedral'])})")
     simp = report["input"].get("simplified")
     for key, f in (simp or {}).get("metrics_vs_input", {}).items():
         label = f"{key}, against the {simp['from_faces']}-face mesh given"

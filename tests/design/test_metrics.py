@@ -1,6 +1,6 @@
 import numpy as np
 
-from design.fold_angles import fold_angles
+from design.fold_angles import angle_summary, fold_angles
 from design.metrics import e_apx, e_iso, e_rgd, flipped_faces, isometry_error
 from tests.conftest import grid_mesh
 
@@ -59,3 +59,12 @@ def test_fold_angle_sign_and_value():
         assert len(h.angle_rad) == 1
         np.testing.assert_allclose(h.angle_rad[0], t, atol=1e-12)
         np.testing.assert_allclose(h.length[0], 1.0)
+
+
+def test_angle_summary_by_hand():
+    a = np.radians([-100.0, 0.0, 10.0, 30.0, 70.0])
+    s = angle_summary(a)
+    assert s["count"] == 5
+    assert np.isclose(s["abs_median_rad"], np.radians(30.0)) and np.isclose(s["abs_max_rad"], np.radians(100.0))
+    assert np.isclose(s["share_above_60deg"], 0.4) and np.isclose(s["share_above_90deg"], 0.2)
+    assert angle_summary(np.zeros(0)) == {"count": 0}
