@@ -480,17 +480,18 @@ class KirigamiSolver:
         face is not taken. Updates ``st`` in place."""
         t = time.perf_counter()
         before = st.metrics["iso_rel_max"]
+        # polish_s is the finisher's time only; the measuring after it is the final measuring (final_metrics_s)
+        self.timings["polish_s"] = 0.0
         if before > self.params.isometry_tol:
             jt = joint_isometry(st.X, st.P, st.F, tol=self.params.isometry_tol,
                                 max_iterations=self.params.joint_iterations, good_enough=self.params.joint_good_enough)
+            self.timings["polish_s"] = time.perf_counter() - t
             if jt.max_rel_error < before:
                 m, emax = self.measure(jt.P, jt.X, st.F, st.source, self.params.hausdorff_samples)
                 if not m["flipped_faces"] and not (m["overlap_area"] > 0 and self.cut.undo_overlaps):
                     log.info("final pair polished: largest edge mismatch %.2g -> %.2g", before, m["iso_rel_max"])
                     st.P, st.X, st.metrics, st.max_error = jt.P, jt.X, m, emax
-                    self.timings["polish_s"] = time.perf_counter() - t
                     return m, emax
-        self.timings["polish_s"] = time.perf_counter() - t
         return self.measure(st.P, st.X, st.F, st.source, self.params.hausdorff_samples)
 
     def _stage_metrics(self, st: _State, base: Design, n_before: int) -> dict:
