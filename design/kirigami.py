@@ -17,6 +17,12 @@ Cost. Every cut means a new exact design, and the exactification is the expensiv
 - a round's finisher stops once the largest edge mismatch is below ``round_isometry_tol`` (5e-4, half the
   accepted 1e-3); the design that is kept is polished once at the end with the full tolerance.
 
+Boundary cuts run to the input's own boundary, through vertices clear (``clearance_rel``) of every earlier cut:
+one that ends on an earlier cut's side or at its mouth, or runs beside it, leaves slivers where the two meet, and
+those overlap. On the face the last rounds of B were undone for overlaps of 2 to 63 face pairs; in the one looked
+into, the overlapping faces met at a vertex 0.004 diagonals from an earlier cut's mouth, where the new cut ended.
+With the rule, the boundary-only baseline on the face went from 0.327 % (1.27 diagonals of cut) to 0.294 % (1.69).
+
 Safety. After each round the whole pattern is checked for overlap (design.overlap, an STR tree), flipped faces and
 isometry; a round that fails, or makes the Hausdorff mean worse, is undone. A round warm-started from an exact
 design is checked for overlap once before its exactification as well, on the inner loop's pattern, and undone at
@@ -24,7 +30,8 @@ once when that overlaps (``screen_overlaps``): on the face its verdict matched t
 rounds measured, and it saves the rounds that overlap their exactification (about 60 s each in session 6, about
 20 s since; a screened round costs about 5 s). Each overlapping face is blamed on the cut nearest to it; the
 culprits (all of the round's cuts when it cannot tell) are banned and the others are tried again at once, on
-their own, before the round counts as a failure.
+their own, before the round counts as a failure. A slit blamed so bans its vertices for slits only: a boundary cut
+may still come there (below).
 
 Surfaces that do not fold without cuts (the uncut design is exact only through the isometric flow, nearly flat:
 the face, the head). Interior slits relieve hyperbolic excess, not the elliptic deficit that blocks the
@@ -35,8 +42,11 @@ exactification there, so:
   either sign (the prior practice, which makes such a surface foldable), and mixes in interior cuts afterwards;
 - a mixed round of B that could not be made exact is tried again with its boundary cuts alone; its interior cuts
   come back in later rounds, from an exact design. After ``slit_strikes`` (2) such rounds B stops cutting
-  hyperbolic regions at all: on the face every one of seven mixed rounds had failed so, about 50 s each, and
-  only boundary-only retries were ever kept;
+  hyperbolic regions with slits: on the face every one of seven mixed rounds had failed so, about 50 s each, and
+  only boundary-only retries were ever kept. Those regions, and any where a slit was blamed for an overlap, are
+  cut from the boundary instead, as the prior practice cuts them: where slits cannot work, hybrid does what the
+  baseline does rather than leave the region alone (on the face, skipping them left hybrid at 0.449 % where the
+  boundary-only baseline reached 0.294 %);
 - no round is given the flow: its nearly flat pair would be undone anyway, and the flow is the slowest step.
   Nor, from an exact design, the folds exactify falls back on after the joint finisher: on the five meshes of
   the cut benchmark none ever made a round exact.
@@ -169,6 +179,8 @@ class KirigamiSolver:
         self.timings = {"cut_search_s": 0.0, "cut_solve_s": 0.0, "cut_check_s": 0.0}
         self.log: list[dict] = []
         self.banned = np.zeros(len(mesh.V), dtype=bool)
+        # input vertices where a slit was blamed for an overlap: no slit there again, but a boundary cut may come
+        self.banned_slit = np.zeros(len(mesh.V), dtype=bool)
         self.slit_failures = 0  # mixed rounds of routine B that could not be made exact
         self.screened_rounds = 0  # rounds undone for their weak-form overlap, before the exactification
 
@@ -214,9 +226,9 @@ class KirigamiSolver:
         allowed = interior & ~self.cons.forbidden[src]
         cut_vertex = topo.boundary_vertex & ~self.input_boundary[src]
         eligible = allowed & ~self.banned[src]
-        if cut_vertex.any():
-            d, _ = cKDTree(Vc[cut_vertex]).query(Vc, distance_upper_bound=c.clearance_rel * self.diag)
-            eligible &= ~np.isfinite(d)
+        if routine == "A":
+            eligible &= ~self.banned_slit[src]
+        eligible &= self._clear_of_cuts(Vc, cut_vertex)
         dev = np.nan_to_num(theta - 2 * np.pi, nan=0.0)
         dev = np.where(np.sign(np.nan_to_num(inner, nan=0.0)) == np.sign(dev), dev, 0.0)
         if routine == "A":
@@ -233,19 +245,25 @@ class KirigamiSolver:
         out, used = [], np.zeros(n, dtype=bool)
         no_slits = routine == "B" and self.slit_failures >= c.slit_strikes
         for v in picks:
-            if no_slits and dev[v] > 0:
-                continue  # a hyperbolic pick, and slits have broken this surface's rounds (module docstring)
             # a design exact only through the flow is cut from the boundary wherever it is cut: interior slits
-            # do not make such a surface foldable (module docstring)
-            kind = "interior" if (routine == "A" or (routine == "B" and dev[v] > 0 and st.warm)) else "boundary"
+            # do not make such a surface foldable (module docstring). Nor is a hyperbolic region slit where slits
+            # have broken this surface's rounds, or where a slit was blamed for an overlap: it is cut from the
+            # boundary instead, as the prior practice would
+            slit = routine == "A" or (routine == "B" and dev[v] > 0 and st.warm and not no_slits
+                                      and not self.banned_slit[src[v]])
+            kind = "interior" if slit else "boundary"
             if kind == "interior":
                 path = interior_cut(v, Vc, adj, allowed & ~used, c.slit_half_rel * self.diag)
             else:
                 if pred is None:
                     outer = topo.boundary_vertex & self.input_boundary_loop(F, n, src)
+                    # a boundary cut runs to the input's own boundary, clear of earlier cuts: one that ends on an
+                    # earlier cut's side, or at its mouth, or runs beside it, leaves slivers where they meet, and
+                    # those overlap (on the face, the 2 to 63 face pairs that undid the last rounds of B)
+                    clear = self._clear_of_cuts(Vc, cut_vertex)
+                    sources = np.flatnonzero(outer & self.input_boundary[src] & ~self.cons.forbidden[src] & clear)
                     dist, pred = boundary_paths(Vc, topo.E, topo.boundary_edge, topo.boundary_vertex,
-                                                np.flatnonzero(outer & ~self.cons.forbidden[src]), allowed,
-                                                self.cons.edge_weight[src])
+                                                sources, allowed & clear, self.cons.edge_weight[src])
                 path = path_to_source(v, pred)
                 if path is not None and used[path[1:]].any():
                     path = None
@@ -258,6 +276,13 @@ class KirigamiSolver:
             if len(out) >= c.cuts_per_round:
                 break
         return out
+
+    def _clear_of_cuts(self, Vc, cut_vertex):
+        """(n,) bool: vertices farther than ``clearance_rel`` from every vertex on an earlier cut's sides."""
+        if not cut_vertex.any():
+            return np.ones(len(Vc), dtype=bool)
+        d, _ = cKDTree(Vc[cut_vertex]).query(Vc, distance_upper_bound=self.cut.clearance_rel * self.diag)
+        return ~np.isfinite(d)
 
     def input_boundary_loop(self, F, n, src):
         """(n,) bool: vertices of boundary loops that contain an input boundary vertex (the outer boundary)."""
@@ -344,6 +369,11 @@ class KirigamiSolver:
         hit = [i for i in range(len(cands)) if share[i] >= 0.1]
         return hit or list(range(len(cands)))
 
+    def _ban(self, cands: list[dict]) -> None:
+        """Ban the vertices of cuts blamed for a failed round: a slit's for slits only, a boundary cut's for all."""
+        for c in cands:
+            (self.banned_slit if c["type"] == "interior" else self.banned)[c["input_path"]] = True
+
     def routine(self, st: _State, routine: str) -> _State:
         accepted = failures = 0
         while accepted < self.cut.max_rounds and failures < self.cut.max_failures:
@@ -381,8 +411,7 @@ class KirigamiSolver:
                                       f"foldable{then}")
                     break
                 bad = self.culprits(trial, cands) if trial is not None else list(range(len(cands)))
-                for i in bad:
-                    self.banned[cands[i]["input_path"]] = True
+                self._ban([cands[i] for i in bad])
                 rest = [c for i, c in enumerate(cands) if i not in bad]
                 kinds = {c["type"] for c in cands}
                 slit_blamed = trial is not None and trial.screened and any(cands[i]["type"] == "interior"
@@ -405,8 +434,7 @@ class KirigamiSolver:
                 if new is None:
                     failures += 1
                     if rest and trial is not None:
-                        for i in self.culprits(trial, rest):
-                            self.banned[rest[i]["input_path"]] = True
+                        self._ban([rest[i] for i in self.culprits(trial, rest)])
                     continue
             accepted += 1
             st = new

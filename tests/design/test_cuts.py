@@ -150,7 +150,7 @@ def test_a_round_with_one_bad_cut_keeps_the_others():
         tried = []
 
         def candidates(self, st, routine):
-            names = [k for k in ("good", "bad") if not self.banned[paths[k]].any()]
+            names = [k for k in ("good", "bad") if not self.banned_slit[paths[k]].any()]
             return [dict(name=k, path=paths[k], type="interior", length=0.1) for k in names]
 
         def apply(self, st, cands):
@@ -169,7 +169,9 @@ def test_a_round_with_one_bad_cut_keeps_the_others():
     out = solver.routine(st, "A")
     assert solver.tried == [["good", "bad"], ["good"]]
     assert out.cuts == ["good"]
-    assert solver.banned[paths["bad"]].all() and not solver.banned[paths["good"]].any()
+    # a slit's vertices are banned for slits only: a boundary cut may still come there
+    assert solver.banned_slit[paths["bad"]].all() and not solver.banned_slit[paths["good"]].any()
+    assert not solver.banned.any()
     assert [r["accepted"] for r in solver.log] == [False, True]
 
 
@@ -227,10 +229,11 @@ def test_routine_a_stops_when_interior_cuts_cannot_avoid_the_flow():
         # from a design that only the isometric flow made exact, one failed round (and its retry) ends routine
         # A; from an exact design, it uses its whole failure budget
         assert solver.rounds == rounds and out.cuts == []
-        assert solver.banned.any() == start_warm  # stopping bans nothing: B may cut there from the boundary
+        assert solver.banned_slit.any() == start_warm  # stopping bans nothing
+        assert not solver.banned.any()  # and a failed slit never bans a boundary cut: B may cut there
 
 
-def test_after_two_mixed_rounds_broken_by_slits_routine_b_cuts_only_elliptic_regions():
+def test_after_two_mixed_rounds_broken_by_slits_routine_b_cuts_hyperbolic_regions_from_the_boundary():
     from design.intake import load_mesh
     from design.kirigami import CutParameters, KirigamiSolver, _State
     from design.optimize import DesignParameters
@@ -247,7 +250,7 @@ def test_after_two_mixed_rounds_broken_by_slits_routine_b_cuts_only_elliptic_reg
     assert solver.slit_failures == 2
 
     # the real candidate search on a face (mixed curvature): slits at hyperbolic picks until the strikes are
-    # spent, then those picks are left out and only boundary cuts at elliptic ones remain
+    # spent, then boundary cuts there too, as the boundary-only baseline would cut them
     mesh, _ = load_mesh(DATA / "face_mask_mediapipe.obj")
     real = KirigamiSolver(mesh, DesignParameters(), CutParameters(cuts_per_round=8, xi_rad=0.05))
     st = _State(F=mesh.F, source=np.arange(len(mesh.V)), P=mesh.V[:, :2], X=mesh.V, max_error=1.0,
@@ -257,7 +260,15 @@ def test_after_two_mixed_rounds_broken_by_slits_routine_b_cuts_only_elliptic_reg
     assert all((c["defect_rad"] > 0) == (c["type"] == "interior") for c in before)
     real.slit_failures = 2
     after = real.candidates(st, "B")
-    assert after and all(c["type"] == "boundary" and c["defect_rad"] < 0 for c in after)
+    assert after and all(c["type"] == "boundary" for c in after)
+    assert {c["vertex"] for c in after if c["defect_rad"] > 0} == {c["vertex"] for c in before if c["type"] == "interior"}
+
+    # a slit blamed for an overlap bans its vertices for slits only: the same pick comes back as a boundary cut
+    real = KirigamiSolver(mesh, DesignParameters(), CutParameters(cuts_per_round=8, xi_rad=0.05))
+    slit = next(c for c in before if c["type"] == "interior")
+    real._ban([dict(slit, input_path=slit["path"])])
+    again = {c["vertex"]: c["type"] for c in real.candidates(st, "B")}
+    assert again.get(slit["vertex"]) == "boundary"
 
 
 def test_a_round_whose_weak_pattern_overlaps_is_undone_before_its_exactification(monkeypatch):
@@ -296,7 +307,7 @@ def test_a_round_whose_weak_pattern_overlaps_is_undone_before_its_exactification
 
 def test_a_mixed_round_whose_slit_overlaps_before_exactification_is_a_slit_strike():
     """A screened mixed round (its weak pattern overlaps) that blames a slit is a strike against slits, like one
-    that could not be made exact: two of them and routine B cuts only elliptic regions."""
+    that could not be made exact: two of them and routine B cuts hyperbolic regions from the boundary."""
     from design.kirigami import CutParameters, KirigamiSolver, _State
     from design.mesh import Mesh
     from design.optimize import DesignParameters
@@ -354,3 +365,38 @@ def test_the_final_cut_design_is_polished_toward_exact_isometry():
     assert m["flipped_faces"] == 0 and m["overlap_area"] == 0
     assert np.abs(st.P - P).max() < 0.05 * h          # polished where it was, not moved elsewhere
     assert solver.timings["polish_s"] > 0
+
+
+def test_boundary_cuts_run_to_the_input_boundary_clear_of_earlier_cuts():
+    """A new boundary cut neither ends on an earlier cut's side (nor at its mouth) nor runs beside it: where two
+    cuts meet, the slivers between them overlap."""
+    from design.kirigami import CutParameters, KirigamiSolver, _State
+    from design.mesh import Mesh
+    from design.optimize import DesignParameters
+
+    n = 21
+    V, F = dome(n)
+    row = n // 2
+    cut_path = [row * n + i for i in range(0, 12)]          # from the left edge past the centre
+    cm = open_edges(F, len(V), path_edges(cut_path))
+    src = cm.parent
+    Vc = V[src]
+    st = _State(F=cm.F, source=src, P=Vc[:, :2], X=Vc, max_error=1.0,
+                metrics={"hausdorff_mean": 1.0, "iso_rel_max": 0.0, "flipped_faces": 0},
+                cuts=[dict(type="boundary", vertices=cut_path, length=1.0)])
+    cut = CutParameters(cuts_per_round=8, separation_rel=0.1, clearance_rel=0.06, xi_rad=0.0)
+    solver = KirigamiSolver(Mesh(V, F), DesignParameters(), cut)
+    cands = [c for c in solver.candidates(st, "B") if c["type"] == "boundary"]
+    assert cands
+    topo = topology(cm.F, len(src))
+    side = topo.boundary_vertex & ~solver.input_boundary[src]          # the earlier cut's sides
+    clearance = cut.clearance_rel * solver.diag
+    for c in cands:
+        assert solver.input_boundary[src[c["path"][0]]]                # ends on the input's own boundary
+        d = np.linalg.norm(Vc[c["path"]][:, None] - Vc[side][None], axis=2).min()
+        assert d >= clearance                                          # and never comes near the earlier cut
+    # not vacuous: the plain shortest paths from some of these vertices would have ended on the cut's side
+    _, pred = boundary_paths(Vc, topo.E, topo.boundary_edge, topo.boundary_vertex,
+                             np.flatnonzero(topo.boundary_vertex), np.ones(len(src), dtype=bool))
+    ends = [path_to_source(c["vertex"], pred)[0] for c in cands]
+    assert any(side[e] for e in ends)
