@@ -256,12 +256,9 @@ class KirigamiSolver:
                 path = interior_cut(v, Vc, adj, allowed & ~used, c.slit_half_rel * self.diag)
             else:
                 if pred is None:
-                    outer = topo.boundary_vertex & self.input_boundary_loop(F, n, src)
-                    # a boundary cut runs to the input's own boundary, clear of earlier cuts: one that ends on an
-                    # earlier cut's side, or at its mouth, or runs beside it, leaves slivers where they meet, and
-                    # those overlap (on the face, the 2 to 63 face pairs that undid the last rounds of B)
+                    # to the input's own boundary, clear of earlier cuts (module docstring)
                     clear = self._clear_of_cuts(Vc, cut_vertex)
-                    sources = np.flatnonzero(outer & self.input_boundary[src] & ~self.cons.forbidden[src] & clear)
+                    sources = np.flatnonzero(self.input_boundary[src] & ~self.cons.forbidden[src] & clear)
                     dist, pred = boundary_paths(Vc, topo.E, topo.boundary_edge, topo.boundary_vertex,
                                                 sources, allowed & clear, self.cons.edge_weight[src])
                 path = path_to_source(v, pred)
@@ -283,17 +280,6 @@ class KirigamiSolver:
             return np.ones(len(Vc), dtype=bool)
         d, _ = cKDTree(Vc[cut_vertex]).query(Vc, distance_upper_bound=self.cut.clearance_rel * self.diag)
         return ~np.isfinite(d)
-
-    def input_boundary_loop(self, F, n, src):
-        """(n,) bool: vertices of boundary loops that contain an input boundary vertex (the outer boundary)."""
-        from design.topology import boundary_loops
-
-        mask = np.zeros(n, dtype=bool)
-        ib = self.input_boundary[src]
-        for loop in boundary_loops(F, n):
-            if ib[loop].any():
-                mask[loop] = True
-        return mask
 
     # ---- applying a round ----------------------------------------------------------------------------------
     def apply(self, st: _State, cands: list[dict]):
