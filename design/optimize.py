@@ -11,12 +11,15 @@
 M^(1), "one flatten/fold step", is reported twice: as the weak form's fold of D0 (the paper's Table 2 reference,
 not foldable) and as that step made exact (the honest "before optimization": what the rigid panels of a plain
 flattening really fold into). The final result is the better (by Hausdorff mean) of the exactified M^(1) and
-the exactified optimum, so it is never worse than one step.
+the exactified optimum, so it is never worse than one step. The two are made exact side by side, and each stops
+its fallbacks once the other is exact; so when the optimum is exact first, M^(1) may be left short of exact
+(``iterations.exact_M1.fallbacks_skipped``), a reference figure only.
 """
 
 from __future__ import annotations
 
 import logging
+import multiprocessing
 import time
 from dataclasses import asdict, dataclass, field
 
@@ -158,9 +161,11 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     the last resort. The better pair by isometry wins.
     ``holes``: the boundary loops of interior-cut holes, whose holonomy the projection closes
     (design.developable.HoleHolonomy). ``flow=False`` leaves the last resort out (a cut round: the flow's nearly
-    flat pair would be undone anyway, and it is the slowest step). ``exact_elsewhere``: called (once, and only
-    when the joint finisher ends above ``isometry_accept_tol``), True when the caller already has an exact
-    design to fall back on; the fallbacks are skipped then (design_surface: the exactified M^(1)).
+    flat pair would be undone anyway, and it is the slowest step). ``exact_elsewhere``: True when the caller
+    already has an exact design to fall back on; the fallbacks are skipped then. It is asked only when the joint
+    finisher ends above ``isometry_accept_tol``, then again before each fallback until it says True (so an
+    answer that comes true meanwhile stops the rest): design_surface gives the optimum's exactification the
+    exactified M^(1), and M^(1)'s, in the forked child, the optimum's.
     """
     t0 = time.perf_counter()
     for lam in params.continuation_lams:
@@ -186,6 +191,14 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     # sub_mountain_loop1 simplified to 25k faces that fold took 39 and 51 steps (35 and 54 s), the joint
     # finisher 18 and 40 steps (8 and 20 s) from the same layouts
     fallbacks = True
+
+    def exact_at_hand() -> bool:  # asked before each fallback until it says True (see the docstring)
+        nonlocal fallbacks
+        if fallbacks and exact_elsewhere is not None and exact_elsewhere():
+            fallbacks = False
+            log.info("an exact design is at hand: no more fallbacks (largest edge error %.3g)", err)
+        return not fallbacks
+
     if err > params.isometry_tol:
         start = (Xn, Pn) if err < foldability_error(X, P, F) else (X, P)
 
@@ -195,13 +208,10 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
                                   shorten_flips=shorten_flips)
 
         jt = joint(params.joint_shorten_flips)
-        if jt.max_rel_error > params.isometry_accept_tol and exact_elsewhere is not None and exact_elsewhere():
-            # the fallbacks are for a pair that must be made exact; with an exact design at hand they only
-            # compete with it, and lose: on the uncut face (34k faces) they took 120 of the optimum's 151 s of
-            # exactification and ended at 3e-2, while M^(1) was exact at 6.5e-4
-            fallbacks = False
-            log.info("joint finisher ended at %.3g; an exact design is at hand, no fallbacks", jt.max_rel_error)
-        elif jt.max_rel_error > params.isometry_accept_tol and not params.joint_shorten_flips:
+        # the fallbacks are for a pair that must be made exact; with an exact design at hand they only compete
+        # with it, and lose: on the uncut face (34k faces) they took 120 of the optimum's 151 s of
+        # exactification and ended at 3e-2, while M^(1) was exact at 6.5e-4
+        if jt.max_rel_error > params.isometry_accept_tol and not exact_at_hand() and not params.joint_shorten_flips:
             # flipping steps shortened instead of refused: what a pair with caps needs, and only then
             # (design.joint_isometry docstring)
             jt2 = joint(True)
@@ -214,27 +224,27 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     t4 = time.perf_counter()
     # a fold keeps the pattern, so it can only take up a small mismatch: from a layout that is far off (a
     # stagnated projection on a big mesh leaves 0.8) its steps, the costliest of all here, lead nowhere
-    if fallbacks and err > params.isometry_accept_tol and params.isometry_tol < err_layout <= \
-            params.layout_fold_max_error:
+    if err > params.isometry_accept_tol and params.isometry_tol < err_layout <= params.layout_fold_max_error \
+            and not exact_at_hand():
         fin = isometric_fold(proj.X, P_layout, F, max_iterations=params.finish_iterations, progress=progress)
         fin_err = foldability_error(fin.X, P_layout, F)
         log.info("fold to the layout: %d steps, largest edge error %.3g", fin.iterations, fin_err)
         if fin_err < err:
             Xn, Pn, how, err = fin.X, P_layout, "projection, then fold to the layout", fin_err
-    if fallbacks and err > params.isometry_accept_tol:
+    if err > params.isometry_accept_tol and not exact_at_hand():
         alt = isometric_fold(X, P, F, max_iterations=params.finish_iterations, progress=progress)
         alt_err = foldability_error(alt.X, P, F)
         if alt_err < err:
             Xn, Pn, how, err = alt.X, P, "fold to the continuation's pattern", alt_err
     # the last resort is exact but often far from the input: only for a pair that is not foldable yet
-    if fallbacks and flow and err > params.isometry_accept_tol:
+    if flow and err > params.isometry_accept_tol and not exact_at_hand():
         flowed = isometric_flow(P, F, X, progress=progress)
         if flowed.max_rel_error < err:
             Xn, Pn, how = flowed.X, P, FLOW_METHOD
     info = dict(method=how, projection_iterations=proj.iterations, max_angle_defect_rad=proj.max_defect_rad,
                 initial_max_angle_defect_rad=proj.initial_max_defect_rad, continuation_s=t1 - t0,
                 projection_s=t2 - t1, layout_s=t3 - t2, finish_s=time.perf_counter() - t3, joint_s=t4 - t3,
-                joint_max_error=joint_error, fallback_s=time.perf_counter() - t4)
+                joint_max_error=joint_error, fallback_s=time.perf_counter() - t4, fallbacks_skipped=not fallbacks)
     return Pn, Xn, info
 
 
@@ -277,19 +287,26 @@ def _design_surface(mesh: Mesh, params: DesignParameters, progress) -> Design:
     timings["flatten_s"] = time.perf_counter() - t
 
     # M^(1) is made exact in a forked child (design.background) while the inner loop and the final
-    # exactification run here; its progress is not shown
+    # exactification run here; its progress is not shown. Each side's fallbacks stop once the other side is
+    # exact (exactify's exact_elsewhere): here by waiting for the child's result, there by this flag in shared
+    # memory, which the child sees as soon as the optimum is exact. On sub_mountain_loop1 at 50k faces the
+    # optimum was exact after 49 s while M^(1)'s fallbacks ran on to the isometric flow, 437 s in all, and the
+    # run waited 391 s for them
+    optimum_exact = multiprocessing.RawValue("b", 0)
     m1_job = []
     t = time.perf_counter()
     try:
         M1_weak, X_best, P_best, rounds = inner_loop(
             V, F, V, P0, params, progress,
-            on_first=lambda X1w: m1_job.append(Background(_timed_exactify, P0, X1w, F, tree, params)))
+            on_first=lambda X1w: m1_job.append(Background(_timed_exactify, P0, X1w, F, tree, params,
+                                                          exact_elsewhere=lambda: bool(optimum_exact.value))))
         timings["inner_loop_s"] = time.perf_counter() - t
         t = time.perf_counter()
         # where the optimum's joint finisher fails, M^(1)'s exact design (waited for then: it is needed anyway)
         # makes the optimum's fallbacks moot
         Pf, Xf, infof = exactify(P_best, X_best, F, tree, params, progress=progress,
                                  exact_elsewhere=lambda: _exact(m1_job[0].result()[0], F, params))
+        optimum_exact.value = int(_exact((Pf, Xf, infof), F, params))
         timings["exact_final_s"] = time.perf_counter() - t
         t = time.perf_counter()
         (P1, X1, info1), timings["exact_M1_s"] = m1_job[0].result()

@@ -83,6 +83,9 @@ def summary_lines(report: dict) -> list[str]:
                        ("final", "final")):
         if key in m:
             f = m[key]
+            if key == "M1" and (f["iso_rel_max"] > report["parameters"]["isometry_accept_tol"]
+                                or f.get("flipped_faces")):
+                label = "M(1), one step, not made exact"  # the optimum was exact first (design.optimize)
             out.append(f"{label:40s} Hausdorff mean {f['hausdorff_mean']:.4g} ({100 * f['hausdorff_mean_rel']:.3f} %)"
                        f"  max {f['hausdorff_max']:.4g} ({100 * f['hausdorff_max_rel']:.3f} %)"
                        f"  isometry max {f['iso_rel_max']:.1e}")
