@@ -74,3 +74,21 @@ def test_the_result_can_be_asked_for_again():
     for _ in range(2):
         with pytest.raises(DesignError, match="twice"):
             failing.result()
+
+
+def test_a_flag_set_after_the_fork_reaches_the_child():
+    """design.optimize tells M^(1)'s exactification in the child that the optimum is exact through a shared
+    RawValue set after the fork: the child must see it."""
+    import multiprocessing
+
+    flag = multiprocessing.RawValue("b", 0)
+
+    def wait_for_flag():
+        t = time.monotonic()
+        while not flag.value and time.monotonic() - t < 20:
+            time.sleep(0.005)
+        return bool(flag.value)
+
+    job = Background(wait_for_flag)
+    flag.value = 1
+    assert job.result() is True
