@@ -128,30 +128,17 @@ def test_exactify_skips_its_fallbacks_only_when_an_exact_design_is_at_hand(monke
     assert info["method"] not in ("fold to the continuation's pattern", "isometric flow from the flat pattern")
     # with nothing exact elsewhere (or no one asked), they run as before
     _, _, info = exactify(P, X, F, tree, params, exact_elsewhere=lambda: False)
-    assert "isometric_fold" in calls and "isometric_flow" in calls
+    assert "isometric_fold" in calls and "isometric_flow" in calls and not info["fallbacks_skipped"]
+    assert len(calls) >= 2
+    calls.clear()
+    # asked again before each fallback: an answer that comes true meanwhile (the optimum made exact beside
+    # M^(1)'s exactification, in the forked child) stops the rest
+    asked.clear()
+    _, _, info = exactify(P, X, F, tree, params, exact_elsewhere=lambda: asked.append(1) or len(calls) > 0)
+    assert len(calls) == 1 and info["fallbacks_skipped"] and len(asked) >= 2
     calls.clear()
     exactify(P, X, F, tree, params, flow=False)
     assert "isometric_fold" in calls and "isometric_flow" not in calls
-
-
-def test_exactify_stops_its_fallbacks_once_an_exact_design_comes_at_hand(monkeypatch):
-    """Asked again before each fallback: an answer that comes true meanwhile (the optimum made exact beside
-    M^(1)'s exactification) stops the rest."""
-    from design.closest_point import ClosestPoint
-    from design.optimize import exactify
-
-    P, X, F = _dome()
-    tree = ClosestPoint(X, F)
-    params = DesignParameters(continuation_lams=(), projection_iterations=1, joint_iterations=1,
-                              finish_iterations=2)
-    calls = _count_fallbacks(monkeypatch)
-    asked = []
-    _, _, info = exactify(P, X, F, tree, params, exact_elsewhere=lambda: asked.append(1) or len(calls) > 0)
-    assert len(calls) == 1 and info["fallbacks_skipped"]      # the first fallback ran, then no other
-    assert len(asked) >= 2
-    calls.clear()
-    _, _, info = exactify(P, X, F, tree, params, exact_elsewhere=lambda: False)
-    assert len(calls) >= 2 and not info["fallbacks_skipped"]
 
 
 def test_exactify_does_not_ask_when_the_joint_finisher_succeeds():
