@@ -134,7 +134,8 @@ _STRUCTURES_KEPT = 2  # the mesh being solved, and the one before (a cut round m
 
 def face_structure(F: np.ndarray, n: int) -> FaceStructure:
     """The :class:`FaceStructure` of F over n vertices, from a small cache keyed by the faces' content (a cut
-    round's new faces get their own; the last two are kept: at 34k faces one holds about 13 MB with both stiffness assemblies)."""
+    round's new faces get their own; the last two are kept: at 34k faces one holds about 13 MB with both
+    stiffness assemblies)."""
     F = np.ascontiguousarray(F, dtype=np.int64)
     key = (n, F.shape, hashlib.blake2b(F.tobytes(), digest_size=16).digest())
     st = _STRUCTURES.get(key)

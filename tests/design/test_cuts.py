@@ -261,7 +261,8 @@ def test_after_two_mixed_rounds_broken_by_slits_routine_b_cuts_hyperbolic_region
     real.slit_failures = 2
     after = real.candidates(st, "B")
     assert after and all(c["type"] == "boundary" for c in after)
-    assert {c["vertex"] for c in after if c["defect_rad"] > 0} == {c["vertex"] for c in before if c["type"] == "interior"}
+    slit_picks = {c["vertex"] for c in before if c["type"] == "interior"}
+    assert {c["vertex"] for c in after if c["defect_rad"] > 0} == slit_picks
 
     # a slit blamed for an overlap bans its vertices for slits only: the same pick comes back as a boundary cut
     real = KirigamiSolver(mesh, DesignParameters(), CutParameters(cuts_per_round=8, xi_rad=0.05))
