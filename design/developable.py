@@ -11,6 +11,13 @@ J is sparse (one row per constrained vertex, its one-ring's coordinates), J W^-1
 factored at each step. Holes (from interior cuts) add three rows each, the rotation and translation holonomy
 around the hole (:class:`HoleHolonomy`), so the pattern's boundary around the hole closes in the plane and the
 layout (design.layout) is exact across it.
+
+With ``glue`` (design.flatten: a slit closed in the pattern, open in the fold) the vertices glued together are one
+pattern vertex, and the angle sum constrained is theirs together: the corners of both sides of the slit at a
+vertex close up to 2 pi, as they do in the pattern. And the two sides of each glued edge keep one length, the
+pattern's: a row (|d_1|^2 - |d_2|^2) / (2 L^2) for each pair, L their length at the start. Without those rows the
+sides of a slit drift apart in length, and the layout (one pattern edge for both) breaks there: on the face one
+slit's layout was 0.78 off, all of it on the slit.
 """
 
 from __future__ import annotations
@@ -145,30 +152,54 @@ class AngleSumConstraints:
     """theta_v(X) - 2 pi for the interior vertices of F, and its sparse Jacobian; with ``holes`` (and X0, which
     fixes their orientation), each hole's holonomy rows (:class:`HoleHolonomy`) follow."""
 
-    def __init__(self, F: np.ndarray, n: int, holes: list[np.ndarray] | None = None, X0: np.ndarray | None = None):
+    def __init__(self, F: np.ndarray, n: int, holes: list[np.ndarray] | None = None, X0: np.ndarray | None = None,
+                 glue: np.ndarray | None = None):
         self.F = np.asarray(F, dtype=np.int64)
         self.n = n
-        topo = topology(self.F, n)
-        self.vertices = np.flatnonzero(~topo.boundary_vertex & (np.bincount(self.F.ravel(), minlength=n) > 0))
-        self.row = -np.ones(n, dtype=np.int64)
+        # the corners' vertices as the pattern sees them: glued ones are one vertex (module docstring)
+        self.Fg = self.F if glue is None else np.asarray(glue, dtype=np.int64)[self.F]
+        self.ng = n if glue is None else int(np.max(glue)) + 1
+        topo = topology(self.Fg, self.ng)
+        self.vertices = np.flatnonzero(~topo.boundary_vertex & (np.bincount(self.Fg.ravel(), minlength=self.ng) > 0))
+        self.row = -np.ones(self.ng, dtype=np.int64)
         self.row[self.vertices] = np.arange(len(self.vertices))
         self.holes = HoleHolonomy(F, holes, X0) if holes else None
-        self.rows = len(self.vertices) + (len(self.holes) if self.holes else 0)
+        self.pairs = _glued_edge_pairs(self.F, n, glue) if glue is not None else np.zeros((0, 4), dtype=np.int64)
+        if len(self.pairs):
+            if X0 is None:
+                raise ValueError("glued edge pairs need X0, the shape their lengths are taken from")
+            Xs = np.asarray(X0, dtype=np.float64)
+            self.pair_L2 = ((Xs[self.pairs[:, 0]] - Xs[self.pairs[:, 1]]) ** 2).sum(1)
+        self.rows = len(self.vertices) + (len(self.holes) if self.holes else 0) + len(self.pairs)
 
     def values(self, X: np.ndarray) -> np.ndarray:
         ang = corner_angles(X, self.F)
-        theta = np.bincount(self.F.ravel(), weights=ang.ravel(), minlength=self.n)
+        theta = np.bincount(self.Fg.ravel(), weights=ang.ravel(), minlength=self.ng)
         c = theta[self.vertices] - 2 * np.pi
         if self.holes:
             c = np.concatenate([c, self.holes.values_and_rows(X, ang, None, self.n)[0]])
+        if len(self.pairs):
+            c = np.concatenate([c, self._pair_rows(X)[0]])
         return c
+
+    def _pair_rows(self, X: np.ndarray):
+        """The glued edge pairs' length rows (module docstring) and their Jacobian entries (rows from 0)."""
+        a, b, a2, b2 = self.pairs.T
+        d1, d2 = X[a] - X[b], X[a2] - X[b2]
+        scale = 1.0 / self.pair_L2
+        vals = 0.5 * ((d1 * d1).sum(1) - (d2 * d2).sum(1)) * scale
+        k = len(self.pairs)
+        rows = np.repeat(np.arange(k), 12)
+        cols = (3 * np.column_stack([a, b, a2, b2])[:, :, None] + np.arange(3)).reshape(k, 12).ravel()
+        data = (np.stack([d1, -d1, -d2, d2], axis=1) * scale[:, None, None]).ravel()
+        return vals, (rows, cols, data)
 
     def jacobian(self, X: np.ndarray) -> tuple[np.ndarray, sp.csr_matrix]:
         ang, G = _corner_gradients(X, self.F)
-        theta = np.bincount(self.F.ravel(), weights=ang.ravel(), minlength=self.n)
+        theta = np.bincount(self.Fg.ravel(), weights=ang.ravel(), minlength=self.ng)
         c = theta[self.vertices] - 2 * np.pi
         m = len(self.F)
-        r = self.row[self.F]  # (m, 3) constraint row of each corner's vertex
+        r = self.row[self.Fg]  # (m, 3) constraint row of each corner's vertex
         rows = np.broadcast_to(r[:, :, None, None], (m, 3, 3, 3))
         cols = 3 * self.F[:, None, :, None] + np.arange(3)[None, None, None, :]
         cols = np.broadcast_to(cols, (m, 3, 3, 3))
@@ -179,13 +210,34 @@ class AngleSumConstraints:
             c = np.concatenate([c, hv])
             ri, ci, data = (np.concatenate([ri, hr + len(self.vertices)]), np.concatenate([ci, hc]),
                             np.concatenate([data, hd]))
+        if len(self.pairs):
+            pv, (pr, pc, pd) = self._pair_rows(X)
+            c = np.concatenate([c, pv])
+            off = self.rows - len(self.pairs)
+            ri, ci, data = np.concatenate([ri, pr + off]), np.concatenate([ci, pc]), np.concatenate([data, pd])
         J = sp.csr_matrix((data, (ri, ci)), shape=(self.rows, 3 * self.n))
         return c, J
 
 
+def _glued_edge_pairs(F: np.ndarray, n: int, glue: np.ndarray) -> np.ndarray:
+    """(k, 4) int: (a, b, a2, b2) for every two edges a-b and a2-b2 whose glued ends are the same pattern edge."""
+    E = topology(F, n).E
+    g = np.asarray(glue, dtype=np.int64)
+    ga, gb = g[E[:, 0]], g[E[:, 1]]
+    swap = ga > gb
+    a = np.where(swap, E[:, 1], E[:, 0])  # each edge from its smaller pattern end
+    b = np.where(swap, E[:, 0], E[:, 1])
+    key = np.minimum(ga, gb) * (int(g.max()) + 1) + np.maximum(ga, gb)
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    dup = np.flatnonzero(ks[1:] == ks[:-1])  # a slit edge has exactly two copies
+    e1, e2 = order[dup], order[dup + 1]
+    return np.column_stack([a[e1], b[e1], a[e2], b[e2]]).astype(np.int64)
+
+
 def project_developable(X0: np.ndarray, F: np.ndarray, holes: list[np.ndarray] | None = None,
                         tol_rad: float = 1e-11, max_iterations: int = 40, progress=None,
-                        stagnation_steps: int = 3) -> ProjectionResult:
+                        stagnation_steps: int = 3, glue: np.ndarray | None = None) -> ProjectionResult:
     """Nearest (in the mass-weighted norm) shape to X0 whose constrained angle sums are 2 pi, by Gauss-Newton.
 
     Parameters
@@ -198,9 +250,15 @@ def project_developable(X0: np.ndarray, F: np.ndarray, holes: list[np.ndarray] |
         Stop when the largest angle defect is below this.
     stagnation_steps : int
         Stop when the largest defect has not dropped by 10 % in this many steps.
+    glue : (n,) int, optional
+        The pattern vertex of each vertex (module docstring). The holes of glued slits need no holonomy rows:
+        their glued angle sums close them; only the other holes get them.
     """
     n = len(X0)
-    cons = AngleSumConstraints(F, n, holes=holes, X0=np.asarray(X0, dtype=np.float64))
+    if glue is not None and holes:
+        count = np.bincount(glue)[glue]
+        holes = [h for h in holes if (count[h] > 1).sum() < len(h) - 2]  # a glued slit: all but its tips
+    cons = AngleSumConstraints(F, n, holes=holes or None, X0=np.asarray(X0, dtype=np.float64), glue=glue)
     X = np.asarray(X0, dtype=np.float64).copy()
     w = vertex_areas(X, F)
     w = np.where(w > 0, w / w[w > 0].mean(), 1.0)

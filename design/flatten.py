@@ -3,6 +3,10 @@
 E = sum_k A_k |J_k - R_k|_F^2 with J_k the 2x2 Jacobian from face k's own plane to the pattern and R_k its
 nearest rotation: the area-weighted form of the paper's E_rgd (equation 3), whose accessory normal point makes the
 normal column exact so only the in-plane part remains.
+
+Glued vertices (``glue``): the pattern's unknowns may be fewer than the shape's vertices. A slit through a
+hyperbolic region stays closed in the pattern and opens in the folded shape (design.kirigami): both sides of the
+slit are then one set of pattern vertices, while each face keeps its own 3D shape as the rest state.
 """
 
 from __future__ import annotations
@@ -20,17 +24,31 @@ from design.rotations import nearest_rotation_2x2
 
 @dataclass
 class Flattener:
-    """Prefactored flattening of one 3D shape; ``run`` may be called from several starts."""
+    """Prefactored flattening of one 3D shape; ``run`` may be called from several starts.
+
+    ``glue`` (n,) int, optional: the pattern vertex of each shape vertex (module docstring), 0..k-1. The pattern
+    then has k unknowns: ``step``, ``energy`` work on (k, 2) patterns, ``Fp`` = glue[F] are the faces over them;
+    ``run`` and ``global_step`` take and give one position per shape vertex (n, 2), the glued ones equal.
+    """
 
     V: np.ndarray
     F: np.ndarray
+    glue: np.ndarray | None = None
 
     def __post_init__(self):
-        n = len(self.V)
         self.Q = local_frames(self.V, self.F)
         self.D, self.A = gradient_coefficients(self.Q)
-        self.grad = GradientOperator(self.F, self.D, n)
-        self.pin = int(self.F[0, 0])
+        if self.glue is None:
+            self.Fp, n = self.F, len(self.V)
+        else:
+            self.glue = np.asarray(self.glue, dtype=np.int64)
+            self.Fp, n = self.glue[self.F], int(self.glue.max()) + 1
+            # one shape vertex for each pattern vertex: where a glued pattern is read from a per-vertex one
+            self._first = np.zeros(n, dtype=np.int64)
+            self._first[self.glue[::-1]] = np.arange(len(self.glue))[::-1]
+        self.n_pattern = n
+        self.grad = GradientOperator(self.Fp, self.D, n)
+        self.pin = int(self.Fp[0, 0])
         self.free = np.setdiff1d(np.arange(n), [self.pin])
         blocks = stiffness_blocks(self.D, self.A)
         asm = self.grad.structure.stiffness(self.pin)
@@ -70,12 +88,20 @@ class Flattener:
         return float((self.A * ((J - R) ** 2).sum(axis=(1, 2))).sum())
 
     def global_step(self, R: np.ndarray, pin_position: np.ndarray) -> np.ndarray:
-        n = len(self.V)
         b = self.grad.rhs(self.A[:, None, None] * R)
-        P = np.empty((n, 2))
+        P = np.empty((self.n_pattern, 2))
         P[self.pin] = pin_position
         P[self.free] = self.solver.solve(b[self.free] - self.l_fp * pin_position[None, :])
-        return P
+        return self.per_vertex(P)
+
+    def glued(self, P: np.ndarray) -> np.ndarray:
+        """The pattern unknowns (k, 2) of a per-vertex pattern (n, 2): each from one of its shape vertices."""
+        P = np.asarray(P, dtype=np.float64)[:, :2]
+        return P if self.glue is None else P[self._first]
+
+    def per_vertex(self, P: np.ndarray) -> np.ndarray:
+        """The per-vertex pattern (n, 2) of the pattern unknowns (k, 2)."""
+        return P if self.glue is None else P[self.glue]
 
     def run(self, P0: np.ndarray, iterations: int = 50, rel_tol: float = 1e-6) -> tuple[np.ndarray, int]:
         """Local/global iterations from P0 until the energy's relative drop is below ``rel_tol``.
@@ -85,8 +111,8 @@ class Flattener:
         flips hundreds of faces on strongly curved inputs (a head, a hand) and the fold then builds on them.
         Returns the pattern (n, 2) and the number of iterations done.
         """
-        P = np.asarray(P0, dtype=np.float64)[:, :2].copy()
-        _ccw = lambda Q: signed_areas_2d(Q, self.F) > 0  # noqa: E731
+        P = self.glued(P0).copy()
+        _ccw = lambda Q: signed_areas_2d(Q, self.Fp) > 0  # noqa: E731
         ok0 = _ccw(P)
 
         def safe(P, Pn):  # the plain step, cut back along the segment until no face turns clockwise
@@ -98,8 +124,9 @@ class Flattener:
                 t *= 0.5
             return None
 
-        return anderson(self.step, P, iterations, rel_tol, plain=safe,
-                        admissible=lambda Pa: not (ok0 & ~_ccw(Pa)).any())
+        P, its = anderson(self.step, P, iterations, rel_tol, plain=safe,
+                          admissible=lambda Pa: not (ok0 & ~_ccw(Pa)).any())
+        return self.per_vertex(P), its
 
 
 def flatten(V: np.ndarray, F: np.ndarray, P0: np.ndarray, iterations: int = 50) -> np.ndarray:

@@ -43,6 +43,10 @@ J^T J has 5n, and fewer nonzeros per row (the rows that share a vertex). On the 
 unknowns, 51k edges) it factors in 0.5 s where J^T J took 2 s (benchmarks/results_design.md). It is assembled on
 its fixed pattern (design.cholesky.RowGramAssembly) and factored by QDLDL, refactored on that pattern at each
 step (design.cholesky: 0.23-0.27 s a step on the face's 54k rows, where cholespy's CHOLMOD took 0.70-0.9 s).
+
+With ``glue`` the pattern has fewer vertices than the folded shape (design.flatten: a slit closed in the pattern,
+open in the fold). The residuals are the same, over the pattern's own vertices: both sides of a glued slit edge
+are then held to the one pattern length.
 """
 
 from __future__ import annotations
@@ -74,47 +78,58 @@ class JointResult:
 
 def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1e-9, max_iterations: int = 80,
                    progress=None, thin_deg: float = THIN_FACE_DEG, good_enough: float = 0.0,
-                   shorten_flips: bool = False) -> JointResult:
+                   shorten_flips: bool = False, glue: np.ndarray | None = None) -> JointResult:
     """The isometric pair nearest (X0, P0) that Levenberg-Marquardt finds; see the module docstring.
 
     Stops when the largest relative edge mismatch is below ``tol``, when the residual norm has dropped by less
     than 2 % over six steps, when the mismatch is below ``good_enough`` and has not dropped by 10 % over five
     steps, or after ``max_iterations`` steps. Faces whose smallest pattern corner is below ``thin_deg`` degrees
     also get their area row. ``shorten_flips``: a step that would flip a pattern face is shortened rather than
-    refused (module docstring).
+    refused (module docstring). ``glue`` (n,) int: the pattern vertex of each folded vertex, 0..k-1; P0 and the
+    result's P are still per folded vertex (n, 2), equal where glued.
     """
     n = len(X0)
     E = topology(F, n).E
     X = np.asarray(X0, dtype=np.float64).copy()
-    P = np.asarray(P0, dtype=np.float64)[:, :2].copy()
+    P = np.asarray(P0, dtype=np.float64)[:, :2]
+    if glue is None:
+        glue = np.arange(n)
+    glue = np.asarray(glue, dtype=np.int64)
+    k = int(glue.max()) + 1 if n else 0  # the pattern's own vertices
+    first = np.zeros(k, dtype=np.int64)
+    first[glue[::-1]] = np.arange(n)[::-1]
+    P = P[first].copy()
+    Fp = glue[F]
     i, j = E[:, 0], E[:, 1]
-    dp = P[i] - P[j]
+    pi, pj = glue[i], glue[j]
+    dp = P[pi] - P[pj]
     L2 = (dp * dp).sum(1)
     ecols = np.column_stack([3 * i, 3 * i + 1, 3 * i + 2, 3 * j, 3 * j + 1, 3 * j + 2,
-                             3 * n + 2 * i, 3 * n + 2 * i + 1, 3 * n + 2 * j, 3 * n + 2 * j + 1])
-    corners = corner_angles(np.column_stack([P, np.zeros(n)]), F)
-    thin = F[corners.min(axis=1) < np.radians(thin_deg)]
-    a, b, c = thin[:, 0], thin[:, 1], thin[:, 2]
-    S2 = ((P[b] - P[a]) ** 2).sum(1) + ((P[c] - P[a]) ** 2).sum(1)  # the area rows' scale: squared lengths
+                             3 * n + 2 * pi, 3 * n + 2 * pi + 1, 3 * n + 2 * pj, 3 * n + 2 * pj + 1])
+    corners = corner_angles(np.column_stack([P, np.zeros(k)]), Fp)
+    thin_faces = corners.min(axis=1) < np.radians(thin_deg)
+    a, b, c = F[thin_faces].T
+    pa, pb_, pc_ = Fp[thin_faces].T
+    S2 = ((P[pb_] - P[pa]) ** 2).sum(1) + ((P[pc_] - P[pa]) ** 2).sum(1)  # the area rows' scale: squared lengths
     fcols = np.column_stack([3 * a, 3 * a + 1, 3 * a + 2, 3 * b, 3 * b + 1, 3 * b + 2, 3 * c, 3 * c + 1, 3 * c + 2,
-                             3 * n + 2 * a, 3 * n + 2 * a + 1, 3 * n + 2 * b, 3 * n + 2 * b + 1,
-                             3 * n + 2 * c, 3 * n + 2 * c + 1])
+                             3 * n + 2 * pa, 3 * n + 2 * pa + 1, 3 * n + 2 * pb_, 3 * n + 2 * pb_ + 1,
+                             3 * n + 2 * pc_, 3 * n + 2 * pc_ + 1])
     cols = np.vstack([np.hstack([ecols, -np.ones((len(E), 5), dtype=ecols.dtype)]), fcols])
-    size = 5 * n
+    size = 3 * n + 2 * k
     asm = RowGramAssembly(cols, size)
     ones = np.ones(len(cols))
     valid = cols >= 0
     stored = cols[valid]  # the column of each stored nonzero of J, row by row
-    ok0 = signed_areas_2d(P, F) > 0
+    ok0 = signed_areas_2d(P, Fp) > 0
 
     def residual(X, P):
         """Edge rows, then area rows: (2D signed area - 3D area) / S2, zero exactly when the face is congruent
         and not flipped; with the 3D cross products and the 2D edge vectors the Jacobian needs."""
         dx = X[i] - X[j]
-        dp = P[i] - P[j]
+        dp = P[pi] - P[pj]
         u, v = X[b] - X[a], X[c] - X[a]
         cr = np.cross(u, v)
-        pu, pv = P[b] - P[a], P[c] - P[a]
+        pu, pv = P[pb_] - P[pa], P[pc_] - P[pa]
         area2 = 0.5 * (pu[:, 0] * pv[:, 1] - pu[:, 1] * pv[:, 0])
         area3 = 0.5 * np.linalg.norm(cr, axis=1)
         g = np.concatenate([((dx * dx).sum(1) - (dp * dp).sum(1)) / L2, (area2 - area3) / S2])
@@ -155,7 +170,7 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
         # coordinate, the out-of-plane coordinate of a nearly flat vertex, which the edge lengths barely see,
         # was hardly damped, and its long steps were refused one after another (the module docstring's figures)
         diag = np.concatenate([np.repeat(diag[:3 * n].reshape(n, 3).mean(1), 3),
-                               np.repeat(diag[3 * n:].reshape(n, 2).mean(1), 2)])
+                               np.repeat(diag[3 * n:].reshape(k, 2).mean(1), 2)])
         floor = 1e-9 * float(diag.mean())
         for _ in range(12):
             dinv = 1.0 / (mu * diag + floor)
@@ -164,16 +179,16 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
             y = factor.solve(g)
             s = -dinv * np.bincount(stored, weights=(C * y[:, None])[valid], minlength=size)
             Xn = X + s[:3 * n].reshape(n, 3)
-            Pn = P + s[3 * n:].reshape(n, 2)
+            Pn = P + s[3 * n:].reshape(k, 2)
             gn, dxn, dpn, facesn = residual(Xn, Pn)
             fn = float(gn @ gn)
-            if (ok0 & (signed_areas_2d(Pn, F) <= 0)).any():
+            if (ok0 & (signed_areas_2d(Pn, Fp) <= 0)).any():
                 # the step flips a pattern face: it is refused, unless (shorten_flips) the longest of its halves,
                 # quarters, ... that flips none lowers the residual (no new factorization; module docstring)
                 fn = np.inf
                 for frac in (0.5, 0.25, 0.125, 0.0625) if shorten_flips else ():
-                    Pa = P + frac * s[3 * n:].reshape(n, 2)
-                    if (ok0 & (signed_areas_2d(Pa, F) <= 0)).any():
+                    Pa = P + frac * s[3 * n:].reshape(k, 2)
+                    if (ok0 & (signed_areas_2d(Pa, Fp) <= 0)).any():
                         continue
                     Xa = X + frac * s[:3 * n].reshape(n, 3)
                     ga, dxa, dpa, facesa = residual(Xa, Pa)
@@ -196,4 +211,4 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
         err = rel(dx, dp)
         if progress and it % 5 == 0:
             progress("isometry", None, f"fold and pattern together, step {it}: largest edge error {err:.2e}")
-    return JointResult(X=X, P=P, iterations=it, max_rel_error=err, converged=err <= 10 * tol)
+    return JointResult(X=X, P=P[glue], iterations=it, max_rel_error=err, converged=err <= 10 * tol)

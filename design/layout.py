@@ -23,9 +23,9 @@ def _rot(phi: np.ndarray) -> np.ndarray:
 
 def face_rotations(flat: Flattener) -> np.ndarray:
     """(m,) in-plane rotation angle of each face's local frame, consistent across a spanning tree."""
-    F, Q = flat.F, flat.Q
+    F, Q = flat.Fp, flat.Q  # faces over the pattern's vertices (glued ones shared: design.flatten)
     m = len(F)
-    topo = topology(F, len(flat.V))
+    topo = topology(F, flat.n_pattern)
     inner = np.flatnonzero(topo.EF[:, 1] >= 0)
     f1, f2 = topo.EF[inner, 0], topo.EF[inner, 1]
     adj = sp.csr_matrix((np.concatenate([inner, inner]) + 1, (np.concatenate([f1, f2]), np.concatenate([f2, f1]))),

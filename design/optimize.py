@@ -113,10 +113,11 @@ def pair_metrics(P, X, F, mesh: Mesh, source, tree: ClosestPoint, samples: int, 
 
 
 def inner_loop(V0: np.ndarray, F: np.ndarray, target: np.ndarray, P0: np.ndarray, params: DesignParameters,
-               progress=None, on_first=None):
+               progress=None, on_first=None, glue=None):
     """The paper's iterated flatten/fold from pattern P0: returns (first fold, best fold, best pattern, rounds).
 
-    ``on_first(X)``, if given, is called with the first fold (M^(1)) as soon as it exists.
+    ``on_first(X)``, if given, is called with the first fold (M^(1)) as soon as it exists. ``glue``: the pattern
+    vertex of each vertex, for slits closed in the pattern (design.flatten).
     """
     P = P0
     fold = Folder(P, F, target, params.lam)
@@ -127,7 +128,7 @@ def inner_loop(V0: np.ndarray, F: np.ndarray, target: np.ndarray, P0: np.ndarray
     best = (fold.energies(X), X, P)
     rounds = 1
     for rounds in range(2, params.max_inner_iterations + 1):
-        P, _ = Flattener(X, F).run(P, params.flatten_iterations, params.step_rel_tol)
+        P, _ = Flattener(X, F, glue).run(P, params.flatten_iterations, params.step_rel_tol)
         fold = Folder(P, F, target, params.lam)
         Xn, _ = fold.run(X, params.fold_iterations, params.step_rel_tol)
         ea, er = fold.energies(Xn)
@@ -151,7 +152,8 @@ def foldability_error(X: np.ndarray, P: np.ndarray, F: np.ndarray) -> float:
 
 
 def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, params: DesignParameters,
-             holes=None, progress=None, flow: bool = True, exact_elsewhere=None) -> tuple[np.ndarray, np.ndarray, dict]:
+             holes=None, progress=None, flow: bool = True, exact_elsewhere=None, glue=None
+             ) -> tuple[np.ndarray, np.ndarray, dict]:
     """Make a near-isometric (pattern, folded) pair exactly isometric, staying near the input surface.
 
     Continuation (lambda raised, targets sliding on the input), then the angle-sum projection and exact layout;
@@ -165,20 +167,22 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     already has an exact design to fall back on; the fallbacks are skipped then. It is asked only when the joint
     finisher ends above ``isometry_accept_tol``, then again before each fallback until it says True (so an
     answer that comes true meanwhile stops the rest): design_surface gives the optimum's exactification the
-    exactified M^(1), and M^(1)'s, in the forked child, the optimum's.
+    exactified M^(1), and M^(1)'s, in the forked child, the optimum's. ``glue``: the pattern vertex of each
+    vertex, for slits closed in the pattern and open in the fold (design.flatten); the pattern returned keeps
+    glued vertices together.
     """
     t0 = time.perf_counter()
     for lam in params.continuation_lams:
-        P, _ = Flattener(X, F).run(P, params.flatten_iterations, params.step_rel_tol)
+        P, _ = Flattener(X, F, glue).run(P, params.flatten_iterations, params.step_rel_tol)
         target = tree.query(X)[1]
         X, _ = Folder(P, F, target, lam).run(X, params.fold_iterations, params.step_rel_tol)
         if progress:
             progress("isometry", None, f"continuation lambda {lam:g}")
     t1 = time.perf_counter()
     proj = project_developable(X, F, holes=holes, tol_rad=params.projection_tol_rad,
-                               max_iterations=params.projection_iterations, progress=progress)
+                               max_iterations=params.projection_iterations, progress=progress, glue=glue)
     t2 = time.perf_counter()
-    Pn = align_2d(layout(proj.X, F), P)
+    Pn = align_2d(layout(proj.X, F, flattener=Flattener(proj.X, F, glue)), P)
     t3 = time.perf_counter()
     Xn, Pn, how = proj.X, Pn, "angle-sum projection"
 
@@ -205,7 +209,7 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
         def joint(shorten_flips):
             return joint_isometry(*start, F, tol=params.isometry_tol, max_iterations=params.joint_iterations,
                                   progress=progress, good_enough=params.joint_good_enough,
-                                  shorten_flips=shorten_flips)
+                                  shorten_flips=shorten_flips, glue=glue)
 
         jt = joint(params.joint_shorten_flips)
         # the fallbacks are for a pair that must be made exact; with an exact design at hand they only compete
