@@ -89,12 +89,13 @@ def main(argv=None):
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--cache", help="keep each mesh's uncut design here (pickle) and reuse it")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="a design.kirigami.CutParameters field, e.g. cuts_per_round=8 or time_budget_s=120")
+                    help="a design.kirigami.CutParameters field, e.g. cuts_per_round=8, time_budget_s=120 or "
+                         "glue_slits=false")
     a = ap.parse_args(argv)
     extra = {}
     for kv in a.set:
         k, v = kv.split("=", 1)
-        extra[k] = int(v) if v.isdigit() else float(v)
+        extra[k] = (v.lower() == "true") if v.lower() in ("true", "false") else int(v) if v.isdigit() else float(v)
     head = (f"{'mesh':24s} {'mode':18s} {'stage':28s} {'H mean %':>9s} {'H max %':>8s} {'cuts':>5s} "
             f"{'length':>9s} {'len/diag':>8s} {'time s':>7s} {'isometry':>8s} {'overlap':>8s} {'flip':>4s}  where")
     print(head, flush=True)

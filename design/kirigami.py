@@ -23,6 +23,25 @@ those overlap. On the face the last rounds of B were undone for overlaps of 2 to
 into, the overlapping faces met at a vertex 0.004 diagonals from an earlier cut's mouth, where the new cut ended.
 With the rule, the boundary-only baseline on the face went from 0.327 % (1.27 diagonals of cut) to 0.294 % (1.69).
 
+Slits closed in the pattern. Around a hyperbolic vertex there is more than 2 pi of angle, so a slit through it,
+laid flat, has sides that cross over each other: the weak-form pattern opens the slit into a lens that its two
+sides both cover (on the face, every round of slits overlapped in 2,000-3,500 face pairs). Closed in the pattern
+instead, the slit opens in the fold: the gap adds to the length of every circle around the vertex, which is what
+a hyperbolic surface has more of (kirigami's way with saddles). Its two sides are then one set of pattern
+vertices (design.flatten's ``glue``): the flattening, the angle-sum projection (the corners of both sides close up
+to 2 pi, and each glued edge keeps one length) and the joint finisher all work on the pattern's own vertices,
+and pattern.obj gives both sides the same positions. With ``glue_slits`` a round undone for its weak pattern's
+overlap is tried again at once with its slits closed; the cut records of those say ``closed_in_pattern``. A slit
+is tried open first: where its sides do not cross, an open slit relieves more (on the saddle, glued slits
+everywhere ended at 0.40 % with 5.9 diagonals, open ones at 0.29 % with 4.6).
+
+It is off by default, for what it measured (benchmarks/results_cuts.md, session 9). On the face the retries kept
+four closed slits (0.46 diagonals, 0.712 % -> 0.610 %), no better per length than boundary cuts (four of them,
+1.03 diagonals, -> 0.402 %), and hybrid ended at 0.358 % with 1.49 diagonals in 470 s, against 0.315 % with 1.80
+in 325 s without them: not half of the uncut 0.712 % any more. The saddle went from 0.293 % (4.65 diagonals) to
+0.337 % (6.07). And the exactification of closed slits is fragile on the face: one round of four was made exact
+(4.7e-4) or not (4.1e-2) with nothing changed but the BLAS threads' rounding.
+
 Safety. After each round the whole pattern is checked for overlap (design.overlap, an STR tree), flipped faces and
 isometry; a round that fails, or makes the Hausdorff mean worse, is undone. A round warm-started from an exact
 design is checked for overlap once before its exactification as well, on the inner loop's pattern, and undone at
@@ -66,7 +85,7 @@ from design.closest_point import ClosestPoint
 from design.constraints import CutConstraints
 from design.cut_candidates import (boundary_paths, integrated_defect, interior_cut, neighbours, path_to_source,
                                    pick_separated)
-from design.cuts import hole_loops, open_edges, path_edges
+from design.cuts import CutMesh, hole_loops, open_edges, path_edges
 from design.errors import DesignError
 from design.flatten import Flattener
 from design.fold_angles import fold_angles
@@ -107,6 +126,7 @@ class CutParameters:
     time_budget_s: float | None = None      # no new round starts after this long in the cut loop
     undo_overlaps: bool = True              # False only to show what unchecked cuts do (the benchmark's baseline)
     screen_overlaps: bool = True            # undo a warm round whose weak-form pattern overlaps, unexactified
+    glue_slits: bool = False                # retry a slit whose sides cross in the pattern closed there, open in 3D
 
     def __post_init__(self):
         if self.mode not in MODES:
@@ -152,6 +172,8 @@ class _State:
     screened: bool = False
     # how the round's pair was made exact (design.optimize.exactify's info: method, timings), and its solve time
     solve: dict = field(default_factory=dict)
+    # the pattern vertex of each vertex where slits are closed in the pattern (design.flatten), else None
+    glue: np.ndarray | None = None
 
 
 class KirigamiSolver:
@@ -185,26 +207,26 @@ class KirigamiSolver:
         self.screened_rounds = 0  # rounds undone for their weak-form overlap, before the exactification
 
     # ---- one exact design on a cut mesh -------------------------------------------------------------------
-    def solve(self, F, source, P0, X0, params=None, flow=True, screen=False, fallbacks=True):
+    def solve(self, F, source, P0, X0, params=None, flow=True, screen=False, fallbacks=True, glue=None):
         """Warm-started exact design of the cut mesh (F, source) from P0, X0: (P, X, info).
 
         ``flow=False``: no isometric flow as the last resort (see design.optimize.exactify). ``screen``: when
         the inner loop's pattern overlaps, return that weak pair at once, with ``info["screened"]`` the overlap.
         ``fallbacks=False``: nothing after the joint finisher (the round is undone if that fails; exactify's
-        ``exact_elsewhere``)."""
+        ``exact_elsewhere``). ``glue``: the pattern vertex of each vertex, slits closed in the pattern."""
         params = params or self.round_params
         Vc = self.mesh.V[source]
         if P0 is None:  # no trustworthy warm pattern (the previous design was not isometric): start from LSCM
-            P0 = lscm(Vc, F)
-        P1, _ = Flattener(Vc, F).run(P0, params.flatten_iterations)
-        _, Xb, Pb, _ = inner_loop(Vc, F, Vc, P1, params)
+            P0 = lscm(Vc, F)  # glued slits: the flattening reads one side's positions
+        P1, _ = Flattener(Vc, F, glue).run(P0, params.flatten_iterations)
+        _, Xb, Pb, _ = inner_loop(Vc, F, Vc, P1, params, glue=glue)
         if screen:
             ov = pattern_overlaps(Pb, F)
             if len(ov.pairs):
                 return Pb, Xb, dict(method="screened", screened=ov)
         holes = hole_loops(F, len(source), self.input_boundary[source])
         return exactify(Pb, Xb, F, self.tree, params, holes=holes or None, flow=flow,
-                        exact_elsewhere=None if fallbacks else (lambda: True))
+                        exact_elsewhere=None if fallbacks else (lambda: True), glue=glue)
 
     def measure(self, P, X, F, source, samples, overlap=None):
         m = pair_metrics(P, X, F, self.mesh, source, self.tree, samples, overlap=overlap)
@@ -284,10 +306,9 @@ class KirigamiSolver:
     # ---- applying a round ----------------------------------------------------------------------------------
     def apply(self, st: _State, cands: list[dict]):
         """The state after opening all of ``cands`` and solving again, or (None, reason)."""
-        edges = np.vstack([path_edges(c["path"]) for c in cands])
         t = time.perf_counter()
         try:
-            cm = open_edges(st.F, len(st.source), edges)
+            cm, glue = self._open(st, cands)
         except DesignError as exc:
             return None, str(exc), None
         src = st.source[cm.parent]
@@ -299,9 +320,14 @@ class KirigamiSolver:
             # Nor, from an exact design, the fallbacks after the joint finisher: on the five meshes of the cut
             # benchmark not one round was made exact by them, and on the face each round they could not save cost
             # about 30 s more
-            P, X, info = self.solve(cm.F, src, st.P[cm.parent] if warm else None, st.X[cm.parent], flow=False,
-                                    screen=warm and self.cut.undo_overlaps and self.cut.screen_overlaps,
-                                    fallbacks=not warm)
+            params = self.round_params
+            if glue is not None and all(c["type"] == "interior" for c in cands):
+                # glued slits leave no caps (those come with boundary cuts): plain finisher steps. On the face's
+                # first slit they reached 2e-4 where shortened ones stalled at 2.8e-2
+                params = replace(params, joint_shorten_flips=False)
+            P, X, info = self.solve(cm.F, src, st.P[cm.parent] if warm else None, st.X[cm.parent], params,
+                                    flow=False, screen=warm and self.cut.undo_overlaps and self.cut.screen_overlaps,
+                                    fallbacks=not warm, glue=glue)
         except (ValueError, np.linalg.LinAlgError) as exc:  # a degenerate fold (factorization failed): undo
             log.info("round solve failed: %s", exc)
             self.timings["cut_solve_s"] += time.perf_counter() - t
@@ -310,7 +336,8 @@ class KirigamiSolver:
         self.timings["cut_solve_s"] += t1 - t
         solve = dict(method=info.get("method"), solve_s=t1 - t,
                      **{k: v for k, v in info.items() if k.endswith("_s") or k == "joint_max_error"})
-        records = [dict(type=c["type"], vertices=st.source[c["path"]].tolist(), length=c["length"]) for c in cands]
+        records = [dict(type=c["type"], vertices=st.source[c["path"]].tolist(), length=c["length"],
+                        **({"closed_in_pattern": True} if c.get("glued") else {})) for c in cands]
         ov = info.get("screened")
         if ov is not None:
             # the weak form's pattern overlaps: on the face, in each of 20 rounds the exact pattern overlapped
@@ -320,12 +347,12 @@ class KirigamiSolver:
             self.timings["cut_check_s"] += time.perf_counter() - t1
             self.screened_rounds += 1
             trial = _State(F=cm.F, source=src, P=P, X=X, metrics=m, max_error=emax, cuts=st.cuts + records,
-                           screened=True, solve=solve)
+                           screened=True, solve=solve, glue=glue)
             return None, f"weak-form pattern overlaps ({len(ov.pairs)} face pairs), not exactified", trial
         m, emax = self.measure(P, X, cm.F, src, self.cut.round_samples)
         self.timings["cut_check_s"] += time.perf_counter() - t1
         new = _State(F=cm.F, source=src, P=P, X=X, metrics=m, max_error=emax, cuts=st.cuts + records,
-                     warm=info.get("method") != FLOW_METHOD, solve=solve)
+                     warm=info.get("method") != FLOW_METHOD, solve=solve, glue=glue)
         bad = []
         if m["overlap_area"] > 0 and self.cut.undo_overlaps:
             bad.append(f"pattern overlaps ({len(m['overlapping_face_pairs'])} face pairs)")
@@ -341,6 +368,31 @@ class KirigamiSolver:
         if m["hausdorff_mean"] > st.metrics["hausdorff_mean"] and st.metrics["iso_rel_max"] <= 1e-3:
             bad.append("Hausdorff mean grew")
         return (None, "; ".join(bad), new) if bad else (new, "", new)
+
+    def _open(self, st: _State, cands: list[dict]):
+        """The cut mesh with ``cands`` opened, and its glue (design.flatten), or None when nothing is glued.
+
+        The glued slits (``c["glued"]``) are opened first and their copies glued to the vertex they came from,
+        then the other cuts, whose copies are new pattern vertices (they open in the pattern).
+        The cuts of a round share no vertex and keep clear of earlier cuts, so no glued vertex is split again.
+        """
+        glued = [path_edges(c["path"]) for c in cands if c.get("glued")]
+        free = [path_edges(c["path"]) for c in cands if not c.get("glued")]
+        n = len(st.source)
+        F, parent = st.F, np.arange(n)
+        g = st.glue if st.glue is not None else np.arange(n)
+        if glued:
+            cm = open_edges(F, n, np.vstack(glued))
+            F, parent, g = cm.F, cm.parent, g[cm.parent]
+        if free:
+            cm = open_edges(F, len(parent), np.vstack(free))
+            fresh = np.arange(len(cm.parent)) >= len(parent)  # the copies a boundary cut made
+            g = np.where(fresh, g.max() + 1 + np.cumsum(fresh) - 1, g[cm.parent])
+            F, parent = cm.F, parent[cm.parent]
+        glue = np.unique(g, return_inverse=True)[1].reshape(-1)
+        if len(glue) and glue.max() + 1 == len(glue):
+            glue = None  # every vertex its own pattern vertex
+        return CutMesh(F=F, parent=parent), glue
 
     def culprits(self, new: _State, cands: list[dict]) -> list[int]:
         """Indices of the round's cuts near its overlapping faces (all of them when none is near)."""
@@ -381,6 +433,13 @@ class KirigamiSolver:
                               f"({', '.join(c['type'] for c in cands)})")
             new, why, trial = self.apply(st, cands)
             self._log_round(routine, cands, new, why, trial)
+            if new is None and self.cut.glue_slits and trial is not None and trial.screened and \
+                    any(c["type"] == "interior" and not c.get("glued") for c in cands):
+                # the pattern overlaps: the slits' sides cross there. Closed in the pattern, they open in the
+                # fold instead (module docstring); the blame below is for this round then
+                cands = [dict(c, glued=True) if c["type"] == "interior" else c for c in cands]
+                new, why, trial = self.apply(st, cands)
+                self._log_round(routine, cands, new, why, trial)
             if new is None:
                 unexact = _unexact(trial)
                 log.info("round undone: %s", why)
@@ -498,7 +557,8 @@ class KirigamiSolver:
         self.timings["polish_s"] = 0.0
         if before > self.params.isometry_tol:
             jt = joint_isometry(st.X, st.P, st.F, tol=self.params.isometry_tol,
-                                max_iterations=self.params.joint_iterations, good_enough=self.params.joint_good_enough)
+                                max_iterations=self.params.joint_iterations, good_enough=self.params.joint_good_enough,
+                                glue=st.glue)
             self.timings["polish_s"] = time.perf_counter() - t
             if jt.max_rel_error < before:
                 m, emax = self.measure(jt.P, jt.X, st.F, st.source, self.params.hausdorff_samples)

@@ -343,6 +343,41 @@ def test_a_mixed_round_whose_slit_overlaps_before_exactification_is_a_slit_strik
     assert out.cuts == ["boundary1", "boundary2"]
 
 
+def test_a_round_whose_slits_overlap_is_tried_again_with_them_closed_in_the_pattern():
+    """A round undone for its weak pattern's overlap is tried again at once with its slits glued (closed in the
+    pattern, open in the fold); the glued round is the one kept, and its record says so."""
+    from design.kirigami import CutParameters, KirigamiSolver, _State
+    from design.mesh import Mesh
+    from design.optimize import DesignParameters
+
+    V, F = grid_mesh(9, 9, size=2.0)
+
+    class Scripted(KirigamiSolver):
+        def candidates(self, st, routine):
+            return [dict(name="slit", path=np.array([40, 41]), type="interior", length=0.1)] if not st.cuts else []
+
+        def apply(self, st, cands):
+            self.tried.append([(c["name"], bool(c.get("glued"))) for c in cands])
+            crossed = any(not c.get("glued") for c in cands)
+            new = _State(F=st.F, source=st.source, P=st.P, X=st.X, max_error=st.max_error / 2, screened=crossed,
+                         metrics=dict(st.metrics, overlapping_face_pairs=[[0, 1]] if crossed else []),
+                         cuts=st.cuts + [dict(name=c["name"], glued=bool(c.get("glued"))) for c in cands])
+            return (None, "weak-form pattern overlaps", new) if crossed else (new, "", new)
+
+    for glue in (True, False):
+        solver = Scripted(Mesh(V, F), DesignParameters(), CutParameters(max_rounds=2, max_failures=1,
+                                                                        glue_slits=glue))
+        solver.t0, solver.tried = 0.0, []
+        st = _State(F=F, source=np.arange(len(V)), P=V[:, :2], X=V, max_error=1.0,
+                    metrics={"hausdorff_mean": 1.0, "iso_rel_max": 0.0, "flipped_faces": 0})
+        out = solver.routine(st, "A")
+        if glue:
+            assert solver.tried == [[("slit", False)], [("slit", True)]]
+            assert out.cuts == [dict(name="slit", glued=True)]
+        else:
+            assert solver.tried == [[("slit", False)]] and out.cuts == []
+
+
 def test_the_final_cut_design_is_polished_toward_exact_isometry():
     """Cut rounds stop their finisher at round_isometry_tol; the design kept is polished with the full tolerance,
     and its figures are those of the polished pair."""
