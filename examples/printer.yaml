@@ -27,6 +27,7 @@ masks:
   fiducial_inset_mm: 3.0    # fiducials sit this far outside the pattern's box
   film_margin_mm: 6.0       # the film piece's outline lies this far outside the pattern's box
   min_panel_inradius_mm: 0.0
+  cut_clearance_mm: 0.2     # bare film between the panels on the two sides of a cut (a closed slit: one line)
 z_stage:
   min_um: 0
   max_um: 150000

@@ -60,6 +60,18 @@ def _shared_edges(emap: EdgeMap, half: np.ndarray, ok: np.ndarray) -> np.ndarray
     return (half[fe] == 0) & (other >= 0) & ok[np.maximum(other, 0)] & ok[:, None]
 
 
+def cut_side_edges(emap: EdgeMap, vertex_source) -> np.ndarray:
+    """Ids of the pattern's boundary edges that are one side of a cut: another boundary edge comes from the same
+    input edge (``vertex_source``: the input vertex of each pattern vertex). The input's own boundary is not."""
+    b = np.flatnonzero(~emap.interior)
+    if vertex_source is None or not len(b):
+        return np.zeros(0, dtype=np.int64)
+    src = np.asarray(vertex_source, dtype=np.int64)[emap.edges[b]]
+    key = np.sort(src, axis=1)
+    _, inv, count = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    return b[count[inv.reshape(-1)] > 1]
+
+
 def make_plan(bundle: Bundle, profile: PrinterProfile, cal, policy: str = "error", progress=None,
               measure_max: int = 600) -> Plan:
     """Compute a job (see module doc).
@@ -104,6 +116,10 @@ def make_plan(bundle: Bundle, profile: PrinterProfile, cal, policy: str = "error
     progress("geometry")
     half = np.zeros(len(emap.edges))
     half[hedges] = widths.realized_width_mm / 2
+    # the two sides of a cut keep ``cut_clearance_mm`` of bare film between their panels: a slit closed in the
+    # pattern (design.kirigami) has its sides at one line, where panels printed up to it would cure into one
+    cut_sides = cut_side_edges(emap, bundle.report.get("vertex_source")) if mk["cut_clearance_mm"] > 0 else []
+    half[cut_sides] = mk["cut_clearance_mm"] / 2
     panels, ok = shrunk_panels(Q, F, emap.face_edges, half)
     if not np.all(ok):
         warnings.append(f"{int((~ok).sum())} panel(s) are narrower than their hinges and vanish: faces "
@@ -118,7 +134,12 @@ def make_plan(bundle: Bundle, profile: PrinterProfile, cal, policy: str = "error
     geom = MaskGeometry(panels=panels, panel_ok=ok, strips_front=strips_front, strips_back=strips_back,
                         fiducials=fiducial_centres(fl, fh), fiducial_radius_mm=r_fid,
                         panel_shared=_shared_edges(emap, half, ok),
-                        gaps=hinge_strips(Q, emap.edges[hedges[active]], widths.realized_width_mm[active] / 2))
+                        # hinge gaps, then the cuts' clearances: cleared from the body masks, as a face's corner
+                        # at a cut's vertex would otherwise reach into it
+                        gaps=np.concatenate([
+                            hinge_strips(Q, emap.edges[hedges[active]], widths.realized_width_mm[active] / 2),
+                            hinge_strips(Q, emap.edges[cut_sides], half[cut_sides]) if len(cut_sides)
+                            else np.zeros((0, 4, 2))]))
     film_m = max(mk["film_margin_mm"], mk["fiducial_inset_mm"] + 2 * r_fid + 1.0)
 
     progress("masks")
@@ -150,7 +171,8 @@ def make_plan(bundle: Bundle, profile: PrinterProfile, cal, policy: str = "error
         pos = np.full(len(widths.n_px), -1)
         pos[cand] = np.arange(len(cand))
         meas, pn = measure_gaps(front, Q, emap.edges[hedges[cand]], widths.realized_width_mm[cand], pitch,
-                                panels=panels[ef], obstacles=geom.gaps, obstacle_ids=pos[act])
+                                panels=panels[ef], obstacles=geom.gaps,
+                                obstacle_ids=np.concatenate([pos[act], np.full(len(cut_sides), -1)]))
         good = np.isfinite(meas)
         err_px = (meas[good] - widths.realized_width_mm[cand][good]) / pn[good]
         if len(err_px):

@@ -62,6 +62,7 @@ SCHEMA = {
         "fiducial_inset_mm": (float, 0.0, 100.0, 3.0),
         "film_margin_mm": (float, 0.0, 100.0, 6.0),
         "min_panel_inradius_mm": (float, 0.0, 10.0, 0.0),
+        "cut_clearance_mm": (float, 0.0, 10.0, 0.2),
     },
     "z_stage": {
         "min_um": (int, 0, 10_000_000, 0),

@@ -214,3 +214,42 @@ def test_rigidly_joined_panels_have_no_seam(tmp_path, small_printer):
     nb = cv2.filter2D((a == 255).astype(np.float32), -1, np.ones((3, 3), np.float32))
     seam = (a > 0) & (a < 255) & (nb >= 7)  # a gray pixel inside white: a crack between joined faces
     assert seam.sum() == 0
+
+
+def test_a_slit_closed_in_the_pattern_keeps_bare_film_between_its_sides(tmp_path, small_printer):
+    """A slit whose two sides lie on one line in the pattern (design.kirigami's closed slits) is printed with
+    ``cut_clearance_mm`` of bare film across it; without the clearance the panels would cure into one piece. The
+    input's own boundary keeps its panels up to the edge."""
+    from design.cuts import open_edges, path_edges
+    from fab.bundle_io import write_bundle
+    from fab.plan import cut_side_edges
+    from fab.topology import edge_map
+
+    P, F = grid(6, 4, 6.0)
+    row = 2 * 7  # the vertices of the grid's middle row: x = 0, 6, ..., 36 at y = 12
+    cm = open_edges(F, len(P), path_edges(list(range(row + 1, row + 6))))  # x = 6 .. 30, tip to tip
+    Pc = P[cm.parent]
+    emap = edge_map(cm.F)
+    assert len(cut_side_edges(emap, cm.parent)) == 8  # four slit edges, two sides each
+    assert len(cut_side_edges(emap, np.arange(len(Pc)))) == 0  # no two boundary edges from one input edge
+    inner = np.flatnonzero(emap.interior)
+    X = np.column_stack([Pc, np.zeros(len(Pc))])
+    rows = {}
+    for clearance in (0.2, 0.0):
+        d = yaml.safe_load(yaml.safe_dump(small_printer[1]))
+        d["masks"]["cut_clearance_mm"] = clearance
+        write_bundle(tmp_path / f"b{clearance}", Pc, cm.F, X, emap.edges[inner], np.zeros(len(inner)),
+                     extra_report={"vertex_source": cm.parent.tolist()})
+        prof = _profile(d, pitch_x_um=50.0, pitch_y_um=50.0)
+        plan = make_plan(read_bundle(tmp_path / f"b{clearance}"), prof, CAL)
+        # the column through the slit's middle (x = 18), rows from y = 9 to 15 mm in the pattern
+        u, v = plan.Q[row + 3]
+        j = int(u / prof.pitch_x_mm)
+        i0 = int(v / prof.pitch_y_mm)
+        rows[clearance] = plan.masks["body_front"][i0 - 60:i0 + 60, j]
+        edge_j = int(plan.Q[row, 0] / prof.pitch_x_mm)  # the input's own boundary at x = 0
+        assert plan.masks["body_front"][i0 - 20:i0 + 20, edge_j + 1].min() == 255
+    assert rows[0.0].min() == 255  # no clearance: one printed piece across the closed slit
+    dark = np.flatnonzero(rows[0.2] < 128)
+    assert 3 <= len(dark) <= 5 and abs(dark.mean() - 60) <= 1  # 0.2 mm at 50 um, centred on the slit
+    assert rows[0.2][:50].min() == 255 and rows[0.2][70:].min() == 255
