@@ -52,12 +52,13 @@ def anderson(step: Callable[[np.ndarray], tuple[np.ndarray, float]], x0: np.ndar
         if dF:
             A = np.asarray(dF)  # (k, N), k <= window: the normal equations are k x k
             gram = A @ A.T
-            gram[np.diag_indices_from(gram)] *= 1.0 + 1e-10
+            gram.flat[::len(dF) + 1] *= 1.0 + 1e-10
             try:
                 gamma = np.linalg.solve(gram, A @ f)
             except np.linalg.LinAlgError:
                 gamma = np.linalg.lstsq(A.T, f, rcond=1e-10)[0]
-            xa = (gx.ravel() - gamma @ np.asarray(dG)).reshape(shape)
+            xa = gx.ravel() - gamma @ np.asarray(dG)
+            xa = xa.reshape(shape)
             if np.all(np.isfinite(xa)) and (admissible is None or admissible(xa)):
                 candidate = xa
         if candidate is not None:

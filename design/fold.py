@@ -36,7 +36,8 @@ class Folder:
         m = vertex_areas(np.column_stack([self.P[:, :2], np.zeros(n)]), self.F)
         self.w = m / m.mean()
         self.grad = GradientOperator(self.F, self.D, n)
-        self._A2 = np.concatenate([self.A, self.A])[:, None]
+        self._lamA = self.lam * self.A
+        self._r = np.empty((2 * len(self.F), 3))
         asm = self.grad.structure.stiffness(None)
         self.solver = SparseCholesky(asm.matrix(self.lam * stiffness_blocks(self.D, self.A), diag=self.w),
                                      upper_csc=True)
@@ -56,20 +57,27 @@ class Folder:
         s = np.sqrt(np.maximum(a * c - b * b, 0.0))
         t = np.sqrt(a + c + 2 * s)
         ok = s > 1e-12 * np.maximum(a + c, 1e-300)
+        r = self._r  # lambda A_k R_k, both columns stacked like gs
         if not ok.all():  # collapsed faces: the SVD fallback of nearest_frame_3x2
             R = nearest_frame_3x2(np.stack([g0, g1], axis=2))
             r0, r1 = R[:, :, 0], R[:, :, 1]
             t = (r0 * g0).sum(1) + (r1 * g1).sum(1)
+            np.multiply(r0, self._lamA[:, None], out=r[:m])
+            np.multiply(r1, self._lamA[:, None], out=r[m:])
         else:
-            k = 1.0 / (s * t)
+            k = self._lamA / (s * t)
             # R = J adj(S + sI) / (s t), columns: r0 = ((c + s) g0 - b g1) k, r1 = ((a + s) g1 - b g0) k
-            r0 = ((c + s) * k)[:, None] * g0 - (b * k)[:, None] * g1
-            r1 = ((a + s) * k)[:, None] * g1 - (b * k)[:, None] * g0
-        rhs = self.grad.GsT @ (self._A2 * np.concatenate([r0, r1]))
+            bk = (b * k)[:, None]
+            np.multiply(g0, ((c + s) * k)[:, None], out=r[:m])
+            r[:m] -= bk * g1
+            np.multiply(g1, ((a + s) * k)[:, None], out=r[m:])
+            r[m:] -= bk * g0
+        rhs = self.grad.GsT @ r
+        rhs += self._base
         e_rgd = float(self.A @ np.maximum(a + c - 2.0 * t + 2.0, 0.0))
         d = X - self.target
-        e_apx = float(self.w @ (d * d).sum(1))
-        return self.solver.solve(self._base + self.lam * rhs), e_apx + self.lam * e_rgd
+        e_apx = float(self.w @ np.einsum("ij,ij->i", d, d))
+        return self.solver.solve(rhs), e_apx + self.lam * e_rgd
 
     def energies(self, X: np.ndarray) -> tuple[float, float]:
         """(E_apx, E_rgd) of the folded shape X against the target and the pattern, in the weighted forms above."""
