@@ -123,6 +123,7 @@ class CutParameters:
     round_inner_iterations: int = 5         # flatten/fold rounds of the inner loop after a cut, at most
     round_samples: int = 5000
     round_isometry_tol: float = 5e-4        # a round's finisher stops below this mismatch; the final pair is polished
+    round_joint_iterations: int = 40        # a round's joint finisher steps at most (a round that needs more fails)
     time_budget_s: float | None = None      # no new round starts after this long in the cut loop
     undo_overlaps: bool = True              # False only to show what unchecked cuts do (the benchmark's baseline)
     screen_overlaps: bool = True            # undo a warm round whose weak-form pattern overlaps, unexactified
@@ -197,7 +198,8 @@ class KirigamiSolver:
                                     # cut rounds leave caps that plain steps flip (design.joint_isometry): on the
                                     # face, shortened steps at once gave 0.338 % in 472 s of rounds; as a retry
                                     # after each plain run that failed, 0.456 % in 746 s
-                                    joint_shorten_flips=True)
+                                    joint_shorten_flips=True,
+                                    joint_iterations=min(cut.round_joint_iterations, params.joint_iterations))
         self.timings = {"cut_search_s": 0.0, "cut_solve_s": 0.0, "cut_check_s": 0.0}
         self.log: list[dict] = []
         self.banned = np.zeros(len(mesh.V), dtype=bool)

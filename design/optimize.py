@@ -58,12 +58,14 @@ class DesignParameters:
     flatten_iterations: int = 100           # local/global iterations per flattening, at most
     fold_iterations: int = 100              # local/global iterations per fold, at most
     step_rel_tol: float = 1e-6              # stop a flattening or fold when its energy drops less than this
-    continuation_lams: tuple = (100.0, 1000.0, 10000.0)
+    # the continuation (exactify): lambda doubled from 20 to 10240, a short fold at each (see exactify)
+    continuation_lams: tuple = tuple(20.0 * 2.0 ** k for k in range(10))
+    continuation_fold_iterations: int = 30  # local/global iterations per fold of the continuation, at most
     projection_iterations: int = 40
     projection_tol_rad: float = 1e-10
     finish_iterations: int = 60             # edge-length fold steps at most
     isometry_tol: float = 1e-9              # finish when the largest relative edge mismatch is below this
-    joint_iterations: int = 40              # steps of the fold-and-pattern finisher (design.joint_isometry)
+    joint_iterations: int = 80              # steps of the fold-and-pattern finisher (design.joint_isometry)
     joint_good_enough: float = 2.5e-4       # ... which stops below this largest edge mismatch once it stagnates
     joint_shorten_flips: bool = False       # True: shortened flipping steps at once (cut rounds), not as a retry
     isometry_accept_tol: float = 1e-3       # the largest edge mismatch a foldable design may have (the spec's)
@@ -172,10 +174,15 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     glued vertices together.
     """
     t0 = time.perf_counter()
+    # many small steps of lambda, each fold short, rather than a few long folds: the continuation follows a path,
+    # and the stiff folds converge slowly (local/global steps crawl where panels only bend). With lambda 100,
+    # 1000, 10000 and up to 100 steps each, every fold used all 100; ten doublings from 20 with 30 steps each (the
+    # same 300 steps) took the exact designs' Hausdorff mean from 0.309 to 0.178 % (petal strip), 0.818 to
+    # 0.732 % (saddle), 1.196 to 1.055 % (cone), 0.503 to 0.493 % (cap), 0.681 to 0.666 % (mediapipe face)
     for lam in params.continuation_lams:
         P, _ = Flattener(X, F, glue).run(P, params.flatten_iterations, params.step_rel_tol)
         target = tree.query(X)[1]
-        X, _ = Folder(P, F, target, lam).run(X, params.fold_iterations, params.step_rel_tol)
+        X, _ = Folder(P, F, target, lam).run(X, params.continuation_fold_iterations, params.step_rel_tol)
         if progress:
             progress("isometry", None, f"continuation lambda {lam:g}")
     t1 = time.perf_counter()
