@@ -22,6 +22,15 @@ from design.metrics import signed_areas_2d
 from design.rotations import nearest_rotation_2x2
 
 
+def representatives(glue: np.ndarray) -> np.ndarray:
+    """(k,) int: for each pattern vertex 0..k-1 of ``glue`` (n,), the first shape vertex glued to it, where a glued
+    pattern is read from a per-vertex one."""
+    glue = np.asarray(glue, dtype=np.int64)
+    first = np.zeros(int(glue.max()) + 1 if len(glue) else 0, dtype=np.int64)
+    first[glue[::-1]] = np.arange(len(glue))[::-1]  # the last write wins: the first occurrence
+    return first
+
+
 @dataclass
 class Flattener:
     """Prefactored flattening of one 3D shape; ``run`` may be called from several starts.
@@ -43,9 +52,7 @@ class Flattener:
         else:
             self.glue = np.asarray(self.glue, dtype=np.int64)
             self.Fp, n = self.glue[self.F], int(self.glue.max()) + 1
-            # one shape vertex for each pattern vertex: where a glued pattern is read from a per-vertex one
-            self._first = np.zeros(n, dtype=np.int64)
-            self._first[self.glue[::-1]] = np.arange(len(self.glue))[::-1]
+            self._first = representatives(self.glue)
         self.n_pattern = n
         self.grad = GradientOperator(self.Fp, self.D, n)
         self.pin = int(self.Fp[0, 0])

@@ -58,6 +58,7 @@ import numpy as np
 
 from design.angle_sums import corner_angles
 from design.cholesky import RowGramAssembly, factor_again
+from design.flatten import representatives
 from design.metrics import signed_areas_2d
 from design.topology import topology
 
@@ -95,9 +96,8 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
     if glue is None:
         glue = np.arange(n)
     glue = np.asarray(glue, dtype=np.int64)
-    k = int(glue.max()) + 1 if n else 0  # the pattern's own vertices
-    first = np.zeros(k, dtype=np.int64)
-    first[glue[::-1]] = np.arange(n)[::-1]
+    first = representatives(glue)
+    k = len(first)  # the pattern's own vertices
     P = P[first].copy()
     Fp = glue[F]
     i, j = E[:, 0], E[:, 1]
