@@ -57,8 +57,7 @@ def anderson(step: Callable[[np.ndarray], tuple[np.ndarray, float]], x0: np.ndar
                 gamma = np.linalg.solve(gram, A @ f)
             except np.linalg.LinAlgError:
                 gamma = np.linalg.lstsq(A.T, f, rcond=1e-10)[0]
-            xa = gx.ravel() - gamma @ np.asarray(dG)
-            xa = xa.reshape(shape)
+            xa = (gx.ravel() - gamma @ np.asarray(dG)).reshape(shape)
             if np.all(np.isfinite(xa)) and (admissible is None or admissible(xa)):
                 candidate = xa
         if candidate is not None:

@@ -35,7 +35,8 @@ overlap is tried again at once with its slits closed; the cut records of those s
 is tried open first: where its sides do not cross, an open slit relieves more (on the saddle, glued slits
 everywhere ended at 0.40 % with 5.9 diagonals, open ones at 0.29 % with 4.6).
 
-It is off by default, for what it measured (benchmarks/results_cuts.md, session 9). On the face the retries kept
+It is off by default, for what it measured (benchmarks/results_cuts.md, session 9, with the continuation of
+session 8). On the face the retries kept
 four closed slits (0.46 diagonals, 0.712 % -> 0.610 %), no better per length than boundary cuts (four of them,
 1.03 diagonals, -> 0.402 %), and hybrid ended at 0.358 % with 1.49 diagonals in 470 s, against 0.315 % with 1.80
 in 325 s without them: not half of the uncut 0.712 % any more. The saddle went from 0.293 % (4.65 diagonals) to

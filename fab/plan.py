@@ -118,7 +118,8 @@ def make_plan(bundle: Bundle, profile: PrinterProfile, cal, policy: str = "error
     half[hedges] = widths.realized_width_mm / 2
     # the two sides of a cut keep ``cut_clearance_mm`` of bare film between their panels: a slit closed in the
     # pattern (design.kirigami) has its sides at one line, where panels printed up to it would cure into one
-    cut_sides = cut_side_edges(emap, bundle.report.get("vertex_source")) if mk["cut_clearance_mm"] > 0 else []
+    cut_sides = (cut_side_edges(emap, bundle.report.get("vertex_source")) if mk["cut_clearance_mm"] > 0
+                 else np.zeros(0, dtype=np.int64))
     half[cut_sides] = mk["cut_clearance_mm"] / 2
     panels, ok = shrunk_panels(Q, F, emap.face_edges, half)
     if not np.all(ok):
