@@ -52,6 +52,7 @@ are then held to the one pattern length.
 from __future__ import annotations
 
 import logging
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,6 +67,10 @@ log = logging.getLogger(__name__)
 
 # faces with a pattern corner below this get an area row too (module docstring)
 THIN_FACE_DEG = 10.0
+# progress every fifth step, and whenever this long has passed without a report: on the 202k-face mountain a step
+# with its refused tries took minutes, and nothing was reported for 23 of them
+REPORT_EVERY_S = 10.0
+_clock = time.perf_counter
 
 
 @dataclass(frozen=True)
@@ -148,6 +153,14 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
     def rel(dx, dp):
         return float(np.abs(np.sqrt((dx * dx).sum(1) / np.maximum((dp * dp).sum(1), 1e-300)) - 1.0).max())
 
+    last_report = _clock()
+
+    def report(detail: str, due: bool = False) -> None:
+        nonlocal last_report
+        if progress and (due or _clock() - last_report >= REPORT_EVERY_S):
+            progress("isometry", None, f"fold and pattern together, {detail}")
+            last_report = _clock()
+
     g, dx, dp, faces = residual(X, P)
     err = rel(dx, dp)
     mu, nu = 1e-4, 2.0
@@ -204,11 +217,11 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
                 mu, nu = max(mu * max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), 1e-12), 2.0
                 break
             mu, nu = mu * nu, 2.0 * nu
+            report(f"step {it}: a step refused, damping raised to {mu:.1e} (largest edge error {err:.2e})")
         else:
             log.info("joint isometry stalled at relative edge error %.3g", err)
             break
         X, P, g, dx, dp, faces = Xn, Pn, gn, dxn, dpn, facesn
         err = rel(dx, dp)
-        if progress and it % 5 == 0:
-            progress("isometry", None, f"fold and pattern together, step {it}: largest edge error {err:.2e}")
+        report(f"step {it}: largest edge error {err:.2e}", due=it % 5 == 0)
     return JointResult(X=X, P=P[glue], iterations=it, max_rel_error=err, converged=err <= 10 * tol)

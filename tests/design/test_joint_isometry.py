@@ -96,3 +96,25 @@ def test_shortened_flipping_steps_keep_the_pattern_flip_free():
     r = joint_isometry(X, Pp, F, tol=1e-10, max_iterations=30, shorten_flips=True)
     assert not len(flipped_faces(r.P, F))
     assert r.max_rel_error < before
+
+
+def test_slow_steps_are_reported_between_the_fifth_ones(monkeypatch):
+    """Progress every fifth step, and at any step (or refused try) that comes 10 s or more after the last report:
+    on a 202k-face mesh steps took minutes and nothing was shown for 23 of them."""
+    import design.joint_isometry as J
+
+    X, P, F, Xp, Pp, h = _perturbed_pair(5)
+    msgs = []
+    J.joint_isometry(Xp, Pp, F, progress=lambda stage, frac, detail: msgs.append(detail))
+    assert msgs and all(int(m.split("step ")[1].split(":")[0]) % 5 == 0 for m in msgs)
+    t = [0.0]
+
+    def slow_clock():  # every reading 11 s later than the last
+        t[0] += 11.0
+        return t[0]
+
+    monkeypatch.setattr(J, "_clock", slow_clock)
+    msgs.clear()
+    r = J.joint_isometry(Xp, Pp, F, progress=lambda stage, frac, detail: msgs.append(detail))
+    steps = [int(m.split("step ")[1].split(":")[0]) for m in msgs]
+    assert r.iterations >= 2 and set(range(1, r.iterations + 1)) <= set(steps)
