@@ -139,8 +139,7 @@ def make_plan(bundle: Bundle, profile: PrinterProfile, cal, policy: str = "error
                         # at a cut's vertex would otherwise reach into it
                         gaps=np.concatenate([
                             hinge_strips(Q, emap.edges[hedges[active]], widths.realized_width_mm[active] / 2),
-                            hinge_strips(Q, emap.edges[cut_sides], half[cut_sides]) if len(cut_sides)
-                            else np.zeros((0, 4, 2))]))
+                            hinge_strips(Q, emap.edges[cut_sides], half[cut_sides])]))
     film_m = max(mk["film_margin_mm"], mk["fiducial_inset_mm"] + 2 * r_fid + 1.0)
 
     progress("masks")
