@@ -67,13 +67,23 @@ class SparseCholesky:
         else:
             U = sp.triu(sp.csc_matrix(A), format="csc")
             U.sum_duplicates()
-        if self._qdldl is None:
-            self._qdldl = qdldl.Solver(U, upper=True)
-        else:
+        if self._qdldl is not None and self._same_pattern(U):
             self._qdldl.update(U, upper=True)
+        else:
+            self._qdldl = qdldl.Solver(U, upper=True)
+            self._pattern = (U.shape, U.indptr, U.indices)
+
+    def _same_pattern(self, U: sp.csc_matrix) -> bool:
+        shape, indptr, indices = self._pattern
+        if U.shape != shape:
+            return False
+        if U.indptr is indptr and U.indices is indices:  # one prebuilt pattern (design.frames.FaceStructure)
+            return True
+        return np.array_equal(U.indptr, indptr) and np.array_equal(U.indices, indices)
 
     def refactor(self, A: sp.spmatrix) -> "SparseCholesky":
-        """Factor A, which has the sparsity pattern of the matrix given first, reusing the symbolic analysis."""
+        """Factor A anew, reusing the symbolic analysis when A has the sparsity pattern of the matrix factored
+        before (a new analysis otherwise). The earlier factorization is gone."""
         self._factor(A)
         return self
 
@@ -96,6 +106,18 @@ def factor_again(factor: SparseCholesky | None, A: sp.spmatrix, upper_csc: bool 
     if factor is None:
         return SparseCholesky(A, upper_csc=upper_csc, backend=backend)
     return factor.refactor(A)
+
+
+def take_over(holder, A: sp.spmatrix) -> SparseCholesky:
+    """The factorization of A (upper triangle, CSC: design.frames.StiffnessAssembly) for ``holder``, a fold or a
+    flattening being built: taken over from ``holder.reuse``, one built before on the same faces and no longer
+    needed, when that is given; the symbolic analysis is then kept (:meth:`SparseCholesky.refactor`; at 468
+    unknowns 0.1 against 0.5 ms). ``reuse`` is cleared on both: kept, it would hold every earlier build alive."""
+    old, holder.reuse = holder.reuse, None
+    if old is not None and getattr(old, "solver", None) is not None:
+        solver, old.solver = old.solver, None
+        return solver.refactor(A)
+    return SparseCholesky(A, upper_csc=True)
 
 
 class UpperBlockAssembly:

@@ -11,12 +11,12 @@ slit are then one set of pattern vertices, while each face keeps its own 3D shap
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from design.anderson import anderson
-from design.cholesky import SparseCholesky
+from design.cholesky import take_over
 from design.frames import GradientOperator, gradient_coefficients, local_frames, stiffness_blocks
 from design.metrics import signed_areas_2d
 from design.rotations import nearest_rotation_2x2
@@ -43,6 +43,7 @@ class Flattener:
     V: np.ndarray
     F: np.ndarray
     glue: np.ndarray | None = None
+    reuse: "Flattener | None" = field(default=None, repr=False, compare=False)  # as design.fold.Folder's
 
     def __post_init__(self):
         self.Q = local_frames(self.V, self.F)
@@ -60,7 +61,7 @@ class Flattener:
         blocks = stiffness_blocks(self.D, self.A)
         asm = self.grad.structure.stiffness(self.pin)
         self.l_fp = asm.pin_column(blocks)[:, None]  # the pinned vertex's column of the Laplacian, at the others
-        self.solver = SparseCholesky(asm.matrix(blocks), upper_csc=True)
+        self.solver = take_over(self, asm.matrix(blocks))
 
     def step(self, P: np.ndarray) -> tuple[np.ndarray, float]:
         """One local/global iteration from P: nearest rotations of every face, then the global solve.

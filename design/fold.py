@@ -9,12 +9,12 @@ scale-free). With uniform faces this is the paper's form measured in units of sq
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from design.anderson import anderson
-from design.cholesky import SparseCholesky
+from design.cholesky import take_over
 from design.frames import GradientOperator, gradient_coefficients, stiffness_blocks, vertex_areas
 from design.rotations import nearest_frame_3x2
 
@@ -27,6 +27,9 @@ class Folder:
     F: np.ndarray
     target: np.ndarray
     lam: float = 10.0
+    # a Folder on the same faces no longer needed: its factorization is taken over (design.cholesky refactor:
+    # the symbolic analysis is kept), and it cannot step any more
+    reuse: "Folder | None" = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         n = len(self.P)
@@ -39,8 +42,8 @@ class Folder:
         self._lamA = self.lam * self.A
         self._r = np.empty((2 * len(self.F), 3))
         asm = self.grad.structure.stiffness(None)
-        self.solver = SparseCholesky(asm.matrix(self.lam * stiffness_blocks(self.D, self.A), diag=self.w),
-                                     upper_csc=True)
+        K = asm.matrix(self.lam * stiffness_blocks(self.D, self.A), diag=self.w)
+        self.solver = take_over(self, K)
 
     def step(self, X: np.ndarray) -> tuple[np.ndarray, float]:
         """One local/global iteration: nearest 3x2 frames from the gradient columns, then the global solve.

@@ -129,9 +129,12 @@ def inner_loop(V0: np.ndarray, F: np.ndarray, target: np.ndarray, P0: np.ndarray
         on_first(first)
     best = (fold.energies(X), X, P)
     rounds = 1
+    flat = None
     for rounds in range(2, params.max_inner_iterations + 1):
-        P, _ = Flattener(X, F, glue).run(P, params.flatten_iterations, params.step_rel_tol)
-        fold = Folder(P, F, target, params.lam)
+        # each build takes over the last one's factorization (design.cholesky.take_over): the same faces
+        flat = Flattener(X, F, glue, reuse=flat)
+        P, _ = flat.run(P, params.flatten_iterations, params.step_rel_tol)
+        fold = Folder(P, F, target, params.lam, reuse=fold)
         Xn, _ = fold.run(X, params.fold_iterations, params.step_rel_tol)
         ea, er = fold.energies(Xn)
         if progress:
@@ -179,17 +182,20 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     # 1000, 10000 and up to 100 steps each, every fold used all 100; ten doublings from 20 with 30 steps each (the
     # same 300 steps) took the exact designs' Hausdorff mean from 0.309 to 0.178 % (petal strip), 0.818 to
     # 0.732 % (saddle), 1.196 to 1.055 % (cone), 0.503 to 0.493 % (cap), 0.681 to 0.666 % (mediapipe face)
+    flat = fold = None
     for lam in params.continuation_lams:
-        P, _ = Flattener(X, F, glue).run(P, params.flatten_iterations, params.step_rel_tol)
+        flat = Flattener(X, F, glue, reuse=flat)
+        P, _ = flat.run(P, params.flatten_iterations, params.step_rel_tol)
         target = tree.query(X)[1]
-        X, _ = Folder(P, F, target, lam).run(X, params.continuation_fold_iterations, params.step_rel_tol)
+        fold = Folder(P, F, target, lam, reuse=fold)
+        X, _ = fold.run(X, params.continuation_fold_iterations, params.step_rel_tol)
         if progress:
             progress("isometry", None, f"continuation lambda {lam:g}")
     t1 = time.perf_counter()
     proj = project_developable(X, F, holes=holes, tol_rad=params.projection_tol_rad,
                                max_iterations=params.projection_iterations, progress=progress, glue=glue)
     t2 = time.perf_counter()
-    Pn = align_2d(layout(proj.X, F, flattener=Flattener(proj.X, F, glue)), P)
+    Pn = align_2d(layout(proj.X, F, flattener=Flattener(proj.X, F, glue, reuse=flat)), P)
     t3 = time.perf_counter()
     Xn, Pn, how = proj.X, Pn, "angle-sum projection"
 

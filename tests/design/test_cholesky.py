@@ -89,3 +89,40 @@ def test_row_gram_assembly_matches_the_sparse_product(pad):
     C0 = C.copy()
     C0[0] = 0.0
     assert asm.matrix(C0, w, d).nnz == U.nnz
+
+
+def test_refactor_with_another_pattern_analyses_it_anew():
+    """A matrix of another pattern (or size) given to refactor() is factored right, not with the old analysis."""
+    A = _spd(400)
+    s = SparseCholesky(A)
+    C = (A + sp.diags(np.full(399, -0.2), 1) + sp.diags(np.full(399, -0.2), -1) + sp.diags(np.full(400, 1.0)))
+    C = C.tocsr()
+    C.eliminate_zeros()
+    assert C.nnz != A.nnz  # new entries: another pattern
+    b = np.random.default_rng(5).standard_normal(400)
+    assert np.abs(C @ s.refactor(C).solve(b) - b).max() < 1e-9
+    D = _spd(300, seed=3)  # another size
+    b3 = np.ones(300)
+    assert np.abs(D @ s.refactor(D).solve(b3) - b3).max() < 1e-9
+
+
+def test_a_fold_or_flattening_taking_over_a_factorization_matches_a_fresh_build():
+    """Folder(..., reuse=old) and Flattener(..., reuse=old) give the fresh build's steps; the old one is spent."""
+    from design.flatten import Flattener
+    from design.fold import Folder
+    from tests.conftest import grid_mesh
+
+    V, F = grid_mesh(7, 6)
+    V = np.column_stack([V[:, :2], 0.3 * (V[:, 0] - 0.5) ** 2 - 0.2 * (V[:, 1] - 0.5) ** 2])  # a saddle
+    rng = np.random.default_rng(6)
+    P = V[:, :2] + 0.01 * rng.standard_normal((len(V), 2))
+    X = V + 0.01 * rng.standard_normal(V.shape)
+    old = Folder(P, F, V, 10.0)
+    new = Folder(P * 1.1, F, V * 0.9, 40.0, reuse=old)
+    fresh = Folder(P * 1.1, F, V * 0.9, 40.0)
+    assert old.solver is None and new.reuse is None
+    assert np.allclose(new.run(X, 5, 0.0)[0], fresh.run(X, 5, 0.0)[0], atol=1e-12)
+    flat_old = Flattener(V, F)
+    flat_new = Flattener(X, F, reuse=flat_old)
+    assert flat_old.solver is None
+    assert np.allclose(flat_new.run(P, 5, 0.0)[0], Flattener(X, F).run(P, 5, 0.0)[0], atol=1e-12)
