@@ -6,6 +6,7 @@ J_k = X_k^T D_k, where X_k is the (3, d) matrix of target corners and D_k the (3
 
 from __future__ import annotations
 
+import functools
 import hashlib
 from collections import OrderedDict
 
@@ -159,17 +160,30 @@ class GradientOperator:
     def __init__(self, F: np.ndarray, D: np.ndarray, n: int):
         st = face_structure(F, n)
         m = len(F)
-        self.m, self.D, self.structure = m, D, st
-        d = [np.ascontiguousarray(D[:, :, c]).ravel() for c in range(2)]
-        self.G = [sp.csr_matrix((dc, st.g_indices, st.g_indptr), shape=(m, n)) for dc in d]
-        self.GT = [sp.csr_matrix((dc[st.gt_perm], st.gt_indices, st.gt_indptr), shape=(n, m)) for dc in d]
-        # both columns at once, one sparse product each way: (2m, n) and (n, 2m); the local/global steps use these
-        ds = np.concatenate(d)
+        self.m, self.n, self.D, self.structure = m, n, D, st
+        # both columns at once, one sparse product each way: (2m, n) and (n, 2m); the local/global steps use these.
+        # G and GT, one column each, are built only when asked for (LSCM, global_step): a fold or a flattening is
+        # built at every round of the inner loop and of the continuation, and four more scipy matrices were a
+        # third of a build at 900 faces
+        ds = np.concatenate([np.ascontiguousarray(D[:, :, c]).ravel() for c in range(2)])
         self.Gs = sp.csr_matrix((ds, st.gs_indices, st.gs_indptr), shape=(2 * m, n))
         self.GsT = sp.csr_matrix((ds[st.gst_perm], st.gst_indices, st.gst_indptr), shape=(n, 2 * m))
 
+    @functools.cached_property
+    def G(self) -> list[sp.csr_matrix]:
+        st, (m, n) = self.structure, (self.m, self.n)
+        return [sp.csr_matrix((np.ascontiguousarray(self.D[:, :, c]).ravel(), st.g_indices, st.g_indptr),
+                              shape=(m, n)) for c in range(2)]
+
+    @functools.cached_property
+    def GT(self) -> list[sp.csr_matrix]:
+        st, (m, n) = self.structure, (self.m, self.n)
+        return [sp.csr_matrix((np.ascontiguousarray(self.D[:, :, c]).ravel()[st.gt_perm], st.gt_indices,
+                               st.gt_indptr), shape=(n, m)) for c in range(2)]
+
     def jacobians(self, X: np.ndarray) -> np.ndarray:
-        return np.stack([self.G[0] @ X, self.G[1] @ X], axis=2)
+        gs = self.Gs @ X  # the rows of G0 then G1, the same products
+        return np.stack([gs[:self.m], gs[self.m:]], axis=2)
 
     def rhs(self, W: np.ndarray) -> np.ndarray:
         return self.GT[0] @ W[:, :, 0] + self.GT[1] @ W[:, :, 1]
