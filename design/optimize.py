@@ -56,7 +56,12 @@ class DesignParameters:
     lam: float = 10.0                       # the paper's lambda (equation 7), in the scale-free form of design.fold
     max_inner_iterations: int = 20          # flatten/fold rounds of the paper's inner loop at most
     flatten_iterations: int = 100           # local/global iterations per flattening, at most
-    fold_iterations: int = 100              # local/global iterations per fold, at most
+    fold_iterations: int = 100              # local/global iterations of the first fold (M^(1)), at most
+    # ... of each later round's fold, at most: a round's fold starts from the last and needs few steps, but some
+    # crawl (mediapipe: rounds 4 and 5 used all 100); with 30, measured by check_design on every open mesh, the
+    # saddle went from 0.726 to 0.677 % and the others moved by 0.006 % or less, the saddle's inner loop
+    # 0.23 -> 0.15 s, the mountain's fab design (35k faces) 52 -> 36 s wall
+    round_fold_iterations: int = 30
     step_rel_tol: float = 1e-6              # stop a flattening or fold when its energy drops less than this
     # the continuation (exactify): lambda doubled from 20 to 10240, a short fold at each (see exactify)
     continuation_lams: tuple = tuple(20.0 * 2.0 ** k for k in range(10))
@@ -135,7 +140,7 @@ def inner_loop(V0: np.ndarray, F: np.ndarray, target: np.ndarray, P0: np.ndarray
         flat = Flattener(X, F, glue, reuse=flat)
         P, _ = flat.run(P, params.flatten_iterations, params.step_rel_tol)
         fold = Folder(P, F, target, params.lam, reuse=fold)
-        Xn, _ = fold.run(X, params.fold_iterations, params.step_rel_tol)
+        Xn, _ = fold.run(X, params.round_fold_iterations, params.step_rel_tol)
         ea, er = fold.energies(Xn)
         if progress:
             progress("shape optimization", rounds / params.max_inner_iterations, f"round {rounds}: E_apx {ea:.4g} "
