@@ -266,7 +266,10 @@ def project_developable(X0: np.ndarray, F: np.ndarray, holes: list[np.ndarray] |
     c, J = cons.jacobian(X)
     first = float(np.abs(c).max()) if len(c) else 0.0
     it = 0
-    damping = 1e-8
+    # the first step's damping (relative to the matrix's mean diagonal): from 1e-8 the first step failed six times
+    # on the mediapipe face (each failure a factorization), and from 1e-4 the saddle and the petal strip take
+    # their full steps all the same
+    damping = 1e-4
     history = []
     for it in range(1, max_iterations + 1):
         cmax = float(np.abs(c).max()) if len(c) else 0.0
