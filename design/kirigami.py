@@ -125,6 +125,12 @@ class CutParameters:
     round_samples: int = 5000
     round_isometry_tol: float = 5e-4        # a round's finisher stops below this mismatch; the final pair is polished
     round_joint_iterations: int = 40        # a round's joint finisher steps at most (a round that needs more fails)
+    # local/global steps of each fold of a round's inner loop, at most: a cut round's folds keep the 100 the
+    # design's rounds had (DesignParameters.round_fold_iterations is 30). With 30, on the face both hybrid and the
+    # boundary baseline stopped early, their later rounds' weak patterns overlapping: hybrid 0.290 % with 1.22
+    # diagonals (not half of the uncut 0.563 %), the baseline 0.320 % with 1.11; with 100, 0.270 % with 1.41
+    # and 0.253 % with 2.06
+    round_fold_iterations: int = 100
     time_budget_s: float | None = None      # no new round starts after this long in the cut loop
     undo_overlaps: bool = True              # False only to show what unchecked cuts do (the benchmark's baseline)
     screen_overlaps: bool = True            # undo a warm round whose weak-form pattern overlaps, unexactified
@@ -200,7 +206,8 @@ class KirigamiSolver:
                                     # face, shortened steps at once gave 0.338 % in 472 s of rounds; as a retry
                                     # after each plain run that failed, 0.456 % in 746 s
                                     joint_shorten_flips=True,
-                                    joint_iterations=min(cut.round_joint_iterations, params.joint_iterations))
+                                    joint_iterations=min(cut.round_joint_iterations, params.joint_iterations),
+                                    round_fold_iterations=cut.round_fold_iterations)
         self.timings = {"cut_search_s": 0.0, "cut_solve_s": 0.0, "cut_check_s": 0.0}
         self.log: list[dict] = []
         self.banned = np.zeros(len(mesh.V), dtype=bool)
