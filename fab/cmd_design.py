@@ -15,9 +15,10 @@ from fab.progress import Progress
 log = logging.getLogger(__name__)
 
 # more faces than this are simplified first (design/simplify.py says why); --max-faces 0 keeps them all. Measured
-# on sub_mountain_loop1 (202k faces; benchmarks/results_design.md): simplified to 35k it designs in 52 s wall
-# (0.174 % against the mesh given, session 9), to 50k in 81 s (0.184 %, session 8): 35k keeps the whole run
-# under a minute, and the largest mesh the cut benchmarks use (face_mask_bff, 34k) as it is
+# on sub_mountain_loop1 (202k faces; benchmarks/results_design.md): simplified to 35k it designs in 36 s wall
+# (0.174 % against the mesh given, session 10), to 50k in 49 s (0.150 %): 35k keeps the whole run under a
+# minute with room for this machine's swings in speed (up to 1.8x between runs), and the largest mesh the cut
+# benchmarks use (face_mask_bff, 34k) as it is
 DEFAULT_MAX_FACES = 35_000
 
 
