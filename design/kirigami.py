@@ -275,6 +275,7 @@ class KirigamiSolver:
         adj = neighbours(topo.E, n)
         dist = pred = None
         out, used = [], np.zeros(n, dtype=bool)
+        no_path = 0
         no_slits = routine == "B" and self.slit_failures >= c.slit_strikes
         for v in picks:
             # a design exact only through the flow is cut from the boundary wherever it is cut: interior slits
@@ -298,12 +299,16 @@ class KirigamiSolver:
                     path = None
             if path is None or len(path) < 2:
                 self.banned[src[v]] = True
+                no_path += 1
                 continue
             used[path] = True
             length = float(np.linalg.norm(np.diff(Vc[path], axis=0), axis=1).sum())
             out.append(dict(type=kind, path=path, vertex=int(v), length=length, defect_rad=float(dev[v])))
             if len(out) >= c.cuts_per_round:
                 break
+        if not out:
+            log.info("routine %s: no cut left to try (%d picks, %d without a path clear of earlier cuts)",
+                     routine, len(picks), no_path)
         return out
 
     def _clear_of_cuts(self, Vc, cut_vertex):
