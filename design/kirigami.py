@@ -243,7 +243,9 @@ class KirigamiSolver:
         return m, float(vertex_errors(X, self.tree).max())
 
     # ---- candidates ----------------------------------------------------------------------------------------
-    def candidates(self, st: _State, routine: str) -> list[dict]:
+    def candidates(self, st: _State, routine: str, slits: bool = True) -> list[dict]:
+        """The next round's cuts for ``routine``; ``slits=False`` cuts every pick from the boundary (the retry of
+        a mixed round of B whose slits failed: what the boundary-only baseline would cut there)."""
         c = self.cut
         F, src = st.F, st.source
         n = len(src)
@@ -282,7 +284,7 @@ class KirigamiSolver:
             # do not make such a surface foldable (module docstring). Nor is a hyperbolic region slit where slits
             # have broken this surface's rounds, or where a slit was blamed for an overlap: it is cut from the
             # boundary instead, as the prior practice would
-            slit = routine == "A" or (routine == "B" and dev[v] > 0 and st.warm and not no_slits
+            slit = routine == "A" or (routine == "B" and slits and dev[v] > 0 and st.warm and not no_slits
                                       and not self.banned_slit[src[v]])
             kind = "interior" if slit else "boundary"
             if kind == "interior":
@@ -483,7 +485,18 @@ class KirigamiSolver:
                     # overlaps anywhere: the blame says nothing then.) So is one whose weak pattern overlaps at
                     # a slit, except for the boundary cuts blamed too: on the face every slit of B overlapped
                     # (160-4603 face pairs), while its boundary cuts were kept
-                    rest = [c for i, c in enumerate(cands) if c["type"] == "boundary" and (unexact or i not in bad)]
+                    # The retry of a round whose slit was blamed cuts the picks from the boundary, the blamed cuts
+                    # banned first (so the slit's own pick is cut from the boundary, as the baseline would cut
+                    # it): with the round's other boundary cuts alone, the face's hybrid retried one cut where the
+                    # baseline, at the same point, kept two
+                    if not unexact:
+                        t = time.perf_counter()
+                        rest = self.candidates(st, routine, slits=False)
+                        self.timings["cut_search_s"] += time.perf_counter() - t
+                        for c in rest:
+                            c["input_path"] = st.source[c["path"]]
+                    else:
+                        rest = [c for c in cands if c["type"] == "boundary"]
                     self.slit_failures += 1
                     if self.slit_failures == self.cut.slit_strikes:
                         log.info("slits kept %d mixed rounds from being made exact; routine B cuts only elliptic "

@@ -308,7 +308,8 @@ def test_a_round_whose_weak_pattern_overlaps_is_undone_before_its_exactification
 
 def test_a_mixed_round_whose_slit_overlaps_before_exactification_is_a_slit_strike():
     """A screened mixed round (its weak pattern overlaps) that blames a slit is a strike against slits, like one
-    that could not be made exact: two of them and routine B cuts hyperbolic regions from the boundary."""
+    that could not be made exact: two of them and routine B cuts hyperbolic regions from the boundary. Its retry
+    cuts the round's picks from the boundary, the slit's own pick included (as the baseline would cut it)."""
     from design.kirigami import CutParameters, KirigamiSolver, _State
     from design.mesh import Mesh
     from design.optimize import DesignParameters
@@ -318,10 +319,12 @@ def test_a_mixed_round_whose_slit_overlaps_before_exactification_is_a_slit_strik
     slit_faces = np.flatnonzero(np.linalg.norm(centres - V[22 * 15], axis=1) < 0.1)
 
     class Scripted(KirigamiSolver):
-        def candidates(self, st, routine):
-            self.rounds += 1
-            return [dict(name=f"boundary{self.rounds}", path=np.array([23, 24]), type="boundary", length=0.1),
-                    dict(name=f"interior{self.rounds}", path=np.array([22 * 15, 22 * 15 + 1]), type="interior",
+        def candidates(self, st, routine, slits=True):
+            self.rounds += slits
+            k = self.rounds
+            return [dict(name=f"boundary{k}", path=np.array([23, 24]), type="boundary", length=0.1),
+                    dict(name=f"interior{k}" if slits else f"boundary-at-slit{k}",
+                         path=np.array([22 * 15, 22 * 15 + 1]), type="interior" if slits else "boundary",
                          length=0.1)]
 
         def apply(self, st, cands):
@@ -339,8 +342,9 @@ def test_a_mixed_round_whose_slit_overlaps_before_exactification_is_a_slit_strik
                 metrics={"hausdorff_mean": 1.0, "iso_rel_max": 0.0, "flipped_faces": 0})
     out = solver.routine(st, "B")
     assert solver.slit_failures == 2
-    assert solver.tried == [["boundary1", "interior1"], ["boundary1"], ["boundary2", "interior2"], ["boundary2"]]
-    assert out.cuts == ["boundary1", "boundary2"]
+    assert solver.tried == [["boundary1", "interior1"], ["boundary1", "boundary-at-slit1"],
+                            ["boundary2", "interior2"], ["boundary2", "boundary-at-slit2"]]
+    assert out.cuts == ["boundary1", "boundary-at-slit1", "boundary2", "boundary-at-slit2"]
 
 
 def test_a_round_whose_slits_overlap_is_tried_again_with_them_closed_in_the_pattern():
