@@ -61,7 +61,8 @@ exactification there, so:
 - while the design is exact only through the flow, routine B cuts from the boundary at every vertex it picks, of
   either sign (the prior practice, which makes such a surface foldable), and mixes in interior cuts afterwards;
 - a mixed round of B that could not be made exact is tried again with its boundary cuts alone; its interior cuts
-  come back in later rounds, from an exact design. After ``slit_strikes`` (2) such rounds B stops cutting
+  come back in later rounds, from an exact design. One whose slit was blamed for an overlap is tried again with
+  every pick cut from the boundary, the slit's included. After ``slit_strikes`` (2) such rounds B stops cutting
   hyperbolic regions with slits: on the face every one of seven mixed rounds had failed so, about 50 s each, and
   only boundary-only retries were ever kept. Those regions, and any where a slit was blamed for an overlap, are
   cut from the boundary instead, as the prior practice cuts them: where slits cannot work, hybrid does what the
@@ -313,6 +314,15 @@ class KirigamiSolver:
                      routine, len(picks), no_path)
         return out
 
+    def _candidates(self, st: _State, routine: str, slits: bool = True) -> list[dict]:
+        """:meth:`candidates`, timed, each cut with its path in input vertex ids (``input_path``)."""
+        t = time.perf_counter()
+        cands = self.candidates(st, routine, slits=slits)
+        self.timings["cut_search_s"] += time.perf_counter() - t
+        for c in cands:
+            c["input_path"] = st.source[c["path"]]
+        return cands
+
     def _clear_of_cuts(self, Vc, cut_vertex):
         """(n,) bool: vertices farther than ``clearance_rel`` from every vertex on an earlier cut's sides."""
         if not cut_vertex.any():
@@ -438,13 +448,9 @@ class KirigamiSolver:
             if st.max_error <= self.eps:
                 log.info("largest vertex error %.4g within tolerance %.4g", st.max_error, self.eps)
                 break
-            t = time.perf_counter()
-            cands = self.candidates(st, routine)
-            self.timings["cut_search_s"] += time.perf_counter() - t
+            cands = self._candidates(st, routine)
             if not cands:
                 break
-            for c in cands:
-                c["input_path"] = st.source[c["path"]]
             if self.progress:
                 self.progress("cuts", None, f"routine {routine}: trying {len(cands)} cuts "
                               f"({', '.join(c['type'] for c in cands)})")
@@ -479,24 +485,19 @@ class KirigamiSolver:
                 slit_blamed = trial is not None and trial.screened and any(cands[i]["type"] == "interior"
                                                                            for i in bad)
                 if routine == "B" and kinds == {"boundary", "interior"} and (unexact or slit_blamed):
-                    # a mixed round that could not be made exact is tried again with its boundary cuts alone: on
+                    # A mixed round that could not be made exact is tried again with its boundary cuts alone: on
                     # a mostly elliptic surface they are what lets the exactification succeed at all; the
                     # interior cuts come back in later rounds, from an exact design. (A pattern that is not exact
-                    # overlaps anywhere: the blame says nothing then.) So is one whose weak pattern overlaps at
-                    # a slit, except for the boundary cuts blamed too: on the face every slit of B overlapped
-                    # (160-4603 face pairs), while its boundary cuts were kept
-                    # The retry of a round whose slit was blamed cuts the picks from the boundary, the blamed cuts
-                    # banned first (so the slit's own pick is cut from the boundary, as the baseline would cut
-                    # it): with the round's other boundary cuts alone, the face's hybrid retried one cut where the
-                    # baseline, at the same point, kept two
-                    if not unexact:
-                        t = time.perf_counter()
-                        rest = self.candidates(st, routine, slits=False)
-                        self.timings["cut_search_s"] += time.perf_counter() - t
-                        for c in rest:
-                            c["input_path"] = st.source[c["path"]]
-                    else:
+                    # overlaps anywhere: the blame says nothing then.) One whose weak pattern overlaps at a slit
+                    # (on the face every slit of B did, 160-4603 face pairs) is tried again with every pick cut
+                    # from the boundary, the blamed cuts banned first: the slit's own pick is then cut as the
+                    # baseline would cut it. With the round's other boundary cuts alone, the face's hybrid
+                    # retried one cut where the baseline, at the same point, kept two (0.270 % with 1.41
+                    # diagonals in the end; now 0.258 % with 1.55)
+                    if unexact:
                         rest = [c for c in cands if c["type"] == "boundary"]
+                    else:
+                        rest = self._candidates(st, routine, slits=False)
                     self.slit_failures += 1
                     if self.slit_failures == self.cut.slit_strikes:
                         log.info("slits kept %d mixed rounds from being made exact; routine B cuts only elliptic "

@@ -149,7 +149,7 @@ def test_a_round_with_one_bad_cut_keeps_the_others():
     class Scripted(KirigamiSolver):
         tried = []
 
-        def candidates(self, st, routine):
+        def candidates(self, st, routine, slits=True):
             names = [k for k in ("good", "bad") if not self.banned_slit[paths[k]].any()]
             return [dict(name=k, path=paths[k], type="interior", length=0.1) for k in names]
 
@@ -182,7 +182,7 @@ def _scripted_solver(V, F, outcome, **cut_kw):
     from design.optimize import DesignParameters
 
     class Scripted(KirigamiSolver):
-        def candidates(self, st, routine):
+        def candidates(self, st, routine, slits=True):
             self.rounds += 1
             return [dict(name=f"{t}{self.rounds}", path=np.array([22 + k, 23 + k]), type=t, length=0.1)
                     for k, t in enumerate(self.kinds)]
@@ -357,7 +357,7 @@ def test_a_round_whose_slits_overlap_is_tried_again_with_them_closed_in_the_patt
     V, F = grid_mesh(9, 9, size=2.0)
 
     class Scripted(KirigamiSolver):
-        def candidates(self, st, routine):
+        def candidates(self, st, routine, slits=True):
             return [dict(name="slit", path=np.array([40, 41]), type="interior", length=0.1)] if not st.cuts else []
 
         def apply(self, st, cands):
