@@ -164,3 +164,25 @@ def test_a_foldable_design_ranks_before_a_closer_unfoldable_one():
     assert design_rank(better, p) < design_rank(foldable, p)
     # two unfoldable ones: the closer to isometric first
     assert design_rank(dict(closer, iso_rel_max=2e-2, hausdorff_mean=0.9e-3), p) < design_rank(closer, p)
+
+
+def test_the_first_fold_gets_its_full_budget_and_later_rounds_theirs(monkeypatch):
+    """M^(1) is one whole flatten/fold step: its fold may take fold_iterations; each later round's fold at most
+    round_fold_iterations (design.optimize.inner_loop)."""
+    import design.optimize as opt
+
+    V, X, F = bent_sheet()
+    X = X + 0.02 * np.sin(3 * X[:, [1, 2, 0]])  # not developable: the loop has rounds to run
+    budgets = []
+    run = Folder.run
+
+    def spy(self, X0, iterations=50, rel_tol=1e-6):
+        budgets.append(iterations)
+        return run(self, X0, iterations, rel_tol)
+
+    monkeypatch.setattr(Folder, "run", spy)
+    params = DesignParameters(fold_iterations=77, round_fold_iterations=11, max_inner_iterations=4,
+                              stop_rel_drop=0.0)
+    P0 = lscm(X, F)
+    opt.inner_loop(X, F, X, P0, params)
+    assert budgets[0] == 77 and budgets[1:] and set(budgets[1:]) == {11}
