@@ -2,6 +2,10 @@
 
 usage: PYTHONPATH=. python benchmarks/bench_cuts.py [MESH ...] [--out DIR] [--modes none,boundary,hybrid]
 
+Modes: none, interior, hybrid, boundary (the baseline), boundary-unchecked (no undo of overlapping rounds) and
+boundary@hybrid (boundary cuts only within the total cut length of the hybrid run listed before it: the baseline
+at equal length).
+
 MESH is a name in ../shared/meshes or a path. Prints one row per mesh and stage: Hausdorff mean and max (relative
 to the bounding-box diagonal, %), cuts, total cut length (model units and relative), time, isometry, overlap,
 flipped faces, and where the time went. The uncut design is computed once per mesh and shared by the modes (its
@@ -45,15 +49,25 @@ def rows_for(name: str, modes, out, cache=None, extra=None):
         if cached is not None:
             cached.parent.mkdir(parents=True, exist_ok=True)
             cached.write_bytes(pickle.dumps((base, t_base)))
+    lengths = {}  # total cut length of each mode run so far, model units
     for mode in modes:
         t = time.perf_counter()
-        # "boundary-unchecked": boundary cuts only and no undo of overlapping rounds (what the prior practice does)
-        cut = CutParameters(mode=mode.split("-")[0], undo_overlaps=not mode.endswith("-unchecked"), **(extra or {})) \
+        # "boundary-unchecked": boundary cuts only and no undo of overlapping rounds (what the prior practice does);
+        # "boundary@hybrid": boundary cuts only within the total cut length the hybrid run before it took (the
+        # baseline at equal length)
+        kw = dict(extra or {})
+        kind, _, budget = mode.partition("@")
+        if budget:
+            if budget not in lengths:
+                raise SystemExit(f"mode {mode}: run {budget} before it (--modes ...,{budget},{mode})")
+            kw["max_cut_length"] = max(lengths[budget], 1e-12 * mesh.bbox_diagonal)
+        cut = CutParameters(mode=kind.split("-")[0], undo_overlaps=not kind.endswith("-unchecked"), **kw) \
             if mode != "none" else None
         d = base if mode == "none" else design_kirigami(mesh, params, cut, base=base, progress=_progress)
         elapsed = t_base + time.perf_counter() - t
         f = d.metrics["final"]
         length = sum(c["length"] for c in d.cuts)
+        lengths[mode] = length
         tm = d.timings
         rounds = d.iterations.get("cut_rounds", [])
         screened = [r["solve"] for r in rounds if r.get("solve", {}).get("method") == "screened"]

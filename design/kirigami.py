@@ -23,6 +23,10 @@ those overlap. On the face the last rounds of B were undone for overlaps of 2 to
 into, the overlapping faces met at a vertex 0.004 diagonals from an earlier cut's mouth, where the new cut ended.
 With the rule, the boundary-only baseline on the face went from 0.327 % (1.27 diagonals of cut) to 0.294 % (1.69).
 
+The designer may give a budget for the total cut length (``max_cut_length``, ``fab design --max-cut-length``):
+a cut that would take the total past it is not tried; the benchmark runs the baseline within hybrid's length
+that way (``boundary@hybrid``).
+
 Slits closed in the pattern. Around a hyperbolic vertex there is more than 2 pi of angle, so a slit through it,
 laid flat, has sides that cross over each other: the weak-form pattern opens the slit into a lens that its two
 sides both cover (on the face, every round of slits overlapped in 2,000-3,500 face pairs). Closed in the pattern
@@ -48,7 +52,9 @@ isometry; a round that fails, or makes the Hausdorff mean worse, is undone. A ro
 design is checked for overlap once before its exactification as well, on the inner loop's pattern, and undone at
 once when that overlaps (``screen_overlaps``): on the face its verdict matched the exact pattern's in all 20
 rounds measured, and it saves the rounds that overlap their exactification (about 60 s each in session 6, about
-20 s since; a screened round costs about 5 s). Each overlapping face is blamed on the cut nearest to it; the
+20 s since; a screened round costs about 5 s). The screen looks at each of the inner loop's patterns and stops
+the round at the first whose overlap has not shrunk since the one before (``solve`` gives the figures); a
+screened round then costs about 2.5 s on the face. Each overlapping face is blamed on the cut nearest to it; the
 culprits (all of the round's cuts when it cannot tell) are banned and the others are tried again at once, on
 their own, before the round counts as a failure. A slit blamed so bans its vertices for slits only: a boundary cut
 may still come there (below).
@@ -133,6 +139,10 @@ class CutParameters:
     # and 0.253 % with 2.06
     round_fold_iterations: int = 100
     time_budget_s: float | None = None      # no new round starts after this long in the cut loop
+    # the designer's budget for the total cut length (cuts leave artifacts on the folded part): model units, or
+    # relative to the diagonal; a cut that would take the total past it is not tried. None: no budget
+    max_cut_length: float | None = None
+    max_cut_length_rel: float | None = None
     undo_overlaps: bool = True              # False only to show what unchecked cuts do (the benchmark's baseline)
     screen_overlaps: bool = True            # undo a warm round whose weak-form pattern overlaps, unexactified
     glue_slits: bool = False                # retry a slit whose sides cross in the pattern closed there, open in 3D
@@ -142,13 +152,18 @@ class CutParameters:
             raise DesignError(f"cuts mode must be one of {', '.join(MODES)}, got '{self.mode}'")
         if self.tolerance is not None and not self.tolerance > 0:
             raise DesignError(f"tolerance must be positive, got {self.tolerance}")
+        for key in ("max_cut_length", "max_cut_length_rel"):
+            v = getattr(self, key)
+            if v is not None and not v > 0:
+                raise DesignError(f"{key} must be positive, got {v}")
 
     def as_dict(self) -> dict:
         return dict(self.__dict__)
 
 
-def parse_tolerance(text: str) -> tuple[float | None, float | None]:
-    """'0.5' (model units) or '2%' (of the bounding-box diagonal) -> (absolute, relative)."""
+def parse_tolerance(text: str, option: str = "--tolerance") -> tuple[float | None, float | None]:
+    """'0.5' (model units) or '2%' (of the bounding-box diagonal) -> (absolute, relative); ``option`` names the
+    setting in the error."""
     s = str(text).strip()
     try:
         if s.endswith("%"):
@@ -161,7 +176,7 @@ def parse_tolerance(text: str) -> tuple[float | None, float | None]:
             raise ValueError
         return v, None
     except ValueError:
-        raise DesignError(f"--tolerance must be a positive length or a percentage like 2%, got '{text}'") from None
+        raise DesignError(f"{option} must be a positive length or a percentage like 2%, got '{text}'") from None
 
 
 @dataclass
@@ -197,6 +212,8 @@ class KirigamiSolver:
         self.tree = ClosestPoint(mesh.V, mesh.F)
         self.diag = mesh.bbox_diagonal
         self.eps = cut.tolerance if cut.tolerance is not None else cut.tolerance_rel * self.diag
+        self.max_length = (cut.max_cut_length if cut.max_cut_length is not None
+                           else cut.max_cut_length_rel * self.diag if cut.max_cut_length_rel is not None else np.inf)
         topo = topology(mesh.F, len(mesh.V))
         self.input_boundary = topo.boundary_vertex
         self.round_params = replace(params, max_inner_iterations=min(cut.round_inner_iterations,
@@ -216,6 +233,7 @@ class KirigamiSolver:
         self.banned_slit = np.zeros(len(mesh.V), dtype=bool)
         self.slit_failures = 0  # mixed rounds of routine B that could not be made exact
         self.screened_rounds = 0  # rounds undone for their weak-form overlap, before the exactification
+        self._geo = None  # (state, what the candidate search needs of it): see _geometry
 
     # ---- one exact design on a cut mesh -------------------------------------------------------------------
     def solve(self, F, source, P0, X0, params=None, flow=True, screen=False, fallbacks=True, glue=None):
@@ -230,9 +248,23 @@ class KirigamiSolver:
         if P0 is None:  # no trustworthy warm pattern (the previous design was not isometric): start from LSCM
             P0 = lscm(Vc, F)  # glued slits: the flattening reads one side's positions
         P1, _ = Flattener(Vc, F, glue).run(P0, params.flatten_iterations)
-        _, Xb, Pb, _ = inner_loop(Vc, F, Vc, P1, params, glue=glue)
+        seen = []  # (pattern, its overlap) of each of the inner loop's rounds
+
+        def overlapping(P):
+            # a screened round ends at the first of the inner loop's patterns that overlaps in no fewer face
+            # pairs than the one before: of 99 screened rounds on the face, the saddle and the head (hybrid and
+            # baseline), none whose overlap stopped shrinking was free of it at the end (the face's mostly grew:
+            # 528, 956, 1237, 1346 face pairs), while three on the saddle whose overlap shrank were (5, 0; 3, 0;
+            # 21, 8, 3, 0). The rounds after the stop cost about 3.5 s each on the face
+            ov = pattern_overlaps(P, F)
+            before = seen[-1][1] if seen else None
+            seen.append((P, ov))
+            return len(ov.pairs) > 0 and before is not None and len(ov.pairs) >= len(before.pairs)
+
+        _, Xb, Pb, _ = inner_loop(Vc, F, Vc, P1, params, glue=glue, stop=overlapping if screen else None)
         if screen:
-            ov = pattern_overlaps(Pb, F)
+            ov = next((o for p, o in seen if p is Pb), None)
+            ov = pattern_overlaps(Pb, F) if ov is None else ov
             if len(ov.pairs):
                 return Pb, Xb, dict(method="screened", screened=ov)
         holes = hole_loops(F, len(source), self.input_boundary[source])
@@ -248,25 +280,12 @@ class KirigamiSolver:
         """The next round's cuts for ``routine``; ``slits=False`` cuts every pick from the boundary (the retry of
         a mixed round of B whose slits failed: what the boundary-only baseline would cut there)."""
         c = self.cut
-        F, src = st.F, st.source
-        n = len(src)
-        Vc = self.mesh.V[src]
-        topo = topology(F, n)
-        interior = ~topo.boundary_vertex
-        kd = cKDTree(Vc)
-        theta = integrated_defect(Vc, F, interior, c.radius_rel * self.diag, kd)
-        # the defect must have the same sign closer in: a disk that is hyperbolic only through its rim (an
-        # elliptic nose inside a hyperbolic ring, say) is no place for a slit, whose sides would overlap
-        inner = integrated_defect(Vc, F, interior, 0.5 * c.radius_rel * self.diag, kd) - 2 * np.pi
-        allowed = interior & ~self.cons.forbidden[src]
-        cut_vertex = topo.boundary_vertex & ~self.input_boundary[src]
-        eligible = allowed & ~self.banned[src]
+        src = st.source
+        g = self._geometry(st)
+        Vc, dev, allowed = g["Vc"], g["dev"], g["allowed"]
+        eligible = allowed & ~self.banned[src] & g["clear"]
         if routine == "A":
             eligible &= ~self.banned_slit[src]
-        eligible &= self._clear_of_cuts(Vc, cut_vertex)
-        dev = np.nan_to_num(theta - 2 * np.pi, nan=0.0)
-        dev = np.where(np.sign(np.nan_to_num(inner, nan=0.0)) == np.sign(dev), dev, 0.0)
-        if routine == "A":
             score = np.where(dev > c.xi_rad, dev, -np.inf)
         else:
             score = np.where(np.abs(dev) > c.xi_rad, np.abs(dev), -np.inf)
@@ -275,10 +294,10 @@ class KirigamiSolver:
         log.info("routine %s: %d eligible vertices, largest |defect| %.3g rad", routine, int(eligible.sum()),
                  float(np.abs(dev[eligible]).max()) if eligible.any() else 0.0)
         picks = pick_separated(score, eligible, Vc, c.separation_rel * self.diag, 4 * c.cuts_per_round)
-        adj = neighbours(topo.E, n)
-        dist = pred = None
-        out, used = [], np.zeros(n, dtype=bool)
-        no_path = 0
+        adj = g["adj"]
+        out, used = [], np.zeros(len(src), dtype=bool)
+        no_path = over_budget = 0
+        budget = self.max_length - _length(st.cuts)
         no_slits = routine == "B" and self.slit_failures >= c.slit_strikes
         for v in picks:
             # a design exact only through the flow is cut from the boundary wherever it is cut: interior slits
@@ -291,28 +310,61 @@ class KirigamiSolver:
             if kind == "interior":
                 path = interior_cut(v, Vc, adj, allowed & ~used, c.slit_half_rel * self.diag)
             else:
-                if pred is None:
-                    # to the input's own boundary, clear of earlier cuts (module docstring)
-                    clear = self._clear_of_cuts(Vc, cut_vertex)
-                    sources = np.flatnonzero(self.input_boundary[src] & ~self.cons.forbidden[src] & clear)
-                    dist, pred = boundary_paths(Vc, topo.E, topo.boundary_edge, topo.boundary_vertex,
-                                                sources, allowed & clear, self.cons.edge_weight[src])
-                path = path_to_source(v, pred)
+                path = path_to_source(v, self._boundary_pred(g, src))
                 if path is not None and used[path[1:]].any():
                     path = None
             if path is None or len(path) < 2:
                 self.banned[src[v]] = True
                 no_path += 1
                 continue
-            used[path] = True
             length = float(np.linalg.norm(np.diff(Vc[path], axis=0), axis=1).sum())
+            if length > budget:  # past the designer's cut-length budget: not tried (nor banned: a later,
+                over_budget += 1  # shorter path from here may fit)
+                continue
+            budget -= length
+            used[path] = True
             out.append(dict(type=kind, path=path, vertex=int(v), length=length, defect_rad=float(dev[v])))
             if len(out) >= c.cuts_per_round:
                 break
         if not out:
-            log.info("routine %s: no cut left to try (%d picks, %d without a path clear of earlier cuts)",
-                     routine, len(picks), no_path)
+            log.info("routine %s: no cut left to try (%d picks, %d without a path clear of earlier cuts, %d past "
+                     "the cut-length budget)", routine, len(picks), no_path, over_budget)
         return out
+
+    def _geometry(self, st: _State) -> dict:
+        """What the candidate search needs of a state alone, computed once per state: a round that is undone
+        leaves the state as it was, and the retries and the next round search it again (on the face, 24 searches
+        of about a second each for 9 states)."""
+        if self._geo is not None and self._geo[0] is st:
+            return self._geo[1]
+        c = self.cut
+        F, src = st.F, st.source
+        n = len(src)
+        Vc = self.mesh.V[src]
+        topo = topology(F, n)
+        interior = ~topo.boundary_vertex
+        kd = cKDTree(Vc)
+        theta = integrated_defect(Vc, F, interior, c.radius_rel * self.diag, kd)
+        # the defect must have the same sign closer in: a disk that is hyperbolic only through its rim (an
+        # elliptic nose inside a hyperbolic ring, say) is no place for a slit, whose sides would overlap
+        inner = integrated_defect(Vc, F, interior, 0.5 * c.radius_rel * self.diag, kd) - 2 * np.pi
+        dev = np.nan_to_num(theta - 2 * np.pi, nan=0.0)
+        dev = np.where(np.sign(np.nan_to_num(inner, nan=0.0)) == np.sign(dev), dev, 0.0)
+        cut_vertex = topo.boundary_vertex & ~self.input_boundary[src]
+        g = dict(Vc=Vc, topo=topo, dev=dev, allowed=interior & ~self.cons.forbidden[src],
+                 clear=self._clear_of_cuts(Vc, cut_vertex), adj=neighbours(topo.E, n), pred=None)
+        self._geo = (st, g)
+        return g
+
+    def _boundary_pred(self, g: dict, src: np.ndarray) -> np.ndarray:
+        """The Dijkstra predecessors toward the input's own boundary, through vertices clear of earlier cuts
+        (module docstring); once per state."""
+        if g["pred"] is None:
+            topo, clear = g["topo"], g["clear"]
+            sources = np.flatnonzero(self.input_boundary[src] & ~self.cons.forbidden[src] & clear)
+            _, g["pred"] = boundary_paths(g["Vc"], topo.E, topo.boundary_edge, topo.boundary_vertex, sources,
+                                          g["allowed"] & clear, self.cons.edge_weight[src])
+        return g["pred"]
 
     def _candidates(self, st: _State, routine: str, slits: bool = True) -> list[dict]:
         """:meth:`candidates`, timed, each cut with its path in input vertex ids (``input_path``)."""
@@ -571,7 +623,8 @@ class KirigamiSolver:
         metrics = dict(base.metrics, final=final)
         return Design(input=self.mesh, P=st.P, X=st.X, F=st.F, vertex_source=st.source,
                       hinges=fold_angles(st.X, st.F), metrics=metrics, iterations=iterations, timings=timings,
-                      parameters=self.params, cuts=st.cuts, stages=stages, shapes=base.shapes)
+                      parameters=self.params, cuts=st.cuts, stages=stages, shapes=base.shapes,
+                      cut_parameters=self.cut.as_dict())
 
     def polish_and_measure(self, st: _State) -> tuple[dict, float]:
         """The final cut design's figures, after its pair has been polished toward exact isometry.

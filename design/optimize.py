@@ -101,6 +101,7 @@ class Design:
     cuts: list = field(default_factory=list)
     stages: list = field(default_factory=list)
     shapes: dict = field(default_factory=dict)   # other folded shapes by name, as (X, F): "M1"
+    cut_parameters: dict = field(default_factory=dict)  # design.kirigami.CutParameters of a cut design
 
 
 def pair_metrics(P, X, F, mesh: Mesh, source, tree: ClosestPoint, samples: int, overlaps: bool = True,
@@ -120,11 +121,13 @@ def pair_metrics(P, X, F, mesh: Mesh, source, tree: ClosestPoint, samples: int, 
 
 
 def inner_loop(V0: np.ndarray, F: np.ndarray, target: np.ndarray, P0: np.ndarray, params: DesignParameters,
-               progress=None, on_first=None, glue=None):
+               progress=None, on_first=None, glue=None, stop=None):
     """The paper's iterated flatten/fold from pattern P0: returns (first fold, best fold, best pattern, rounds).
 
     ``on_first(X)``, if given, is called with the first fold (M^(1)) as soon as it exists. ``glue``: the pattern
-    vertex of each vertex, for slits closed in the pattern (design.flatten).
+    vertex of each vertex, for slits closed in the pattern (design.flatten). ``stop(P)``, if given, is asked
+    about each round's new pattern; when it says True the loop ends there, returning the fold that pattern
+    flattens and the pattern itself (a cut round's overlap screen: design.kirigami).
     """
     P = P0
     fold = Folder(P, F, target, params.lam)
@@ -139,6 +142,8 @@ def inner_loop(V0: np.ndarray, F: np.ndarray, target: np.ndarray, P0: np.ndarray
         # each build takes over the last one's factorization (design.cholesky.take_over): the same faces
         flat = Flattener(X, F, glue, reuse=flat)
         P, _ = flat.run(P, params.flatten_iterations, params.step_rel_tol)
+        if stop is not None and stop(P):
+            return first, X, P, rounds
         fold = Folder(P, F, target, params.lam, reuse=fold)
         Xn, _ = fold.run(X, params.round_fold_iterations, params.step_rel_tol)
         ea, er = fold.energies(Xn)

@@ -44,6 +44,10 @@ def add_parser(sub) -> None:
     p.add_argument("--tolerance", default="1%", metavar="EPS",
                    help="largest vertex error allowed before cutting stops: model units, or a percentage of the "
                         "bounding-box diagonal like 2%% (default 1%%)")
+    p.add_argument("--max-cut-length", metavar="L",
+                   help="budget for the total length of the cuts (each leaves an artifact on the folded part): "
+                        "model units, or a percentage of the bounding-box diagonal like 150%%; a cut that would "
+                        "go past it is not tried (default: no budget)")
     p.add_argument("--xi-deg", type=float, default=180.0 / 16, metavar="DEG",
                    help="angle-sum band around 360 deg left uncut (paper's xi, default 11.25 = pi/16)")
     p.add_argument("--constraints", metavar="FILE", help="YAML file of forbidden/preferred regions, edge weights "
@@ -66,6 +70,7 @@ def build_report(design, intake, unit_mm: float, elapsed_s: float, simplified: d
         "iterations": design.iterations,
         "timings": dict(design.timings, total_s=elapsed_s),
         "parameters": design.parameters.as_dict(),
+        "cut_parameters": design.cut_parameters or None,
         "cuts": design.cuts,
         "stages": design.stages,
         "hinges": {"count": int(len(design.hinges.angle_rad)),
@@ -168,8 +173,11 @@ def _design_with_cuts(mesh, params, args, progress, simplified: bool = False):
         raise DesignError(f"--xi-deg must be zero or positive, got {args.xi_deg}")
     import math
 
+    budget, budget_rel = (parse_tolerance(args.max_cut_length, "--max-cut-length")
+                          if args.max_cut_length is not None else (None, None))
     cut = CutParameters(mode=args.cuts, tolerance=tol,
-                        tolerance_rel=tol_rel if tol_rel is not None else 0.01, xi_rad=math.radians(args.xi_deg))
+                        tolerance_rel=tol_rel if tol_rel is not None else 0.01, xi_rad=math.radians(args.xi_deg),
+                        max_cut_length=budget, max_cut_length_rel=budget_rel)
     no_ids = f"--max-faces {args.max_faces} simplified away" if simplified else None
     cons = (load_constraints(args.constraints, mesh.V, mesh.F, no_ids=no_ids) if args.constraints
             else CutConstraints.none(len(mesh.V)))

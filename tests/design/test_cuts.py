@@ -1,5 +1,7 @@
 """Opening edges keeps a valid two-manifold with boundary; candidates follow the paper's rules (4.1, 4.2)."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -287,12 +289,20 @@ def test_a_round_whose_weak_pattern_overlaps_is_undone_before_its_exactification
     c = 6 * 13 + 6
     cut = dict(type="interior", path=np.array([c - 2, c - 1, c, c + 1, c + 2]), length=1.0)
     fake = Overlap(pairs=np.array([[0, 1], [2, 3]]), areas=np.array([1e-3, 1e-3]), total_area=1.0)
-    calls = []
-    real_exactify = K.exactify
+    calls, loops = [], []
+    real_exactify, real_inner = K.exactify, K.inner_loop
     monkeypatch.setattr(K, "exactify", lambda *a, **k: (calls.append(1), real_exactify(*a, **k))[1])
     monkeypatch.setattr(K, "pattern_overlaps", lambda P, F_: fake)
+
+    def inner(*a, **k):
+        out = real_inner(*a, **k)
+        loops.append((k.get("stop") is not None, out[3]))
+        return out
+
+    monkeypatch.setattr(K, "inner_loop", inner)
     for screen in (True, False):
         calls.clear()
+        loops.clear()
         solver = K.KirigamiSolver(mesh, DesignParameters(), K.CutParameters(screen_overlaps=screen), base=base)
         st = K._State(F=base.F, source=np.arange(len(V)), P=base.P, X=base.X, metrics=base.metrics["final"],
                       max_error=1.0)
@@ -302,8 +312,11 @@ def test_a_round_whose_weak_pattern_overlaps_is_undone_before_its_exactification
             assert trial.screened and not K._unexact(trial) and solver.screened_rounds == 1
             assert trial.metrics["overlapping_face_pairs"] == [[0, 1], [2, 3]]
             assert len(trial.F) == len(F) and np.isfinite(trial.metrics["hausdorff_mean"])
+            # the inner loop stopped at the first pattern whose overlap did not shrink: the second round's
+            assert loops == [(True, 3)]
         else:
             assert calls == [1] and not trial.screened and solver.screened_rounds == 0
+            assert loops == [(False, loops[0][1])]
 
 
 def test_a_mixed_round_whose_slit_overlaps_before_exactification_is_a_slit_strike():
@@ -440,3 +453,117 @@ def test_boundary_cuts_run_to_the_input_boundary_clear_of_earlier_cuts():
                              np.flatnonzero(topo.boundary_vertex), np.ones(len(src), dtype=bool))
     ends = [path_to_source(c["vertex"], pred)[0] for c in cands]
     assert any(side[e] for e in ends)
+
+
+def test_the_candidate_search_measures_a_state_once(monkeypatch):
+    """An undone round leaves the state as it was: the retries and the next round search it again without
+    measuring its defects again; a new state is measured afresh. The cuts offered are those of a search that
+    measures every time."""
+    import design.kirigami as K
+    from design.mesh import Mesh
+    from design.optimize import DesignParameters
+
+    V, F = saddle(13)
+    calls = []
+    real = K.integrated_defect
+    monkeypatch.setattr(K, "integrated_defect", lambda *a, **k: (calls.append(1), real(*a, **k))[1])
+
+    def searches(forget: bool):
+        solver = K.KirigamiSolver(Mesh(V, F), DesignParameters(), K.CutParameters(xi_rad=0.0))
+        st = K._State(F=F, source=np.arange(len(V)), P=V[:, :2], X=V, max_error=1.0,
+                      metrics={"hausdorff_mean": 1.0, "iso_rel_max": 0.0, "flipped_faces": 0})
+        other = K._State(F=F, source=np.arange(len(V)), P=V[:, :2], X=V, max_error=1.0, metrics=st.metrics)
+        out = []
+        for state, routine, slits in ((st, "A", True), (st, "A", True), (st, "B", False), (other, "A", True)):
+            if forget:
+                solver._geo = None
+            out.append([(c["vertex"], c["type"], tuple(c["path"])) for c in solver.candidates(state, routine,
+                                                                                            slits=slits)])
+            if routine == "A" and out[-1]:
+                solver._ban([dict(type="interior", input_path=np.array(out[-1][0][2]))])  # as a failed round
+        return out
+
+    calls.clear()
+    fresh = searches(forget=True)
+    assert len(calls) == 8 and all(fresh)              # two disks' defects per search
+    calls.clear()
+    assert searches(forget=False) == fresh
+    assert len(calls) == 4                             # once for st, once for the other state
+    assert fresh[0][0][0] not in [c[0] for c in fresh[1]]  # the ban applied to the cached state too
+
+
+@pytest.mark.parametrize("counts, stops_at, screened", [
+    ([40, 40], 3, True),          # the overlap did not shrink: screened at the second round
+    ([40, 60], 3, True),
+    ([40, 30, 30], 4, True),      # shrank once, then not
+    ([40, 30, 20, 10], 5, True),  # shrank all the way, still overlapping at the end: screened at the end
+    ([5, 0, 0, 0], 5, False),     # shrank to nothing: the round goes on to its exactification
+])
+def test_a_screened_round_ends_where_its_overlap_stops_shrinking(monkeypatch, counts, stops_at, screened):
+    import design.kirigami as K
+    from design.mesh import Mesh
+    from design.optimize import DesignParameters, design_surface
+    from design.overlap import Overlap
+
+    V, F = saddle(9)
+    mesh = Mesh(V, F)
+    base = design_surface(mesh, DesignParameters())
+    c = 4 * 9 + 4
+    cut = dict(type="interior", path=np.array([c - 1, c, c + 1]), length=1.0)
+    seq = list(counts)
+
+    def fake(P, F_):
+        k = seq.pop(0) if seq else 0
+        return Overlap(pairs=np.tile([0, 1], (k, 1)), areas=np.full(k, 1e-3), total_area=1.0)
+
+    loops = []
+    real_inner = K.inner_loop
+
+    def inner(*a, **k):
+        out = real_inner(*a, **k)
+        loops.append(out[3])
+        return out
+
+    def exactify(*a, **k):
+        raise ValueError("exactified")
+
+    monkeypatch.setattr(K, "pattern_overlaps", fake)
+    monkeypatch.setattr(K, "inner_loop", inner)
+    monkeypatch.setattr(K, "exactify", exactify)
+    params = replace(DesignParameters(), stop_rel_drop=-1.0)  # no stop by the energies: 5 rounds
+    solver = K.KirigamiSolver(mesh, params, K.CutParameters(round_inner_iterations=5), base=base)
+    st = K._State(F=base.F, source=np.arange(len(V)), P=base.P, X=base.X, metrics=base.metrics["final"],
+                  max_error=1.0)
+    new, why, trial = solver.apply(st, [cut])
+    assert new is None and loops == [stops_at]
+    if screened:
+        assert trial.screened and f"({counts[stops_at - 2]} face pairs)" in why
+    else:
+        assert trial is None and "exactified" in why
+
+
+def test_the_candidates_of_a_round_fit_the_cut_length_budget():
+    """Cuts that would take the total past the budget (relative to the diagonal here) are not offered, and not
+    banned either; earlier cuts count against it."""
+    import design.kirigami as K
+    from design.mesh import Mesh
+    from design.optimize import DesignParameters
+
+    V, F = dome(15)
+    mesh = Mesh(V, F)
+    st = K._State(F=F, source=np.arange(len(V)), P=V[:, :2], X=V, max_error=1.0,
+                  metrics={"hausdorff_mean": 1.0, "iso_rel_max": 0.0, "flipped_faces": 0})
+    free = K.KirigamiSolver(mesh, DesignParameters(), K.CutParameters(xi_rad=0.0)).candidates(st, "B")
+    lengths = sorted(c["length"] for c in free)
+    assert len(lengths) >= 3
+    diag = mesh.bbox_diagonal
+    budget = lengths[0] + lengths[1] + 1e-9
+    capped = K.KirigamiSolver(mesh, DesignParameters(), K.CutParameters(xi_rad=0.0, max_cut_length_rel=budget / diag))
+    got = capped.candidates(st, "B")
+    assert got and sum(c["length"] for c in got) <= budget < sum(c["length"] for c in free)
+    assert not capped.banned.any()
+    # an earlier cut longer than the budget leaves nothing to offer
+    spent = dict(st.__dict__, cuts=[dict(type="boundary", vertices=[0, 1], length=budget)])
+    assert capped.candidates(K._State(**spent), "B") == []
+    with pytest.raises(DesignError, match="max_cut_length_rel must be positive"):
+        K.CutParameters(max_cut_length_rel=0.0)

@@ -47,3 +47,33 @@ def test_bad_tolerance_is_exit_1(tmp_path, capsys):
     rc = main(["design", str(DATA / "cube_no_bottom.obj"), "-o", str(tmp_path / "b"), "--cuts", "hybrid",
                "--tolerance", "lots"])
     assert rc == 1 and "--tolerance" in capsys.readouterr().err
+
+
+def test_bad_cut_length_budget_is_exit_1_and_writes_nothing(tmp_path, capsys):
+    for bad in ("lots", "-5", "0%"):
+        rc = main(["design", str(DATA / "cube_no_bottom.obj"), "-o", str(tmp_path / "b"), "--cuts", "hybrid",
+                   "--max-cut-length", bad])
+        err = capsys.readouterr().err
+        assert rc == 1 and "--max-cut-length" in err and f"'{bad}'" in err and "Traceback" not in err
+        assert not (tmp_path / "b").exists()
+
+
+def test_cut_length_budget_bounds_the_total_cut_and_is_reported(tmp_path, capsys):
+    """The dome takes more cut than the budget allows without one: with it, the total stays within it, and the
+    report says which settings the cuts were made with."""
+    mesh = tmp_path / "dome.obj"
+    write_obj(mesh, *dome(11))
+    free, capped = tmp_path / "free", tmp_path / "capped"
+    args = ["-q", "design", str(mesh), "--samples", "2000", "--cuts", "hybrid", "--tolerance", "0.1%"]
+    assert main(args + ["-o", str(free)]) == 0
+    total = sum(c["length"] for c in json.loads((free / "report.json").read_text())["cuts"])
+    rep0 = json.loads((free / "report.json").read_text())
+    assert rep0["cut_parameters"]["mode"] == "hybrid" and rep0["cut_parameters"]["max_cut_length"] is None
+    budget = 0.6 * total
+    assert main(args + ["-o", str(capped), "--max-cut-length", f"{budget:.6f}"]) == 0
+    rep = json.loads((capped / "report.json").read_text())
+    length = sum(c["length"] for c in rep["cuts"])
+    assert rep["cuts"] and length <= budget + 1e-9 < total
+    assert rep["cut_parameters"]["max_cut_length"] == float(f"{budget:.6f}")
+    f = rep["metrics"]["final"]
+    assert f["iso_rel_max"] <= 1e-3 and f["flipped_faces"] == 0 and f["overlap_area"] == 0

@@ -186,3 +186,37 @@ def test_the_first_fold_gets_its_full_budget_and_later_rounds_theirs(monkeypatch
     P0 = lscm(X, F)
     opt.inner_loop(X, F, X, P0, params)
     assert budgets[0] == 77 and budgets[1:] and set(budgets[1:]) == {11}
+
+
+def test_a_stop_ends_the_inner_loop_at_the_pattern_it_was_shown(monkeypatch):
+    """``stop(P)`` is asked about each round's new pattern; True ends the loop there with that pattern and the
+    fold it flattens (the cut rounds' overlap screen), no further fold."""
+    import design.optimize as opt
+
+    V, X, F = bent_sheet()
+    X = X + 0.02 * np.sin(3 * X[:, [1, 2, 0]])
+    params = DesignParameters(max_inner_iterations=5, stop_rel_drop=0.0)
+    P0 = lscm(X, F)
+    folds = []
+    run = Folder.run
+
+    def spy(self, X0, iterations=50, rel_tol=1e-6):
+        out = run(self, X0, iterations, rel_tol)
+        folds.append(out[0].copy())
+        return out
+
+    monkeypatch.setattr(Folder, "run", spy)
+    shown = []
+
+    def stop(P):
+        shown.append(P.copy())
+        return len(shown) == 2
+
+    first, Xb, Pb, rounds = opt.inner_loop(X, F, X, P0, params, stop=stop)
+    assert len(shown) == 2 and rounds == 3
+    assert np.array_equal(Pb, shown[1])
+    # two folds ran (M^(1) and round 2's); the pair returned is round 2's fold and its flattening
+    assert len(folds) == 2 and np.array_equal(Xb, folds[1]) and np.array_equal(first, folds[0])
+    # without a stop the same loop runs all its rounds
+    folds.clear()
+    assert opt.inner_loop(X, F, X, P0, params)[3] == 5 and len(folds) == 5
