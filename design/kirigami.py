@@ -126,7 +126,11 @@ class CutParameters:
     clearance_rel: float = 0.02             # a new cut's vertex keeps this far from every vertex of earlier cuts
     cuts_per_round: int = 4
     max_rounds: int = 8                     # accepted rounds per routine at most
-    max_failures: int = 5                   # rejected rounds per routine at most
+    # a routine stops after this many rejected rounds in a row. Counted in all (5 before), the face's routine A
+    # went on to a fifth round after four rejected ones, passed the screen and was undone for its isometry after
+    # a 33 s exactification; in a row, 3 gives the same designs on the five meshes of the cut benchmark but the
+    # head's (0.282 % with 5.70 diagonals -> 0.282 % with 5.23), and the face's hybrid takes 27 s less
+    max_failures: int = 3
     slit_strikes: int = 2                   # mixed rounds of B that fail unexact before B stops cutting slits
     round_inner_iterations: int = 5         # flatten/fold rounds of the inner loop after a cut, at most
     round_samples: int = 5000
@@ -563,6 +567,7 @@ class KirigamiSolver:
                         self._ban([rest[i] for i in self.culprits(trial, rest)])
                     continue
             accepted += 1
+            failures = 0  # rejected rounds in a row (CutParameters.max_failures)
             st = new
         return st
 

@@ -218,6 +218,23 @@ def test_a_failed_mixed_round_is_tried_again_with_its_boundary_cuts_alone():
     assert out.cuts == ["boundary1", "boundary1"]
 
 
+def test_a_routine_stops_after_max_failures_rejected_rounds_in_a_row():
+    """A kept round starts the count of rejected rounds again: kept only in rounds 2, 4 and 6, a routine allowed
+    2 failures goes on through round 8 (rejected with 7), where counting every rejection would stop at round 3."""
+    from design.kirigami import _State
+
+    V, F = grid_mesh(21, 21, size=2.0)
+    kept_rounds = {2, 4, 6}
+    solver = _scripted_solver(V, F, lambda names: (int(names[0][len("boundary"):]) in kept_rounds, False),
+                              max_rounds=8, max_failures=2)
+    solver.kinds = ["boundary"]
+    st = _State(F=F, source=np.arange(len(V)), P=V[:, :2], X=V, max_error=1.0,
+                metrics={"hausdorff_mean": 1.0, "iso_rel_max": 0.0, "flipped_faces": 0})
+    out = solver.routine(st, "boundary")
+    assert solver.rounds == 8 and out.cuts == ["boundary2", "boundary4", "boundary6"]
+    assert [r["accepted"] for r in solver.log][-2:] == [False, False]
+
+
 def test_routine_a_stops_when_interior_cuts_cannot_avoid_the_flow():
     from design.kirigami import _State
 
