@@ -2,9 +2,9 @@
 
 usage: PYTHONPATH=. python benchmarks/bench_cuts.py [MESH ...] [--out DIR] [--modes none,boundary,hybrid]
 
-Modes: none, interior, hybrid, boundary (the baseline), boundary-unchecked (no undo of overlapping rounds) and
-boundary@hybrid (boundary cuts only within the total cut length of the hybrid run listed before it: the baseline
-at equal length).
+Modes: none, interior, hybrid, boundary (the baseline), boundary-unchecked (no undo of overlapping rounds), and
+MODE@OTHER: MODE within the total cut length of the OTHER run listed before it (boundary@hybrid: the baseline
+at hybrid's length; hybrid@boundary: hybrid at the baseline's).
 
 MESH is a name in ../shared/meshes or a path. Prints one row per mesh and stage: Hausdorff mean and max (relative
 to the bounding-box diagonal, %), cuts, total cut length (model units and relative), time, isometry, overlap,
@@ -53,8 +53,7 @@ def rows_for(name: str, modes, out, cache=None, extra=None):
     for mode in modes:
         t = time.perf_counter()
         # "boundary-unchecked": boundary cuts only and no undo of overlapping rounds (what the prior practice does);
-        # "boundary@hybrid": boundary cuts only within the total cut length the hybrid run before it took (the
-        # baseline at equal length)
+        # "MODE@OTHER": MODE within the total cut length the OTHER run before it took (equal length)
         kw = dict(extra or {})
         kind, _, budget = mode.partition("@")
         if budget:

@@ -4,7 +4,8 @@ Routine A cuts interior slits at hyperbolic regions only; routine B cuts the reg
 boundary cut where it is elliptic, an interior cut where it is hyperbolic; ``xi`` leaves nearly flattenable regions
 alone. ``--cuts hybrid`` runs A, then B (the paper's four stages: M(1), shape optimization, interior cuts, both);
 ``interior`` runs A only; ``boundary`` (the prior practice, the benchmark's baseline) runs B with boundary cuts
-only.
+only. When B has cut, hybrid runs A once more (``slits_after_b``): with the elliptic regions relieved by
+boundary cuts, slits that overlapped at first can fit.
 
 Cost. Every cut means a new exact design, and the exactification is the expensive part, so:
 
@@ -68,12 +69,12 @@ exactification there, so:
   either sign (the prior practice, which makes such a surface foldable), and mixes in interior cuts afterwards;
 - a mixed round of B that could not be made exact is tried again with its boundary cuts alone; its interior cuts
   come back in later rounds, from an exact design. One whose slit was blamed for an overlap is tried again with
-  every pick cut from the boundary, the slit's included. After ``slit_strikes`` (2) such rounds B stops cutting
-  hyperbolic regions with slits: on the face every one of seven mixed rounds had failed so, about 50 s each, and
-  only boundary-only retries were ever kept. Those regions, and any where a slit was blamed for an overlap, are
-  cut from the boundary instead, as the prior practice cuts them: where slits cannot work, hybrid does what the
-  baseline does rather than leave the region alone (on the face, skipping them left hybrid at 0.449 % where the
-  boundary-only baseline reached 0.294 %);
+  every pick cut from the boundary, the slit's included. Optionally, after ``slit_strikes`` such rounds B stops
+  cutting hyperbolic regions with slits (it was 2 when such a round cost about 50 s; since the overlap screen
+  they cost a few seconds, and the face keeps slits late: off by default). Regions where a slit was blamed for
+  an overlap are cut from the boundary instead, as the prior practice cuts them: where slits cannot work,
+  hybrid does what the baseline does rather than leave the region alone (on the face, skipping them left hybrid
+  at 0.449 % where the boundary-only baseline reached 0.294 %);
 - no round is given the flow: its nearly flat pair would be undone anyway, and the flow is the slowest step.
   Nor, from an exact design, the folds exactify falls back on after the joint finisher: on the five meshes of
   the cut benchmark none ever made a round exact.
@@ -131,7 +132,17 @@ class CutParameters:
     # a 33 s exactification; in a row, 3 gives the same designs on the five meshes of the cut benchmark but the
     # head's (0.282 % with 5.70 diagonals -> 0.282 % with 5.23), and the face's hybrid takes 27 s less
     max_failures: int = 3
-    slit_strikes: int = 2                   # mixed rounds of B that fail unexact before B stops cutting slits
+    # mixed rounds of B broken by their slits before B stops cutting slits; None: it never stops. At 2 (the
+    # default before session 11, when a screened round cost about 5 s and an exactified one 50 s) the face's
+    # hybrid stopped slitting after its third kept round and ended where the baseline's first three rounds
+    # had (0.271 % with 1.46 diagonals); going on, it kept a slit and a mixed round (0.2535 % with 1.91,
+    # against the baseline's 0.2526 % with 2.06). The four other meshes of the cut benchmark: the same designs
+    slit_strikes: int | None = None
+    # hybrid runs routine A once more after B, when B kept a cut: where boundary cuts have relieved the elliptic
+    # regions, slits that overlapped before can fit. On the face two more slits were kept so (0.2535 % with 1.91
+    # diagonals -> 0.244 % with 2.09; within the baseline's 2.06 diagonals 0.240 % with 2.05, against its
+    # 0.253 %); the head 0.282 % with 5.23 -> 0.281 % with 5.63; the saddle, cap and hemisphere the same
+    slits_after_b: bool = True
     round_inner_iterations: int = 5         # flatten/fold rounds of the inner loop after a cut, at most
     round_samples: int = 5000
     round_isometry_tol: float = 5e-4        # a round's finisher stops below this mismatch; the final pair is polished
@@ -302,7 +313,7 @@ class KirigamiSolver:
         out, used = [], np.zeros(len(src), dtype=bool)
         no_path = over_budget = 0
         budget = self.max_length - _length(st.cuts)
-        no_slits = routine == "B" and self.slit_failures >= c.slit_strikes
+        no_slits = routine == "B" and c.slit_strikes is not None and self.slit_failures >= c.slit_strikes
         for v in picks:
             # a design exact only through the flow is cut from the boundary wherever it is cut: interior slits
             # do not make such a surface foldable (module docstring). Nor is a hyperbolic region slit where slits
@@ -606,7 +617,10 @@ class KirigamiSolver:
             stages.append(_stage("interior cuts", self._stage_metrics(st, base, n0), len(st.cuts),
                                  _length(st.cuts)))
         if self.cut.mode == "hybrid":
+            n0 = len(st.cuts)
             st = self.routine(st, "B")
+            if self.cut.slits_after_b and len(st.cuts) > n0:
+                st = self.routine(st, "A")
             stages.append(_stage("interior and boundary cuts", st.metrics, len(st.cuts), _length(st.cuts)))
         if self.cut.mode == "boundary":
             st = self.routine(st, "boundary")

@@ -261,7 +261,7 @@ def test_after_two_mixed_rounds_broken_by_slits_routine_b_cuts_hyperbolic_region
     # every mixed round fails unexact and its boundary-only retry is kept: each counts as a strike
     solver = _scripted_solver(V, F, lambda names: (all(n.startswith("boundary") for n in names),
                                                    any(n.startswith("interior") for n in names)),
-                              max_rounds=2, max_failures=2)
+                              max_rounds=2, max_failures=2, slit_strikes=2)
     solver.kinds = ["boundary", "interior"]
     st = _State(F=F, source=np.arange(len(V)), P=V[:, :2], X=V, max_error=1.0,
                 metrics={"hausdorff_mean": 1.0, "iso_rel_max": 0.0, "flipped_faces": 0})
@@ -271,7 +271,7 @@ def test_after_two_mixed_rounds_broken_by_slits_routine_b_cuts_hyperbolic_region
     # the real candidate search on a face (mixed curvature): slits at hyperbolic picks until the strikes are
     # spent, then boundary cuts there too, as the boundary-only baseline would cut them
     mesh, _ = load_mesh(DATA / "face_mask_mediapipe.obj")
-    real = KirigamiSolver(mesh, DesignParameters(), CutParameters(cuts_per_round=8, xi_rad=0.05))
+    real = KirigamiSolver(mesh, DesignParameters(), CutParameters(cuts_per_round=8, xi_rad=0.05, slit_strikes=2))
     st = _State(F=mesh.F, source=np.arange(len(mesh.V)), P=mesh.V[:, :2], X=mesh.V, max_error=1.0,
                 metrics={"hausdorff_mean": 1.0, "iso_rel_max": 0.0, "flipped_faces": 0})
     before = real.candidates(st, "B")
@@ -280,6 +280,10 @@ def test_after_two_mixed_rounds_broken_by_slits_routine_b_cuts_hyperbolic_region
     real.slit_failures = 2
     after = real.candidates(st, "B")
     assert after and all(c["type"] == "boundary" for c in after)
+    # by default there is no such limit: the same strikes leave the slits in
+    unlimited = KirigamiSolver(mesh, DesignParameters(), CutParameters(cuts_per_round=8, xi_rad=0.05))
+    unlimited.slit_failures = 10
+    assert [c["type"] for c in unlimited.candidates(st, "B")] == [c["type"] for c in before]
     slit_picks = {c["vertex"] for c in before if c["type"] == "interior"}
     assert {c["vertex"] for c in after if c["defect_rad"] > 0} == slit_picks
 
@@ -584,3 +588,31 @@ def test_the_candidates_of_a_round_fit_the_cut_length_budget():
     assert capped.candidates(K._State(**spent), "B") == []
     with pytest.raises(DesignError, match="max_cut_length_rel must be positive"):
         K.CutParameters(max_cut_length_rel=0.0)
+
+
+@pytest.mark.parametrize("b_cuts, after_b, order", [
+    (True, True, ["A", "B", "A"]),     # B cut: A once more
+    (False, True, ["A", "B"]),         # B cut nothing: nothing changed for A
+    (True, False, ["A", "B"]),         # switched off
+])
+def test_hybrid_runs_routine_a_again_after_b_has_cut(monkeypatch, b_cuts, after_b, order):
+    import design.kirigami as K
+    from design.mesh import Mesh
+    from design.optimize import DesignParameters, design_surface
+
+    V, F = saddle(9)
+    mesh = Mesh(V, F)
+    base = design_surface(mesh, DesignParameters())
+    calls = []
+
+    def routine(self, st, name):
+        calls.append(name)
+        if name == "B" and b_cuts:
+            return replace(st, cuts=st.cuts + [dict(type="boundary", vertices=[0, 1], length=0.1)])
+        return st
+
+    monkeypatch.setattr(K.KirigamiSolver, "routine", routine)
+    monkeypatch.setattr(K.KirigamiSolver, "polish_and_measure", lambda self, st: (st.metrics, st.max_error))
+    d = K.design_kirigami(mesh, DesignParameters(), K.CutParameters(slits_after_b=after_b), base=base)
+    assert calls == order
+    assert d.cut_parameters["slits_after_b"] is after_b
