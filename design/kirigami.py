@@ -25,8 +25,8 @@ into, the overlapping faces met at a vertex 0.004 diagonals from an earlier cut'
 With the rule, the boundary-only baseline on the face went from 0.327 % (1.27 diagonals of cut) to 0.294 % (1.69).
 
 The designer may give a budget for the total cut length (``max_cut_length``, ``fab design --max-cut-length``):
-a cut that would take the total past it is not tried; the benchmark runs the baseline within hybrid's length
-that way (``boundary@hybrid``).
+a cut that would take the total past it is not tried; the benchmark compares the modes at equal length that
+way (``boundary@hybrid``, ``hybrid@boundary``).
 
 Slits closed in the pattern. Around a hyperbolic vertex there is more than 2 pi of angle, so a slit through it,
 laid flat, has sides that cross over each other: the weak-form pattern opens the slit into a lens that its two
@@ -55,7 +55,7 @@ once when that overlaps (``screen_overlaps``): on the face its verdict matched t
 rounds measured, and it saves the rounds that overlap their exactification (about 60 s each in session 6, about
 20 s since; a screened round costs about 5 s). The screen looks at each of the inner loop's patterns and stops
 the round at the first whose overlap has not shrunk since the one before (``solve`` gives the figures); a
-screened round then costs about 2.5 s on the face. Each overlapping face is blamed on the cut nearest to it; the
+screened round then costs about 3 s on the face. Each overlapping face is blamed on the cut nearest to it; the
 culprits (all of the round's cuts when it cannot tell) are banned and the others are tried again at once, on
 their own, before the round counts as a failure. A slit blamed so bans its vertices for slits only: a boundary cut
 may still come there (below).
@@ -176,9 +176,9 @@ class CutParameters:
         return dict(self.__dict__)
 
 
-def parse_tolerance(text: str, option: str = "--tolerance") -> tuple[float | None, float | None]:
-    """'0.5' (model units) or '2%' (of the bounding-box diagonal) -> (absolute, relative); ``option`` names the
-    setting in the error."""
+def parse_length(text: str, option: str = "--tolerance") -> tuple[float | None, float | None]:
+    """A length given as '0.5' (model units) or '2%' (of the bounding-box diagonal) -> (absolute, relative):
+    ``--tolerance``, ``--max-cut-length``; ``option`` names the setting in the error."""
     s = str(text).strip()
     try:
         if s.endswith("%"):

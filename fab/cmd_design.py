@@ -166,14 +166,14 @@ def run(args) -> int:
 def _design_with_cuts(mesh, params, args, progress, simplified: bool = False):
     from design.constraints import CutConstraints, load_constraints
     from design.errors import DesignError
-    from design.kirigami import CutParameters, design_kirigami, parse_tolerance
+    from design.kirigami import CutParameters, design_kirigami, parse_length
 
-    tol, tol_rel = parse_tolerance(args.tolerance)
+    tol, tol_rel = parse_length(args.tolerance)
     if not args.xi_deg >= 0:
         raise DesignError(f"--xi-deg must be zero or positive, got {args.xi_deg}")
     import math
 
-    budget, budget_rel = (parse_tolerance(args.max_cut_length, "--max-cut-length")
+    budget, budget_rel = (parse_length(args.max_cut_length, "--max-cut-length")
                           if args.max_cut_length is not None else (None, None))
     cut = CutParameters(mode=args.cuts, tolerance=tol,
                         tolerance_rel=tol_rel if tol_rel is not None else 0.01, xi_rad=math.radians(args.xi_deg),

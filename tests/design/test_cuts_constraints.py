@@ -5,7 +5,7 @@ import pytest
 
 from design.constraints import CutConstraints, load_constraints, parse_constraints
 from design.errors import DesignError
-from design.kirigami import CutParameters, design_kirigami, parse_tolerance
+from design.kirigami import CutParameters, design_kirigami, parse_length
 from design.mesh import Mesh
 from design.metrics import flipped_faces, isometry_error
 from design.topology import topology
@@ -90,8 +90,8 @@ def test_constraints_file(tmp_path):
 
 
 def test_tolerance_parsing():
-    assert parse_tolerance("2%") == (None, 0.02)
-    assert parse_tolerance("0.5") == (0.5, None)
+    assert parse_length("2%") == (None, 0.02)
+    assert parse_length("0.5") == (0.5, None)
     for bad in ("x", "-1", "0%"):
         with pytest.raises(DesignError):
-            parse_tolerance(bad)
+            parse_length(bad)
