@@ -57,6 +57,60 @@ def format_line(number: int, command: str) -> str:
     return f"{body}*{checksum(body)}"
 
 
+MAX_COMMAND_CHARS = 80  # Marlin's MAX_CMD_SIZE is 96, and the line number and checksum go on the same line
+# Commands a profile or job must never hand the host to send: the emergency parser's (acted on out of band), the
+# line protocol's own, and those that wait for a person.
+_FORBIDDEN = {
+    0: "waits for the user (M0): the line protocol would stall",
+    1: "waits for the user (M1): the line protocol would stall",
+    108: "is an emergency-parser command (M108, break and continue)",
+    110: "sets the line number (M110): the host numbers every line itself",
+    112: "is the emergency stop (M112)",
+    410: "is an emergency-parser command (M410, quick stop)",
+    999: "restarts the firmware after a halt (M999)",
+}
+_FIRST_WORD = re.compile(r"^(?:[GMT]\s*\d+(?:\.\d+)?|[A-Z_][A-Z0-9_]*)(?=\s|$)", re.IGNORECASE)
+_M_WORD = re.compile(r"(?<![A-Z0-9_.])M\s*(\d+)(?![\d.])", re.IGNORECASE)
+
+
+def command_problem(command: str) -> str | None:
+    """Why ``command`` cannot be sent as one G-code command on the numbered line protocol, or None if it can.
+
+    A command is one line of printable ASCII, at most :data:`MAX_COMMAND_CHARS` long, that starts with a command
+    word (``G28``, ``M106``, or an extended command such as Klipper's ``SET_PIN``); a ``;`` comment is allowed
+    after it. Refused: a line break, ``*`` (the checksum marker), control or non-ASCII characters, nothing but a
+    comment, a leading line number, and the commands of :data:`_FORBIDDEN` anywhere in the line (``M112``,
+    ``M110``, ``M999``, ``M108``, ``M410``, ``M0``, ``M1``).
+
+    >>> command_problem("M106 S255") is None
+    True
+    >>> command_problem("M107\\nM112")
+    'holds a line break (one command per line)'
+    """
+    if "\n" in command or "\r" in command:
+        return "holds a line break (one command per line)"
+    if "*" in command:
+        return "holds '*', which marks the checksum on the wire"
+    for ch in command:
+        if not " " <= ch <= "~":
+            return f"holds the character {ch!r} (printable ASCII only)"
+    text = strip_comment(command)
+    if not text:
+        return "is empty or only a ';' comment"
+    if len(text) > MAX_COMMAND_CHARS:
+        return (f"is {len(text)} characters long (at most {MAX_COMMAND_CHARS}: the firmware's line buffer also "
+                "holds the line number and checksum)")
+    if re.match(r"^N\s*\d", text, re.IGNORECASE):
+        return "begins with a line number (N...): the host numbers every line itself"
+    if not _FIRST_WORD.match(text):
+        return "does not begin with a command word (G28, M106, or an extended command such as SET_PIN)"
+    for m in _M_WORD.finditer(text):
+        why = _FORBIDDEN.get(int(m.group(1)))
+        if why:
+            return why
+    return None
+
+
 class Kind(enum.Enum):
     """What a line from the firmware means to the host."""
 

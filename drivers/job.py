@@ -20,6 +20,7 @@ import yaml
 from PIL import Image
 
 from drivers.errors import JobError
+from drivers.gcode import command_problem
 
 _SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: a 240-layer job.yaml in ms, not 0.5 s
 SCHEMA_VERSION = 1
@@ -27,6 +28,8 @@ JOB_FILE = "job.yaml"
 SIDES = ("front", "back")
 KINDS = ("body", "constraining")
 LIGHT_MODES = ("gcode", "projector")
+EXPOSURE_CEILING_S = 3600.0  # no limits.max_exposure_s above this: an hour of light is a typo, not a dose
+FEED_RANGE_MM_MIN = (0.1, 10000.0)  # the printer profile's range (fab/printer_profile.py)
 
 
 @dataclass(frozen=True)
@@ -161,6 +164,13 @@ class _Checker:
                 self.fail(_join(where, key), "missing")
         return value
 
+    def gcode(self, at: str, command) -> None:
+        """Check one G-code string (None: already reported or not given) against the line protocol."""
+        if isinstance(command, str):
+            problem = command_problem(command)
+            if problem:
+                self.fail(at, f"{command!r} {problem}")
+
     def get(self, mapping, key, where, types, *, check=None, explain="", default=...):
         if mapping is None:
             return None
@@ -258,9 +268,11 @@ def load_job(job_dir: str | pathlib.Path, *, check_masks: bool = True) -> Job:
     z_stage = ZStageSpec(
         c.get(z, "min_um", "z_stage", (int,), check=lambda v: v >= 0, explain="must be >= 0"),
         c.get(z, "max_um", "z_stage", (int,), check=pos, explain="must be > 0"),
-        c.get(z, "feed_mm_min", "z_stage", NUM, check=pos, explain="must be > 0"),
-        c.get(z, "home_gcode", "z_stage", (str,), check=lambda s: bool(s.strip()), explain="must not be empty"),
+        c.get(z, "feed_mm_min", "z_stage", NUM, check=lambda v: FEED_RANGE_MM_MIN[0] <= v <= FEED_RANGE_MM_MIN[1],
+              explain=f"must be within {FEED_RANGE_MM_MIN[0]:g}..{FEED_RANGE_MM_MIN[1]:g} mm/min"),
+        c.get(z, "home_gcode", "z_stage", (str,)),
     )
+    c.gcode("z_stage.home_gcode", z_stage.home_gcode)
     if None not in (z_stage.min_um, z_stage.max_um) and z_stage.min_um >= z_stage.max_um:
         c.fail("z_stage", f"min_um ({z_stage.min_um}) must be below max_um ({z_stage.max_um})")
 
@@ -269,18 +281,20 @@ def load_job(job_dir: str | pathlib.Path, *, check_masks: bool = True) -> Job:
                  explain=f"must be one of {', '.join(LIGHT_MODES)}")
     on = c.get(li, "on_gcode", "light", (str, type(None)), default=None)
     off = c.get(li, "off_gcode", "light", (str, type(None)), default=None)
-    if mode == "gcode":
-        for key, value in (("on_gcode", on), ("off_gcode", off)):
-            if li is not None and key in li and not (value or "").strip():
-                c.fail(f"light.{key}", "must be a G-code command when light.mode is gcode")
-            elif li is not None and key not in li:
-                c.fail(f"light.{key}", "missing (light.mode is gcode)")
+    for key, value in (("on_gcode", on), ("off_gcode", off)):
+        if mode == "gcode" and li is not None and key not in li:
+            c.fail(f"light.{key}", "missing (light.mode is gcode)")
+        elif mode == "gcode" and value is None and li is not None:
+            c.fail(f"light.{key}", "must be a G-code command when light.mode is gcode")
+        elif value is not None and (mode == "gcode" or value.strip()):  # projector mode: "" means none
+            c.gcode(f"light.{key}", value)
     light = LightSpec(mode, on, off)
 
     s = c.mapping(top.get("serial"), "serial", {"baud": 0})
     baud = c.get(s, "baud", "serial", (int,), check=pos, explain="must be > 0")
     lim = c.mapping(top.get("limits"), "limits", {"max_exposure_s": 0})
-    max_exposure = c.get(lim, "max_exposure_s", "limits", NUM, check=pos, explain="must be > 0")
+    max_exposure = c.get(lim, "max_exposure_s", "limits", NUM, check=lambda v: 0 < v <= EXPOSURE_CEILING_S,
+                         explain=f"must be > 0 and at most {EXPOSURE_CEILING_S:g} s")
 
     hinges = top.get("hinges", [])
     if not isinstance(hinges, list):
@@ -316,6 +330,7 @@ def _check_layers(c: _Checker, value, z_stage: ZStageSpec, max_exposure) -> list
         c.fail("layers", "must be a non-empty list")
         return []
     layers = []
+    heights = []
     for i, item in enumerate(value):
         at = f"layers[{i}]"
         n_before = len(c.problems)
@@ -326,9 +341,8 @@ def _check_layers(c: _Checker, value, z_stage: ZStageSpec, max_exposure) -> list
         if index is not None and index != i:
             c.fail(f"{at}.index", f"must be {i} (layers are listed in print order, indexed 0..n-1), got {index}")
         z_um = c.get(m, "z_um", at, (int,), check=lambda v: v > 0, explain="must be an integer > 0 (micrometres)")
-        if z_um is not None and None not in (z_stage.min_um, z_stage.max_um) \
-                and not z_stage.min_um <= z_um <= z_stage.max_um:
-            c.fail(f"{at}.z_um", f"{z_um} um is outside the Z travel {z_stage.min_um}..{z_stage.max_um} um")
+        if z_um is not None:
+            heights.append((f"{at}.z_um", z_um))
         exposure = c.get(m, "exposure_s", at, NUM, check=lambda v: v > 0, explain="must be > 0")
         if exposure is not None and max_exposure is not None and exposure > max_exposure:
             c.fail(f"{at}.exposure_s", f"{exposure} s exceeds limits.max_exposure_s = {max_exposure} s")
@@ -344,7 +358,78 @@ def _check_layers(c: _Checker, value, z_stage: ZStageSpec, max_exposure) -> list
         name = c.get(m, "name", at, (str,))
         if len(c.problems) == n_before:
             layers.append(Layer(index, name, side, kind, z_um, float(exposure), mask, sha.lower(), home, step))
+    if None not in (z_stage.min_um, z_stage.max_um):
+        for at, problem in z_problems(heights, z_stage.min_um, z_stage.max_um):
+            c.fail(at, problem)
     return layers
+
+
+def z_problems(heights, min_um: int, max_um: int) -> list[tuple[str, str]]:
+    """What is wrong with a sequence of layer heights for a bottom-up printer: each within the stage's travel
+    (above ``min_um``, at most ``max_um``) and each above every one before it (a layer at or below one already
+    cured presses the plate into that resin, or into the vat floor).
+
+    Parameters
+    ----------
+    heights : list of (str, int)
+        ``(label, z_um)`` in print order; the label names the layer in the messages.
+    min_um, max_um : int
+        The Z travel.
+
+    Returns
+    -------
+    list of (str, str)
+        ``(label, problem)`` for each bad height; a height outside the travel is not compared with its
+        neighbours.
+
+    >>> z_problems([("a", 50), ("b", 50), ("c", 200)], 0, 150)
+    [('b', '50 um does not rise above a (50 um): Z must rise from layer to layer'), \
+('c', '200 um is outside the Z travel 0..150 um')]
+    """
+    out = []
+    before = None
+    for label, z in heights:
+        if not min_um < z <= max_um:
+            floor = " (a layer at min_um would press the plate onto the vat floor)" if z == min_um else ""
+            out.append((label, f"{z} um is outside the Z travel {min_um}..{max_um} um{floor}"))
+            continue
+        if before is not None and z <= before[1]:
+            out.append((label, f"{z} um does not rise above {before[0]} ({before[1]} um): Z must rise from layer "
+                               "to layer"))
+        else:
+            before = (label, z)  # the highest layer so far: everything after must clear it
+    return out
+
+
+def preflight(job: Job) -> None:
+    """The pre-print checks on a loaded job, once more, before the first byte reaches the port: Z rising and
+    within the travel, every exposure within ``limits.max_exposure_s`` (itself within the ceiling), every G-code
+    string fit for the line protocol. :func:`load_job` makes them too; this covers a :class:`Job` built or
+    changed otherwise.
+
+    Raises
+    ------
+    JobError
+        Listing every problem, each naming the layer or key.
+    """
+    c = _Checker(job.directory / JOB_FILE)
+    z = job.z_stage
+    for at, problem in z_problems([(f"layers[{layer.index}].z_um", layer.z_um) for layer in job.layers],
+                                  z.min_um, z.max_um):
+        c.fail(at, problem)
+    if not 0 < job.max_exposure_s <= EXPOSURE_CEILING_S:
+        c.fail("limits.max_exposure_s", f"must be > 0 and at most {EXPOSURE_CEILING_S:g} s, got "
+               f"{job.max_exposure_s!r}")
+    for layer in job.layers:
+        if not 0 < layer.exposure_s <= min(job.max_exposure_s, EXPOSURE_CEILING_S):
+            c.fail(f"layers[{layer.index}].exposure_s", f"{layer.exposure_s} s is not within 0..{job.max_exposure_s} s "
+                   "(limits.max_exposure_s)")
+    c.gcode("z_stage.home_gcode", z.home_gcode)
+    if job.light.mode == "gcode":
+        c.gcode("light.on_gcode", job.light.on_gcode or "")
+        c.gcode("light.off_gcode", job.light.off_gcode or "")
+    if c.problems:
+        raise JobError(_report(c.path, c.problems))
 
 
 def _safe_relative(text: str) -> bool:

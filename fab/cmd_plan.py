@@ -55,7 +55,7 @@ def plan_to_dir(design_dir, printer, out, cal=None, calibration_path=None, polic
         On any user-fixable problem; JOB_DIR is then left as it was.
     """
     from fab.bundle_io import read_bundle
-    from fab.job import write_job
+    from fab.job import layer_table, write_job
     from fab.plan import make_plan
     from fab.printer_profile import load_profile
 
@@ -63,6 +63,7 @@ def plan_to_dir(design_dir, printer, out, cal=None, calibration_path=None, polic
     if out.exists() and not force:
         raise FabError(f"{out} exists; pass --force to replace it")
     profile = load_profile(printer)
+    layer_table(profile)  # every layer's Z within the travel and rising, before the masks' seconds
     bundle = read_bundle(design_dir)
     cal = cal if cal is not None else load_calibration(calibration_path, profile)
     plan = make_plan(bundle, profile, cal, policy=policy, progress=progress)

@@ -23,6 +23,7 @@ import cv2
 import numpy as np
 import yaml
 
+from drivers.job import z_problems
 from fab import __version__
 from fab.bundle_io import write_obj
 from fab.contact_sheet import contact_sheet, cut_preview
@@ -63,10 +64,10 @@ def layer_table(profile) -> list[dict]:
                                                                                            spec.thickness_um)})
         done[side] += spec.thickness_um
     zs = profile.raw["z_stage"]
-    for lay in out:
-        if not zs["min_um"] < lay["z_um"] <= zs["max_um"]:
-            raise FabError(f"{profile.source}: layer {lay['name']} at Z {lay['z_um']} um is outside z_stage "
-                           f"[{zs['min_um']}, {zs['max_um']}] um")
+    problems = z_problems([(f"layer {lay['name']}", lay["z_um"]) for lay in out], zs["min_um"], zs["max_um"])
+    if problems:
+        at, problem = problems[0]
+        raise FabError(f"{profile.source}: {at}: Z {problem} (z_stage in the printer profile)")
     return out
 
 

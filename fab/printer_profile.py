@@ -13,9 +13,12 @@ from dataclasses import dataclass, field
 
 import yaml
 
+from drivers.gcode import command_problem
+from drivers.job import EXPOSURE_CEILING_S
 from fab.errors import FabError
 
 LAYER_NAMES = ("body_front", "constraining_front", "body_back", "constraining_back")
+GCODE_KEYS = (("z_stage", "home_gcode"), ("light", "on_gcode"), ("light", "off_gcode"))  # sent to the printer
 
 class SameAs:
     """A default that copies another key of the same section."""
@@ -76,7 +79,7 @@ SCHEMA = {
         "off_gcode": (str, None, None, "M107"),
     },
     "serial": {"baud": (int, 300, 10_000_000, 115200)},
-    "limits": {"max_exposure_s": (float, 0.01, 3600.0, 120.0)},
+    "limits": {"max_exposure_s": (float, 0.01, EXPOSURE_CEILING_S, 120.0)},
     "sl1": {
         "printer_model": (str, None, None, "SL1"),
         "printer_profile": (str, None, None, "fab4d"),
@@ -208,7 +211,8 @@ def profile_from_dict(data: dict, source: str = "printer.yaml") -> PrinterProfil
     Raises
     ------
     FabError
-        On an unknown key (with a did-you-mean), a missing key, a wrong type or a value out of range.
+        On an unknown key (with a did-you-mean), a missing key, a wrong type, a value out of range, or a G-code
+        string that cannot go on the line protocol (:func:`drivers.gcode.command_problem`).
     """
     raw = _check(data, SCHEMA, "", source)
     layers = []
@@ -224,6 +228,13 @@ def profile_from_dict(data: dict, source: str = "printer.yaml") -> PrinterProfil
         layers.append(LayerSpec(name, d["thickness_um"], d["slice_um"], d["exposure_s"], d["exposure_first_s"]))
     if raw["z_stage"]["min_um"] >= raw["z_stage"]["max_um"]:
         raise FabError(f"{source}: z_stage.min_um must be below z_stage.max_um")
+    for section, key in GCODE_KEYS:
+        command = raw[section][key]
+        if section == "light" and raw["light"]["mode"] == "projector" and not command.strip():
+            continue  # the image is the light: no command needed
+        problem = command_problem(command)
+        if problem:
+            raise FabError(f"{source}: {section}.{key}: {command!r} {problem}")
     return PrinterProfile(raw=raw, source=source, layers=tuple(layers))
 
 

@@ -30,9 +30,7 @@ def make_job(directory, *, layers=4, size=(32, 16), exposure_s=2.0, layer_um=50,
     z = 0
     for i in range(layers):
         back = flip_at is not None and i >= flip_at
-        if flip_at is not None and i == flip_at:
-            z = 0
-        z += layer_um
+        z += layer_um  # after the flip the film rests on the layers printed before it: Z goes on rising
         mask = f"masks/{i:04d}.png"
         sha = write_mask(directory / mask, size, i)
         step = None

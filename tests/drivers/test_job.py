@@ -55,7 +55,7 @@ def test_every_problem_is_reported_at_once(tmp_path):
     edit_job(d, break_it)
     msg = expect_problem(d, "4 problems", "layers[0].z_um: 200000 um is outside the Z travel 0..150000 um",
                          "layers[1].exposure_s: 500.0 s exceeds limits.max_exposure_s",
-                         "layers[2].z_um: must be an integer", "z_stage.feed_mm_min: must be > 0")
+                         "layers[2].z_um: must be an integer", "z_stage.feed_mm_min: must be within 0.1..10000 mm/min")
     assert msg.count("\n") == 4
 
 
