@@ -116,16 +116,15 @@ class RecordProjector(Projector):
             raise ProjectorError("record projector is closed")
         frame = _check_frame(frame, self.size)
         lit_px = int(np.count_nonzero(frame))
-        if lit_px == 0:
-            self.black()
-            return
+        # An all-black mask is still a layer's mask (kind "frame", lit_px 0): its exposure is recorded as such,
+        # and only black() means "no layer shown".
         digest = hashlib.sha256(np.ascontiguousarray(frame).tobytes()).hexdigest()
         name = f"{digest[:16]}.png"
         path = self.directory / name
         if not path.exists():
             Image.fromarray(frame, mode="L").save(path)
         self._begin("frame", name, digest, lit_px)
-        self.lit = True
+        self.lit = lit_px > 0
 
     def black(self):
         if self._closed:

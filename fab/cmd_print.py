@@ -233,8 +233,35 @@ def _simulator(args):
     return simulator, sim.open_url(simulator), simulator.clock
 
 
+def frame_doses(frames, ledger) -> list[dict]:
+    """What the resin received when the projector's image is the light (``light.mode: projector``): every layer
+    frame (kind ``frame``, an all-black mask too), for as long as it was shown, at the plate's height then.
+
+    Parameters
+    ----------
+    frames : list of dict
+        From :func:`drivers.projector.read_record`.
+    ledger : sim.Ledger
+        For the plate's height (:meth:`~sim.ledger.Ledger.z_at`) and motion (``moved_between``) meanwhile.
+
+    Returns
+    -------
+    list of dict
+        ``{"sha256", "z_um", "seconds", "moved"}`` in time order.
+    """
+    out = []
+    for frame in frames:
+        if frame["kind"] != "frame":
+            continue
+        end = frame["end_s"] if frame["end_s"] is not None else float("inf")
+        out.append({"sha256": frame["sha256"], "z_um": ledger.z_at(frame["start_s"]),
+                    "seconds": end - frame["start_s"], "moved": ledger.moved_between(frame["start_s"], end)})
+    return out
+
+
 def doses(light_intervals, frames) -> list[dict]:
-    """What the resin received: each overlap of a light-on interval with a lit (non-black) projector frame.
+    """What the resin received: each overlap of a light-on interval with a layer frame on the projector (an
+    all-black mask too: its layer was exposed, through a mask that lets nothing through).
 
     Parameters
     ----------
@@ -265,8 +292,9 @@ def doses(light_intervals, frames) -> list[dict]:
 def ledger_problems(run_dir, ledger, tolerance_s: float = 0.01) -> list[str]:
     """How what the board did (the simulator's ledger) differs from the job; empty when they agree.
 
-    The dose of a layer is the time its mask was on the projector while the light was on (:func:`doses`):
-    each layer must receive exactly one, at its Z, without motion, for its exposure time.
+    The dose of a layer is the time its mask was on the projector while the light was on (:func:`doses`), or,
+    when the projector's image is the light, the time its mask was shown (:func:`frame_doses`): each layer must
+    receive exactly one, at its Z, without motion, for its exposure time.
     """
     import hashlib
     import json
@@ -279,7 +307,10 @@ def ledger_problems(run_dir, ledger, tolerance_s: float = 0.01) -> list[str]:
     meta = json.loads((run_dir / "run.json").read_text())
     job = load_job(meta["job_dir"], check_masks=False)
     frames = read_record(run_dir / "frames")
-    received = doses(ledger.light_intervals(), frames)
+    if job.light.mode == "projector":
+        received = frame_doses(frames, ledger)
+    else:
+        received = doses(ledger.light_intervals(), frames)
     problems = []
     if ledger.light_is_on():
         problems.append("the light is still on")

@@ -107,6 +107,28 @@ class Ledger:
         """``[(z_um, t_on, t_off), ...]``: the light's on intervals with the height at switch-on."""
         return [Exposure(i.z_on_um, i.t_on, i.t_off) for i in self.light_intervals()]
 
+    def z_at(self, t_s: float) -> int | None:
+        """The plate's height at ``t_s`` as far as the ledger knows: that of the last event at or before ``t_s``
+        that carries one (a move's end, a homing, a light switch, a reset...); None before the first.
+
+        The ledger records where moves end, not where they begin: during a move that has not ended by ``t_s``
+        this is still the height it started from.
+        """
+        z = None
+        for e in self.events:
+            if e.t_s > t_s:
+                break
+            if e.z_um is not None:
+                z = e.z_um
+        return z
+
+    def moved_between(self, t0_s: float, t1_s: float) -> bool:
+        """Whether the plate came to another height within ``(t0_s, t1_s]``: a move ended, homing finished or a
+        move was cut short there, at a height other than :meth:`z_at` ``(t0_s)``."""
+        z0 = self.z_at(t0_s)
+        return any(e.kind in ("z", "homed", "motion_aborted") and t0_s < e.t_s <= t1_s and e.z_um != z0
+                   for e in self.events)
+
     def light_is_on(self) -> bool:
         ivs = self.light_intervals()
         return bool(ivs) and ivs[-1].t_off is None

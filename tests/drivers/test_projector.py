@@ -1,5 +1,6 @@
 """Projector outputs: record (frames + times), framebuffer (formats, stride, sysfs), window (optional pygame)."""
 
+import hashlib
 import json
 import os
 
@@ -48,10 +49,19 @@ def test_record_refuses_a_frame_of_the_wrong_size_or_type(tmp_path):
         p.show(np.zeros((4, 8, 3), np.uint8))
 
 
-def test_an_all_black_frame_is_recorded_as_black(tmp_path):
-    p = RecordProjector(tmp_path, FakeClock())
+def test_an_all_black_mask_is_recorded_as_a_frame_not_as_black(tmp_path):
+    """A layer whose mask is all black is still shown for its exposure: the record keeps it apart from black()."""
+    clock = FakeClock()
+    p = RecordProjector(tmp_path, clock)
+    p.black()
     p.show(np.zeros((4, 8), np.uint8))
-    assert not p.lit and p.entries[-1]["kind"] == "black"
+    clock.sleep(2.0)
+    p.black()
+    p.close()
+    rows = read_record(tmp_path)
+    assert [r["kind"] for r in rows] == ["black", "frame", "black"]
+    assert rows[1]["lit_px"] == 0 and rows[1]["end_s"] - rows[1]["start_s"] == 2.0
+    assert rows[1]["sha256"] == hashlib.sha256(bytes(32)).hexdigest() and not p.lit
 
 
 @pytest.mark.parametrize("bpp, gray, pixel", [
