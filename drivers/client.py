@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import enum
 import logging
+import os
 import re
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -48,7 +49,8 @@ def _drops_bad_lines(firmware: str) -> bool:
 
 
 def open_port(url: str, baud: int, *, timeout_s: float = 0.1):
-    """Open ``url`` with :func:`serial.serial_for_url`, without asserting DTR where the platform allows.
+    """Open ``url`` with :func:`serial.serial_for_url`, exclusively and without asserting DTR where the platform
+    allows.
 
     Raises
     ------
@@ -57,8 +59,12 @@ def open_port(url: str, baud: int, *, timeout_s: float = 0.1):
     """
     import serial  # pyserial; imported here so that the pure parts of drivers need no serial stack
 
+    # exclusive: a second host on the same port would reset the first one's line numbers mid-print (M110);
+    # pyserial takes an flock on POSIX, the only platform where it can.
+    exclusive = {"exclusive": True} if os.name == "posix" else {}
     try:
-        port = serial.serial_for_url(url, baudrate=baud, timeout=timeout_s, write_timeout=5.0, do_not_open=True)
+        port = serial.serial_for_url(url, baudrate=baud, timeout=timeout_s, write_timeout=5.0, do_not_open=True,
+                                     **exclusive)
         try:
             port.dtr = False  # many boards reset on DTR; resume depends on not resetting (see docs/printing.md)
         except (AttributeError, ValueError, serial.SerialException):
@@ -71,6 +77,9 @@ def open_port(url: str, baud: int, *, timeout_s: float = 0.1):
             hint = " (add yourself to the dialout group: sudo usermod -aG dialout $USER, then log in again)"
         elif "No such file" in text or "Errno 2" in text:
             hint = " (is the printer plugged in and powered? ls /dev/ttyACM* /dev/ttyUSB*)"
+        elif "exclusively lock" in text:
+            hint = (" (another program has the port open: another fab print, OctoPrint, Pronterface, a serial "
+                    "monitor)")
         raise PortError(f"cannot open serial port {url}: {exc}{hint}") from None
     except ValueError as exc:
         raise PortError(f"cannot open serial port {url}: {exc}") from None
@@ -224,12 +233,17 @@ class GcodeClient:
 
     # ---------------------------------------------------------------- connection
     def connect(self, *, boot_wait_s: float = 2.0, settle_s: float = 0.5, max_wait_s: float = 10.0,
-                query_capabilities: bool = True) -> dict[str, str]:
-        """Wait for the boot banner to end, reset the line counter with ``M110 N0`` and read ``M115``.
+                query_capabilities: bool = True, light_off: str | None = None) -> dict[str, str]:
+        """Switch the light off, wait for the boot banner to end, reset the line counter with ``M110 N0`` and read
+        ``M115``.
 
-        Opening the port resets many boards: the banner (``start``, ``echo:...``) is read and dropped until the
-        line goes quiet for ``settle_s`` (at most ``max_wait_s``); with no banner at all, ``boot_wait_s`` of
-        silence is enough.
+        ``light_off`` (the profile's off command) is written unnumbered the moment the port is open, before
+        anything is read or sent: a board left with the light on by a host that died gets it switched off
+        first. (A board that resets on the open loses it, and comes up dark anyway.) Opening the port resets
+        many boards: the banner (``start``, ``echo:...``) is read and dropped until the line goes quiet for
+        ``settle_s`` (at most ``max_wait_s``); with no banner at all, ``boot_wait_s`` of silence is enough.
+        ``M115`` waits for its ``FIRMWARE_NAME`` line, so that the oks of lines a dead host left in the board
+        (and of the light-off) are skipped as stale, not taken for the answers of this host's lines.
 
         Returns
         -------
@@ -243,6 +257,11 @@ class GcodeClient:
         """
         self.state = State.CONNECTING
         self.booted = False
+        if light_off:
+            try:
+                self._raw(gcode.strip_comment(light_off))
+            except Exception as exc:  # noqa: BLE001 - SerialException, OSError
+                raise self._fail(PortError(f"serial write failed ({exc}) while switching the light off")) from None
         start = self.clock.monotonic()
         quiet_since = start
         while True:
@@ -267,7 +286,7 @@ class GcodeClient:
         self.command("M110 N0", timeout_s=self.probe_timeout_s)
         if query_capabilities:
             for _ in range(2):  # once more if the answer was lost (the probe's ok carries no capabilities)
-                response = self.command("M115", timeout_s=self.probe_timeout_s)
+                response = self.command("M115", timeout_s=self.probe_timeout_s, expect=r"FIRMWARE_NAME")
                 self.capabilities = gcode.parse_capabilities(response.lines + [response.ok])
                 if self.capabilities:
                     break
@@ -445,6 +464,66 @@ class GcodeClient:
             raise self._fail(PrinterError(f"the firmware answered {command!r} with {response.errors[0]!r}"))
         return response
 
+    def sequence(self, commands: list[str], *, duration_s: float) -> "Sequence":
+        """Write ``commands`` as one burst of numbered lines, and return the exchange that acknowledges them.
+
+        For a sequence the board must finish on its own once it has it, whatever the host does next: the
+        exposure's light-on, dwell (``G4``) and light-off, so that a host that dies after the burst cannot
+        leave the light on. Every line is written at once, before any reply is read; after a ``Resend: n`` the
+        lines from ``n`` on go out at once again. Only for firmware that reports each refused line (Marlin's
+        line protocol): one that drops a line without a word (:attr:`resend_on_timeout`) could lose the dwell
+        and run the light-off at once, unseen.
+
+        Parameters
+        ----------
+        commands : list of str
+            G-code commands, in the order the board runs them.
+        duration_s : float
+            How long the board takes to run them all (the dwell): the last ``ok`` is due by this plus
+            ``margin_s`` after the burst, and ``busy:`` keep-alives extend that, as for :meth:`command`.
+
+        Returns
+        -------
+        Sequence
+            Call :meth:`Sequence.wait` until it returns True: the client has a burst in flight until then.
+
+        Raises
+        ------
+        PrinterError
+            If the link failed earlier, a line is in flight, or the firmware drops lines silently.
+        PortError
+            If the burst cannot be written.
+        """
+        if self.state is State.FAILED:
+            raise PrinterError(f"the printer link failed earlier ({self._failure}); not sending {commands!r}")
+        if self.state is not State.IDLE:
+            raise PrinterError(f"cannot send {commands!r} in state {self.state.value} (one exchange at a time)")
+        if self.resend_on_timeout:
+            raise PrinterError("this firmware drops refused lines without a word: a buffered sequence could lose "
+                               "a line unseen")
+        numbers, lines = [], []
+        for command in commands:
+            numbers.append(self._next)
+            lines.append(self._remember(self._next, gcode.strip_comment(command)))
+            self._next += 1
+        seq = Sequence(self, numbers, Response(" | ".join(commands), numbers[-1]), duration_s + self.margin_s)
+        try:
+            self.port.write("".join(line + "\n" for line in lines).encode("ascii"))
+            flush = getattr(self.port, "flush", None)
+            if flush:
+                flush()
+        except Exception as exc:  # noqa: BLE001 - SerialException, OSError, write timeouts
+            raise self._fail(PortError(f"serial write failed ({exc}) while sending {commands!r}")) from None
+        now = self.clock.monotonic()
+        for line in lines:
+            if self.transcript:
+                self.transcript(">", line, now)
+            log.debug("> %s", line)
+        self.stats.sent += len(lines)
+        seq.response.sent_s = now
+        self.state = State.AWAITING_OK
+        return seq
+
     def _resync(self, command: str, timeout_s: float) -> None:
         """After a line was sent twice, both copies may run and answer: one ``ok`` too many is on its way.
 
@@ -524,8 +603,10 @@ class _Exchange:
             self.send(self.replay.pop(0))
 
     # ------------------------------------------------------------ the loop
-    def run(self) -> None:
+    def run(self, until=None) -> None:
         while self.outstanding or self.replay:
+            if until is not None and until():
+                return  # asked to stop early (Sequence.wait); the exchange can be run on later
             text = self.c._read_line()
             now = self.clock.monotonic()
             if text is None:
@@ -681,3 +762,73 @@ class _Exchange:
         Kind.TEMPERATURE: on_temperature, Kind.INFO: on_info, Kind.WAIT: on_ignore, Kind.EMPTY: on_ignore,
         Kind.DATA: on_data,
     }
+
+
+class Sequence(_Exchange):
+    """A burst of lines on the wire (:meth:`GcodeClient.sequence`), acknowledged in order, that the host may
+    watch line by line: :meth:`acknowledged` says which lines have their ``ok``, :meth:`wait` reads replies
+    until all have, or until the host has something else to do (show a frame, check for an abort).
+    """
+
+    def __init__(self, client: GcodeClient, numbers: list[int], response: Response, deadline_s: float):
+        super().__init__(client, numbers[-1], response, deadline_s, None)
+        self.numbers = tuple(numbers)
+        self.outstanding = list(numbers)
+        self.finished = False
+
+    def acknowledged(self, k: int) -> bool:
+        """Whether the ``k``-th line of the burst (0-based) has been acknowledged (and is not to be sent again)."""
+        n = self.numbers[k]
+        return n not in self.outstanding and n not in self.replay
+
+    def serve_resend(self, r: int) -> None:
+        super().serve_resend(r)
+        while self.replay:  # the rest of the burst goes out at once, as the first time
+            self.send(self.replay.pop(0))
+
+    def wait(self, until=None, *, by_s: float | None = None) -> bool:
+        """Read replies until every line is acknowledged (True), or until ``until()`` is true, or the clock
+        reaches ``by_s``, first (False).
+
+        ``until`` is called before each read (about every ``port.timeout``); it may raise to leave the wait
+        (an abort), and a later :meth:`wait` carries on where this one stopped. With ``by_s``, reads are cut
+        short so that the wait ends at that clock time, not up to a port timeout later.
+
+        Raises
+        ------
+        PrinterTimeout, BoardReset, PrinterHalted, ResendLoop, PortError, PrinterError
+            As :meth:`GcodeClient.command` does (the client has then failed).
+        """
+        c = self.c
+        port = c.port
+        base = getattr(port, "timeout", None)
+
+        def stop() -> bool:
+            if until is not None and until():
+                return True
+            if by_s is None:
+                return False
+            left = by_s - self.clock.monotonic()
+            if left <= 0:
+                return True
+            if base:
+                port.timeout = min(base, left)
+            return False
+        try:
+            self.run(stop)
+        except PrinterError as exc:
+            if c.state is not State.FAILED:
+                c._fail(exc)
+            raise
+        finally:
+            if by_s is not None and base:
+                port.timeout = base
+        if self.outstanding or self.replay:
+            return False
+        self.finished = True
+        c.state = State.IDLE
+        self.response.elapsed_s = self.clock.monotonic() - self.start
+        if self.response.errors:
+            raise c._fail(PrinterError(f"the firmware answered {self.response.command!r} with "
+                                       f"{self.response.errors[0]!r}"))
+        return True

@@ -1,10 +1,20 @@
 """The job runner: a checked job, layer by layer, with a safe stop on every exit path and a journal to resume from.
 
-One layer: (home when asked,) move, barrier, verify the position, light on behind a black image, show the mask,
-expose for ``exposure_s`` on the injected clock, black, light off, verify the position again. The dose is the time
-the mask is shown with the light on, timed by the host from show to black. Operator steps are prompts; pause
-takes effect between layers, abort at once. :class:`Safety` makes the shutdown rule true on any failure or interruption: the projector
-goes black first, then the light off, then motion stops, then the journal records where the run stopped.
+One layer: (home when asked,) move, barrier, verify the position, expose, verify the position again. The dose
+is the time the mask is shown with the light on, timed by the host from show to black, on the injected clock.
+
+The exposure is bounded on the board's side wherever the firmware allows (``light.mode: gcode`` on firmware that
+reports every refused line): the light-on, a dwell ``G4 P<exposure + EXPOSURE_GUARD_S>`` and the light-off go to
+the board as one burst, so a host that dies mid-exposure leaves the light on for that dwell at most. The mask is
+shown once the light-on is acknowledged (sooner than the dwell could end; otherwise that attempt gives no dose
+and is made again), and black ends the dose after ``exposure_s``; the board's light-off follows a little later,
+behind black. Elsewhere (``light.mode: projector``, where the image is the light, and firmware that drops
+refused lines without a word) the light is switched on behind black, the mask shown and timed, black, light off:
+only the host bounds it.
+
+Operator steps are prompts; pause takes effect between layers, abort at once. :class:`Safety` makes the
+shutdown rule true on any failure or interruption: the projector goes black first, then the light off, then
+motion stops, then the journal records where the run stopped.
 """
 
 from __future__ import annotations
@@ -21,7 +31,11 @@ log = logging.getLogger(__name__)
 
 EXPOSURE_SLICE_S = 0.25  # how often an exposure looks at the abort flag
 LIGHT_COMMAND_TIMEOUT_S = 1.0  # light commands are instant: a lost ok is found (and probed for) quickly
-STOP_WAIT_MAX_S = 10.0  # a safe stop waits for a move shorter than this; longer ones get M112
+# A board-bounded exposure dwells the exposure plus this guard: the host's black, not the board's light-off, ends
+# the dose, even when the host reads the light-on's ok (and so shows the mask) a little late.
+EXPOSURE_GUARD_S = 0.25
+EXPOSURE_ATTEMPTS = 5  # attempts whose light-on was not acknowledged in time (each gives no dose) before giving up
+STOP_WAIT_MAX_S = 10.0  # a safe stop waits for a move or a board's dwell shorter than this; longer ones get M112
 
 
 class Controls:
@@ -79,6 +93,12 @@ class Light:
             self.client.command(self.off_gcode, timeout_s=timeout_s or LIGHT_COMMAND_TIMEOUT_S)
         self.on_ = False
 
+    @property
+    def board_bounded(self) -> bool:
+        """Whether exposures go to the board as light-on, dwell, light-off in one burst: G-code light, and firmware
+        that reports every refused line (against one that drops lines silently, a lost dwell would go unseen)."""
+        return self.mode == "gcode" and not getattr(self.client, "resend_on_timeout", False)
+
 
 def planned_layer_s(job: Job, layer: Layer, z_before: int | None) -> float:
     """The planned seconds of one layer: exposure, the move to its Z, homing when asked."""
@@ -127,7 +147,10 @@ class Runner:
         self.light = Light(job, client)
         self.phase = "idle"
         self.layer: Layer | None = None
-        self.exposure_started: float | None = None
+        self.exposure_started: float | None = None  # when the current layer's mask was shown (None: not lit)
+        self.dose_s: float | None = None  # the current layer's dose once black ended it
+        self.sequence = None  # the board-bounded exposure's burst while it is in flight (drivers.client.Sequence)
+        self.sequence_ends_s: float | None = None  # when the board will have switched the light off
         self.exposed_s: dict[int, float] = {}
 
     # ------------------------------------------------------------ the run
@@ -205,24 +228,14 @@ class Runner:
         j.append("at_z", layer=layer.index, z_um=layer.z_um, reported_um=reported)
         self._check_controls()
         self.phase = "exposing"
+        self.dose_s = None
         j.append("exposure_start", layer=layer.index)  # on disk before the light can be on
-        self.light.on()  # behind black: no dose yet
-        # The dose is the time the mask is shown with the light on: from show() (which returns once the frame is
-        # on the output) to black(), both timed here on the injected clock.
-        self.projector.show(mask)
-        t_on = self.exposure_started = self.clock.monotonic()
-        end = t_on + layer.exposure_s
-        while True:
-            now = self.clock.monotonic()
-            if now >= end:
-                break
-            self._check_controls()
-            self.clock.sleep(min(EXPOSURE_SLICE_S, end - now))
-        self.projector.black()
-        exposed = self.clock.monotonic() - t_on
-        self.light.off()
-        self.exposure_started = None
-        j.append("exposure_end", layer=layer.index, exposed_s=round(exposed, 6))  # the dose is complete
+        if self.light.board_bounded:
+            exposed = self._expose_bounded(layer, mask)
+        else:
+            exposed = self._expose_host_timed(layer, mask)
+        j.append("exposure_end", layer=layer.index, exposed_s=round(exposed, 6),
+                 light="board-bounded" if self.light.board_bounded else "host-timed")  # the dose is complete
         # The exposure was silent on the wire: a board that rebooted meanwhile without saying 'start' (Klipper
         # restarts) shows only now, as a lost position. The layer is done only when the printer agrees.
         self.phase = "checking"
@@ -237,6 +250,88 @@ class Runner:
         self.phase = "layer_done"
         j.append("layer_done", layer=layer.index, exposed_s=round(exposed, 6))
         log.info("layer %d (%s) done: Z %d um, exposed %.3f s", layer.index, layer.name, layer.z_um, exposed)
+
+
+    def _dose(self, mask, exposure_s: float, seq=None) -> float:
+        """Show the mask for ``exposure_s`` on the injected clock, then black; returns the seconds it was shown.
+
+        ``show()`` returns once the frame is on the output and ``black()`` once it is off, so the time between
+        them, measured here, is the time the mask was lit. With the board's burst ``seq`` in flight, its replies
+        are read meanwhile (a resend is served at once, a reset or halt stops the exposure at once), and a burst
+        that ends before the exposure (the light off early) is an error.
+
+        Raises
+        ------
+        PrinterError
+            If the board ran its light-off before the exposure ended.
+        """
+        self.projector.show(mask)
+        t_on = self.exposure_started = self.clock.monotonic()
+        end = t_on + exposure_s
+        while True:
+            now = self.clock.monotonic()
+            if now >= end:
+                break
+            self._check_controls()
+            if seq is None:
+                self.clock.sleep(min(EXPOSURE_SLICE_S, end - now))
+            elif seq.wait(until=self._check_controls, by_s=end):
+                raise PrinterError(f"the board ended its dwell {now - t_on:.3f} s into the {exposure_s} s exposure: "
+                                   "the light went off early (does the firmware run G4 P<milliseconds>?)")
+        self.projector.black()
+        self.dose_s = self.clock.monotonic() - t_on
+        self.exposure_started = None
+        return self.dose_s
+
+    def _expose_host_timed(self, layer: Layer, mask) -> float:
+        """Light on behind black, the mask for the exposure, black, light off: the host alone bounds the light."""
+        self.light.on()  # behind black: neither the command's latency nor a lost ok changes the dose
+        exposed = self._dose(mask, layer.exposure_s)
+        self.light.off()
+        return exposed
+
+    def _expose_bounded(self, layer: Layer, mask) -> float:
+        """Light-on, dwell and light-off in one burst; the mask while the board dwells; black ends the dose.
+
+        Raises
+        ------
+        PrinterError
+            If the light-on went unacknowledged within the window in every attempt (no dose was given).
+        """
+        dwell_ms = int(round((layer.exposure_s + EXPOSURE_GUARD_S) * 1000.0))
+        commands = [self.light.on_gcode, f"G4 P{dwell_ms}", self.light.off_gcode]
+        # An ok sooner than this after the burst is the light-on's: the dwell's cannot come before the dwell has
+        # run. A later one may be the dwell's, the light-on's ok lost, and the light about to go off.
+        window_s = layer.exposure_s + EXPOSURE_GUARD_S / 2
+        for attempt in range(1, EXPOSURE_ATTEMPTS + 1):
+            seq = self.sequence = self.client.sequence(commands, duration_s=dwell_ms / 1000.0)
+            self.light.on_ = True  # from the moment the burst may have reached the board
+            sent = self.clock.monotonic()
+            self.sequence_ends_s = sent + dwell_ms / 1000.0
+            seq.wait(until=lambda: self._check_controls() or seq.acknowledged(0)
+                     or self.clock.monotonic() - sent > window_s)
+            lit = seq.acknowledged(0) and self.clock.monotonic() - sent <= window_s
+            # The dwell begins when the light-on is done: from its ok on, the light stays on for the exposure
+            # and the guard, and the mask is shown for the exposure.
+            exposed = self._dose(mask, layer.exposure_s, seq) if lit else None
+            seq.wait(until=self._check_controls)  # the board's light-off, behind black
+            self.light.on_ = False
+            self.sequence = self.sequence_ends_s = None
+            if exposed is not None:
+                return exposed
+            self.journal.append("exposure_retry", layer=layer.index, attempt=attempt,
+                                reason=f"the light-on was not acknowledged within {window_s:.3f} s")
+            log.warning("layer %d: the light-on was not acknowledged within %.3f s: nothing was shown (attempt "
+                        "%d of %d)", layer.index, window_s, attempt, EXPOSURE_ATTEMPTS)
+        raise PrinterError(f"layer {layer.index}: the light-on ({self.light.on_gcode!r}) was not acknowledged "
+                           f"in time in {EXPOSURE_ATTEMPTS} attempts (nothing was exposed): the board answers too "
+                           "slowly or loses its oks")
+
+    def partial_dose_s(self) -> float | None:
+        """The current layer's dose so far: since its mask was shown, or what black ended; None if not lit."""
+        if self.exposure_started is not None:
+            return self.clock.monotonic() - self.exposure_started
+        return self.dose_s if self.phase == "exposing" else None
 
 
 class Safety:
@@ -262,15 +357,22 @@ class Safety:
             done["projector_black"] = True
         except BaseException as e:  # noqa: BLE001 - the safe stop must run to its end
             log.error("safe stop: projector black failed: %s", e)
+        dose = r.partial_dose_s()  # black ended it
         client = r.client
         emergency = False
         done["motion_stopped"] = not (r.zstage.moving or r.phase in ("homing", "moving"))
-        if client.state is not State.IDLE and client.state is not State.FAILED:
+        dwell_left = None
+        if r.sequence is not None and not r.sequence.finished and client.state is not State.FAILED:
+            # A board-bounded exposure is in flight: the board switches the light off when its dwell ends. Wait
+            # for that when it is near (the link stays usable); otherwise stop the board now.
+            dwell_left = max(0.0, r.sequence_ends_s - r.clock.monotonic())
+            emergency = not (dwell_left <= STOP_WAIT_MAX_S and self._finish_sequence(dwell_left))
+        elif client.state is not State.IDLE and client.state is not State.FAILED:
             # Interrupted mid-command (Ctrl-C): let the command in flight finish so the link is usable.
             client.settle(timeout_s=r.zstage.pending_s + 5.0 if r.phase in ("moving", "homing") else 5.0)
         if r.light.mode == "projector":
             done["light_off"] = done["projector_black"]
-        elif client.state is State.IDLE:
+        elif client.state is State.IDLE and not emergency:
             try:
                 r.light.off(timeout_s=5.0)
                 done["light_off"] = True
@@ -300,6 +402,9 @@ class Safety:
             wait_s = 5.0 + (r.zstage.pending_s if r.phase == "moving" else
                             r.zstage.travel_s(None, r.zstage.home_um, r.zstage.home_feed_mm_min) * 1.5
                             if r.phase == "homing" else 0.0)
+            if r.sequence is not None and r.sequence_ends_s is not None:
+                # the fence comes after the board's dwell; one longer than the wait gets M112
+                wait_s += min(STOP_WAIT_MAX_S, max(0.0, r.sequence_ends_s - r.clock.monotonic()))
             outcome = client.rescue(commands, timeout_s=wait_s) if commands else "acknowledged"
             done["rescue"] = outcome
             done["light_off"] = outcome != "unreachable"
@@ -309,9 +414,10 @@ class Safety:
             client.emergency_stop()
             done["emergency_stop"] = True
             done["motion_stopped"] = True
-        exposed = None
-        if r.exposure_started is not None:
-            exposed = round(r.clock.monotonic() - r.exposure_started, 6)
+        exposed = None if dose is None else round(dose, 6)
+        if dwell_left is not None:
+            done["board_dwell_left_s"] = round(dwell_left, 3)
+        r.sequence = r.sequence_ends_s = None
         layer = r.layer.index if r.layer is not None else None
         try:
             r.journal.append("stopped", layer=layer, phase=r.phase, reason=str(exc) or exc_type.__name__,
@@ -320,6 +426,18 @@ class Safety:
             log.error("safe stop: could not write the journal: %s", e)
         log.error("stopped at layer %s (%s): %s", layer, r.phase, exc)
         return False
+
+    def _finish_sequence(self, dwell_left_s: float) -> bool:
+        """Wait for the board to run the rest of the exposure's burst (its dwell, then its light-off); True if it
+        did, within the dwell left, the client's margin and its probes for a lost ok. Never raises."""
+        r = self.r
+        c = r.client
+        give_up = r.clock.monotonic() + dwell_left_s + c.margin_s + c.probes * c.probe_timeout_s
+        try:
+            return r.sequence.wait(until=lambda: r.clock.monotonic() > give_up)
+        except BaseException as e:  # noqa: BLE001 - the safe stop must run to its end
+            log.error("safe stop: waiting for the board's light-off failed: %s", e)
+            return False
 
 
 @dataclass(frozen=True)

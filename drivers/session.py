@@ -187,6 +187,7 @@ def _run(job, run_dir, meta, start_index, plan, *, clock, yes, prompt, controls,
     try:
         size = (job.projector.width_px, job.projector.height_px)
         projector = open_projector(meta["projector"], clock=clock, size=size)
+        projector.black()  # before the port is opened: every connect begins dark
         if plan is None:
             journal.append("run_start", job_sha256=job.sha256, layers=len(job.layers), port=meta["port"],
                            projector=meta["projector"])
@@ -198,7 +199,9 @@ def _run(job, run_dir, meta, start_index, plan, *, clock, yes, prompt, controls,
             port = port_opener(meta["port"], meta["baud"])
             client = GcodeClient(port, clock, transcript=runlog.transcript,
                                  reopen=lambda: port_opener(meta["port"], meta["baud"]), **(client_options or {}))
-            caps = client.connect(**(connect_options or {}))
+            # the light-off goes first of all, unnumbered: a host that died may have left the light on
+            light_off = job.light.off_gcode if job.light.mode == "gcode" else None
+            caps = client.connect(light_off=light_off, **(connect_options or {}))
             journal.append("connected", booted=client.booted, firmware=caps.get("FIRMWARE_NAME", ""))
             log.info("connected to %s: %s (capabilities %s)", meta["port"], caps.get("FIRMWARE_NAME", "?"),
                      ", ".join(f"{k}={v}" for k, v in caps.items() if k != "FIRMWARE_NAME"))

@@ -29,6 +29,10 @@ class FakeClock:
 class MiniMarlin:
     """Checks line numbers and checksums like Marlin, executes G28/G1 Z/G4/M400/M114/M105 in virtual time.
 
+    Commands run one after the other, as from Marlin's command queue: a line received while a dwell, a barrier
+    or homing is still running runs when it ends (a buffered light-on, ``G4``, light-off switches the light off
+    after the dwell). ``light`` is the light's state at the clock's current time.
+
     ``script`` maps a received-line counter (1-based count of lines received) or a command word to a fault:
     "drop" (the line is never seen), "lose_ok", "corrupt" (checksum error + resend + ok), "resend_no_ok",
     "busy:<n>" (n keep-alives before the ok), "reset", "halt", "silence" (nothing ever again).
@@ -42,8 +46,8 @@ class MiniMarlin:
         self.expected = 1
         self.z_mm = 0.0
         self.homed = False
-        self.light = False
         self.busy_until = 0.0
+        self.queue_free_at = 0.0  # when the command running now ends (a dwell, a barrier, homing)
         self.outbox = collections.deque()  # (due_time, text)
         self.received = []  # commands executed, in order
         self.raw = []  # every line received
@@ -52,6 +56,15 @@ class MiniMarlin:
         self.count = 0
         if boot:
             self.say("start", "echo:Marlin 2.1.2", "echo: Last Updated: 2023")
+
+    @property
+    def light(self):
+        now = self.clock.monotonic()
+        on = False
+        for t, state in self.light_log:
+            if t <= now:
+                on = state
+        return on
 
     def say(self, *lines, delay=0.0):
         due = max(self.clock.monotonic() + delay, self.outbox[-1][0] if self.outbox else 0.0)
@@ -66,7 +79,8 @@ class MiniMarlin:
         if raw == "M112":
             self.say("Error:Printer halted. kill() called!")
             self.silent = True
-            self.light = False
+            now = self.clock.monotonic()
+            self.light_log = [(t, on) for t, on in self.light_log if t <= now] + [(now, False)]
             return
         self.count += 1
         m = re.match(r"^N(\d+) (.*)\*(\d+)$", raw)
@@ -109,16 +123,18 @@ class MiniMarlin:
             return
         self.expected += 1
         self.received.append(cmd)
+        lag = max(0.0, self.queue_free_at - self.clock.monotonic())  # the command before it is still running
         replies, duration = self.execute(cmd)
         if fault and fault.startswith("busy:"):
             k = int(fault.split(":")[1])
             for i in range(k):
-                self.say("echo:busy: processing", delay=2.0 * (i + 1))
+                self.say("echo:busy: processing", delay=lag + 2.0 * (i + 1))
             duration = 0.5
+        self.queue_free_at = self.clock.monotonic() + lag + duration
         if fault == "lose_ok":
-            self.say(*replies, delay=duration)
+            self.say(*replies, delay=lag + duration)
             return
-        self.say(*replies, self.ok(n, cmd), delay=duration)
+        self.say(*replies, self.ok(n, cmd), delay=lag + duration)
 
     def ok(self, n, cmd=""):
         if cmd.startswith("M105"):
@@ -128,7 +144,7 @@ class MiniMarlin:
     def execute(self, cmd):
         word, *args = cmd.split()
         params = {a[0]: float(a[1:]) for a in args if len(a) > 1 and a[0].isalpha()}
-        now = self.clock.monotonic()
+        now = max(self.clock.monotonic(), self.queue_free_at)  # when this command starts; durations count from it
         start = max(now, self.busy_until)
         if word == "G28":
             duration = self.z_mm / 10.0 * 60.0 / 60.0 + 1.0
@@ -154,10 +170,8 @@ class MiniMarlin:
             return ["FIRMWARE_NAME:Marlin 2.1.2 (MiniMarlin) PROTOCOL_VERSION:1.0 MACHINE_TYPE:DLP",
                     "Cap:EMERGENCY_PARSER:1", "Cap:BUSY_PROTOCOL:1"], 0.0
         if word == "M106":
-            self.light = True
             self.light_log.append((now, True))
         if word == "M107":
-            self.light = False
             self.light_log.append((now, False))
         return [], 0.0
 
@@ -180,9 +194,9 @@ class FakePort:
     def write(self, data):
         if self.disconnect_after_writes is not None and len(self.writes) >= self.disconnect_after_writes:
             raise OSError(5, "Input/output error")
-        text = data.decode("ascii")
-        self.writes.append(text.strip())
-        self.firmware.receive(text)
+        for line in data.decode("ascii").splitlines():  # a burst carries several lines in one write
+            self.writes.append(line.strip())
+            self.firmware.receive(line)
         return len(data)
 
     def flush(self):

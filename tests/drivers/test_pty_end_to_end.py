@@ -59,16 +59,30 @@ def stop(proc, ledger_path):
     return sim.Ledger.from_json(ledger_path.read_text())
 
 
-def check_ledger(ledger, job_dir, exposures_s, tolerance_s=0.25):
-    """Wall-clock exposures over a pty: the host and the board each time their side, so allow scheduling jitter
-    (the virtual-clock tests check the dose to 10 ms)."""
+def check_ledger(ledger, job_dir, exposures_s, frames_dir, run_dir, tolerance_s=0.1, recovery_s=0.0):
+    """Wall-clock exposures over a pty. The board bounds each exposure (its light is on for the exposure and the
+    guard, timed by its G4, plus ``recovery_s`` when a line of the burst had to be sent again) and the host's
+    frames give the dose; the two run on different processes' clocks, so each is checked on its own, with room
+    for scheduling jitter (the virtual-clock tests check the dose, their overlap, to 10 ms)."""
     import yaml
+    from drivers.projector import read_record
+    from drivers.runner import EXPOSURE_GUARD_S
     layers = yaml.safe_load((job_dir / "job.yaml").read_text())["layers"]
+    retried = [r["layer"] for r in read_journal(run_dir / "journal.jsonl") if r["event"] == "exposure_retry"]
     intervals = ledger.light_intervals()
-    assert len(intervals) == len(layers)  # each layer exposed once
-    for layer, iv, planned in zip(layers, intervals, exposures_s):
-        assert iv.z_on_um == layer["z_um"] and not iv.moved
-        assert abs((iv.t_off - iv.t_on) - planned) < tolerance_s, (iv, planned)
+    # each layer lit once, and once more per retry (a light-on acknowledged too late: the mask was never shown)
+    assert len(intervals) == len(layers) + len(retried)
+    for layer, planned in zip(layers, exposures_s):
+        mine = [iv for iv in intervals if iv.z_on_um == layer["z_um"]]
+        assert len(mine) == 1 + retried.count(layer["index"])
+        for iv in mine:
+            lit_s = iv.t_off - iv.t_on
+            assert not iv.moved and planned + EXPOSURE_GUARD_S - tolerance_s < lit_s < \
+                planned + EXPOSURE_GUARD_S + recovery_s + tolerance_s, (iv, planned)
+    frames = [f for f in read_record(frames_dir) if f["kind"] == "frame"]
+    assert len(frames) == len(layers)
+    for frame, planned in zip(frames, exposures_s):
+        assert abs((frame["end_s"] - frame["start_s"]) - planned) < tolerance_s, (frame, planned)
 
 
 def test_fab_print_over_a_real_pty_with_faults(pty_printer, tmp_path):
@@ -81,7 +95,8 @@ def test_fab_print_over_a_real_pty_with_faults(pty_printer, tmp_path):
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == str(run_dir)
     ledger = stop(proc, ledger_path)
-    check_ledger(ledger, job, [0.4] * 3)
+    # resend_no_ok on a line of a burst: the client waits its 1 s grace for the ok, the light on behind black
+    check_ledger(ledger, job, [0.4] * 3, tmp_path / "frames", run_dir, recovery_s=1.0)
     assert read_journal(run_dir / "journal.jsonl")[-1]["event"] == "completed"
     serial_log = (run_dir / "serial.log").read_text()
     assert "Resend" in serial_log  # the faults did happen
@@ -102,7 +117,7 @@ def test_a_hard_host_crash_resumes_with_no_layer_exposed_twice(pty_printer, tmp_
                               "--yes"], env=ENV, capture_output=True, text=True, timeout=120)
     assert resumed.returncode == 0, resumed.stderr
     ledger = stop(proc, ledger_path)
-    check_ledger(ledger, job, [0.3] * 4)
+    check_ledger(ledger, job, [0.3] * 4, tmp_path / "frames", run_dir)
     journal = read_journal(run_dir / "journal.jsonl")
     assert [r["layer"] for r in journal if r["event"] == "layer_done"] == [0, 1, 2, 3]
     assert json.loads((run_dir / "run.json").read_text())["port"] == path

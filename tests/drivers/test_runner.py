@@ -53,6 +53,18 @@ def light_intervals(fw):
     return out
 
 
+def doses(fw, frames):
+    """The seconds each mask was lit while the board's light was on: the overlap of the two, per frame."""
+    out = []
+    for row in frames:
+        if row["kind"] != "frame":
+            continue
+        lit = sum(max(0.0, min(off, row["end_s"]) - max(on, row["start_s"])) for on, off in light_intervals(fw))
+        if lit > 0:
+            out.append(round(lit, 6))
+    return out
+
+
 def events(tmp_path):
     return read_journal(tmp_path / "run" / "journal.jsonl")
 
@@ -65,15 +77,19 @@ def test_a_job_runs_layer_by_layer(tmp_path):
     moves = [c for c in fw.received if c.startswith("G1")]
     assert moves == [f"G1 Z{layer.z_um / 1000:.3f} F60" for layer in job.layers]
     assert fw.received.count("G28 Z") == 1
+    # the board bounds each exposure: light-on, G4 P<exposure + guard>, light-off went as one burst
     intervals = light_intervals(fw)
-    assert [round(b - a, 6) for a, b in intervals] == [6.0, 2.0, 2.5, 3.0]
-    # every exposure happened with the stage at the layer's Z and its mask on the projector
+    assert [round(b - a, 6) for a, b in intervals] == [6.25, 2.25, 2.75, 3.25]
+    assert [c for c in fw.received if c.startswith("G4")] == ["G4 P6250", "G4 P2250", "G4 P2750", "G4 P3250"]
+    # every exposure happened with the stage at the layer's Z and its mask on the projector, for its time
     rows = [r for r in read_record(run_dir / "frames") if r["kind"] == "frame"]
     assert len(rows) == 4
     for layer, row, (on, off) in zip(job.layers, rows, intervals):
         np.testing.assert_array_equal(np.array(__import__("PIL.Image").Image.open(run_dir / "frames" / row["file"])),
                                       job.load_mask(layer))
-        assert row["start_s"] <= on and off <= row["end_s"]
+        assert on <= row["start_s"] and row["end_s"] <= off  # the mask only while the light is on
+        assert row["end_s"] - row["start_s"] == pytest.approx(layer.exposure_s, abs=1e-9)
+    assert doses(fw, rows) == [6.0, 2.0, 2.5, 3.0]
     ev = [e["event"] for e in events(tmp_path)]
     assert ev[0] == "run_start" and ev[-1] == "completed" and ev.count("layer_done") == 4
     log = (run_dir / "run.log").read_text()
@@ -113,9 +129,12 @@ def test_ctrl_c_during_an_exposure_stops_safely(tmp_path):
     d = make_job(tmp_path / "job", layers=3, exposure_s=5.0)
 
     class InterruptClock(CrashClock):
+        pressed = False
+
         def sleep(self, seconds):
             super().sleep(seconds)
-            if self.t >= 14.0 and fw_ref[0].light:
+            if self.t >= 14.0 and fw_ref[0].light and not self.pressed:
+                self.pressed = True  # one Ctrl-C
                 raise KeyboardInterrupt
     clock = InterruptClock()
     fw_ref = [MiniMarlin(clock)]
@@ -219,7 +238,7 @@ def test_resume_after_a_crash_between_layers_exposes_no_layer_twice(tmp_path):
     fw.outbox.clear()
     (run_dir, summary), fw, clock = run(tmp_path, d, fw=fw, clock=clock, resume=True)
     assert summary["layers"] == 3
-    assert [round(b - a, 6) for a, b in light_intervals(fw)] == [3.0] * 5
+    assert doses(fw, read_record(run_dir / "frames")) == [3.0] * 5
     ev = [e["event"] for e in events(tmp_path)]
     assert ev.count("layer_done") == 5 and ev.count("exposure_start") == 5 and "resume" in ev
 
@@ -242,7 +261,7 @@ def test_resume_refuses_when_the_stage_moved(tmp_path):
 
     def execute(cmd):
         out = orig(cmd)
-        if cmd == "M107" and fw.received.count("M107") == 2:
+        if cmd.startswith("G1") and fw.received.count("M107") == 2:  # moving to layer 2
             clock.crash_at = clock.t
         return out
     fw.execute = execute
@@ -263,7 +282,7 @@ def test_resume_refuses_when_the_board_rebooted_on_connect(tmp_path):
 
     def execute(cmd):
         out = orig(cmd)
-        if cmd == "M107" and fw.received.count("M107") == 1:
+        if cmd.startswith("G1") and fw.received.count("M107") == 1:  # moving to layer 1
             clock.crash_at = clock.t
         return out
     fw.execute = execute
@@ -317,5 +336,5 @@ def test_resume_after_a_hard_crash_with_no_safe_stop(tmp_path, monkeypatch):
     fw.execute = orig
     fw.outbox.clear()
     (run_dir, summary), fw, clock = run(tmp_path, d, fw=fw, clock=clock, resume=True)
-    assert [round(b - a, 6) for a, b in light_intervals(fw)] == [3.0] * 4
+    assert doses(fw, read_record(run_dir / "frames")) == [3.0] * 4
     assert summary["layers"] == 3

@@ -25,10 +25,14 @@ class CrashAt:
         self.clock, self.when = clock, when
 
     def monotonic(self):
+        self._maybe_die()  # a host waiting on the port (a board-bounded exposure) reads the clock, not sleeps
         return self.clock.monotonic()
 
     def sleep(self, seconds):
         self.clock.sleep(seconds)
+        self._maybe_die()
+
+    def _maybe_die(self):
         if self.when is not None and self.when():
             self.when = None
             raise HostCrash(f"host died at t={self.clock.monotonic():.2f}")
