@@ -1,8 +1,9 @@
 """The errors of the drivers package.
 
-Two kinds, each with the ``exit_code`` class attribute that :mod:`fab.exitcodes` maps:
+Three kinds, each with the ``exit_code`` class attribute that :mod:`fab.exitcodes` maps:
 
 - :class:`JobError` (exit 1): the job is wrong (a key, a mask, a limit); the operator fixes the file.
+- :class:`RunFolderError` (exit 1): the run folder is in use by another print, or corrupt.
 - :class:`PrinterError` (exit 3): the printer, the port or the projector misbehaved; the message says what was
   last sent and heard, and the job journal says where the run stopped.
 """
@@ -50,6 +51,13 @@ class RunAborted(Exception):
     """The operator stopped the run (Ctrl-C, the abort key, or no to a prompt); the safe stop ran."""
 
     exit_code = 130
+
+
+class RunFolderError(Exception):
+    """The run folder cannot be used as it is: another ``fab print`` holds it, or its ``run.json`` or journal is
+    corrupt. The message names the file and what to do (exit 1)."""
+
+    exit_code = 1
 
 
 class ResumeRefused(PrinterError):

@@ -8,20 +8,25 @@ The run folder (``--run-dir``) holds everything needed to understand or resume a
 - ``journal.jsonl``: the per-layer journal (:mod:`drivers.journal`);
 - ``serial.log``: every line written to and read from the printer, with clock times;
 - ``frames/``: for a ``record:`` projector given as ``record:@run``, the frames shown.
+
+The folder is locked for the length of a run (an ``flock`` on the folder itself, which the kernel drops when the
+process ends, however it ends): a second ``fab print`` on it, or a ``--resume`` of it, is refused meanwhile.
 """
 
 from __future__ import annotations
 
 import datetime
+import errno
 import importlib.metadata
 import json
 import logging
+import os
 import pathlib
 import platform
 
 from drivers.client import GcodeClient, open_port
-from drivers.errors import JobError, ResumeRefused
-from drivers.job import load_job
+from drivers.errors import JobError, ResumeRefused, RunFolderError
+from drivers.job import load_job, preflight
 from drivers.journal import JOURNAL_FILE, Journal, read_journal
 from drivers.projector import open_projector
 from drivers.runner import Controls, Runner, plan_resume
@@ -96,6 +101,97 @@ class _RunLog:
         self.serial.close()
 
 
+class RunLock:
+    """An exclusive lock on a run folder, held for the length of a run: ``flock`` on the folder itself.
+
+    ``flock`` dies with its process (``kill -9`` included), so a lock is never stale; and nothing is left in the
+    folder. Where the platform or file system has no ``flock``, the folder is not locked (a warning says so).
+
+    Raises
+    ------
+    RunFolderError
+        From :meth:`acquire`, when another process holds the folder.
+    """
+
+    def __init__(self, run_dir):
+        self.run_dir = pathlib.Path(run_dir)
+        self._fd = None
+
+    def acquire(self) -> "RunLock":
+        try:
+            import fcntl
+        except ImportError:  # Windows
+            log.warning("%s: run folders cannot be locked on this platform", self.run_dir)
+            return self
+        try:
+            fd = os.open(self.run_dir, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+        except OSError as exc:
+            raise RunFolderError(f"{self.run_dir}: cannot open the run folder: {exc.strerror}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            os.close(fd)
+            if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                raise RunFolderError(f"{self.run_dir} is in use by another fab print (the run folder is locked): "
+                                     "wait for it to end, or choose another --run-dir") from None
+            log.warning("%s: cannot lock the run folder (%s); going on unlocked", self.run_dir, exc.strerror)
+            return self
+        self._fd = fd
+        return self
+
+    def release(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)  # closing the descriptor drops the flock
+            self._fd = None
+
+    def __enter__(self):
+        return self.acquire()
+
+    def __exit__(self, *exc):
+        self.release()
+        return False
+
+
+def write_json_atomic(path, data) -> None:
+    """Write ``data`` as JSON to ``path`` atomically: a temporary file beside it, fsync'd, then renamed over it."""
+    path = pathlib.Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(json.dumps(data, indent=1))
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def read_run_file(run_dir: pathlib.Path) -> dict:
+    """The run folder's ``run.json``, checked for the keys a resume needs.
+
+    Raises
+    ------
+    ResumeRefused
+        If there is no run.json (not a run folder).
+    RunFolderError
+        If it is not valid JSON, or lacks a key.
+    """
+    path = run_dir / RUN_FILE
+    try:
+        meta = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ResumeRefused(f"{run_dir} is not a run folder ({path} is missing)") from None
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise RunFolderError(f"{path} is corrupt ({exc}): this run cannot be resumed; start a new run") from None
+    missing = [key for key in ("job_dir", "port", "projector", "baud", "versions", "config")
+               if not isinstance(meta, dict) or key not in meta]
+    if missing:
+        raise RunFolderError(f"{path} is corrupt (no {', '.join(missing)}): this run cannot be resumed; start a "
+                             "new run")
+    return meta
+
+
 def default_run_dir(job_name: str, base=".") -> pathlib.Path:
     stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
     return pathlib.Path(base) / "runs" / f"{job_name or 'job'}-{stamp}"
@@ -129,23 +225,29 @@ def print_job(job_dir, *, port_url: str, projector_spec: str, clock, run_dir=Non
     ------
     JobError
         The job fails its checks (nothing was sent to the printer).
+    RunFolderError
+        Another ``fab print`` holds ``run_dir``.
     PrinterError
         The printer, port or projector failed; the run folder's journal says where it stopped.
     """
     job = load_job(job_dir)  # every check, before the port is opened
+    preflight(job)
     run_dir = pathlib.Path(run_dir) if run_dir else default_run_dir(job.name)
-    if (run_dir / JOURNAL_FILE).exists():
-        raise JobError(f"{run_dir} already holds a run (journal.jsonl): choose a new --run-dir, or --resume it")
-    run_dir.mkdir(parents=True, exist_ok=True)
-    projector_spec = _resolve_projector_spec(projector_spec, run_dir)
-    baud = baud or job.baud
-    meta = {"job_dir": str(pathlib.Path(job_dir).resolve()), "job_name": job.name, "job_sha256": job.sha256,
-            "port": port_url, "projector": projector_spec, "baud": baud, "started_utc": _utc(),
-            "config": config or {}, "versions": versions()}
-    (run_dir / RUN_FILE).write_text(json.dumps(meta, indent=1))
-    return run_dir, _run(job, run_dir, meta, 0, None, clock=clock, yes=yes, prompt=prompt, controls=controls,
-                         progress=progress, client_options=client_options, connect_options=connect_options,
-                         port_opener=port_opener)
+    if run_dir.exists() and not run_dir.is_dir():
+        raise JobError(f"{run_dir} exists and is not a folder: choose another --run-dir")
+    run_dir.mkdir(parents=True, exist_ok=True)  # an existing folder stays as it is until its lock is held
+    with RunLock(run_dir):
+        if (run_dir / JOURNAL_FILE).exists():
+            raise JobError(f"{run_dir} already holds a run (journal.jsonl): choose a new --run-dir, or --resume it")
+        projector_spec = _resolve_projector_spec(projector_spec, run_dir)
+        baud = baud or job.baud
+        meta = {"job_dir": str(pathlib.Path(job_dir).resolve()), "job_name": job.name, "job_sha256": job.sha256,
+                "port": port_url, "projector": projector_spec, "baud": baud, "started_utc": _utc(),
+                "config": config or {}, "versions": versions()}
+        write_json_atomic(run_dir / RUN_FILE, meta)
+        return run_dir, _run(job, run_dir, meta, 0, None, clock=clock, yes=yes, prompt=prompt, controls=controls,
+                             progress=progress, client_options=client_options, connect_options=connect_options,
+                             port_opener=port_opener)
 
 
 def resume_job(run_dir, *, clock, port_url: str | None = None, projector_spec: str | None = None, yes=False,
@@ -158,22 +260,28 @@ def resume_job(run_dir, *, clock, port_url: str | None = None, projector_spec: s
     ResumeRefused
         Saying why it is not safe (see :func:`drivers.runner.plan_resume`, plus: the printer rebooted when the
         port was opened, or it reports another Z than the journal).
+    RunFolderError
+        Another ``fab print`` holds ``run_dir``, or its run.json or journal is corrupt.
     """
     run_dir = pathlib.Path(run_dir)
-    try:
-        meta = json.loads((run_dir / RUN_FILE).read_text())
-        records = read_journal(run_dir / JOURNAL_FILE)
-    except FileNotFoundError as exc:
-        raise ResumeRefused(f"{run_dir} is not a run folder ({exc.filename} is missing)") from None
-    job = load_job(meta["job_dir"])
-    plan = plan_resume(records, job)
-    if port_url:
-        meta["port"] = port_url
-    if projector_spec:
-        meta["projector"] = _resolve_projector_spec(projector_spec, run_dir)
-    return run_dir, _run(job, run_dir, meta, plan.next_index, plan, clock=clock, yes=yes, prompt=prompt,
-                         controls=controls, progress=progress, client_options=client_options,
-                         connect_options=connect_options, port_opener=port_opener)
+    if not run_dir.is_dir():
+        raise ResumeRefused(f"{run_dir} is not a run folder (no such folder)")
+    with RunLock(run_dir):
+        meta = read_run_file(run_dir)
+        try:
+            records = read_journal(run_dir / JOURNAL_FILE)
+        except FileNotFoundError as exc:
+            raise ResumeRefused(f"{run_dir} is not a run folder ({exc.filename} is missing)") from None
+        job = load_job(meta["job_dir"])
+        preflight(job)
+        plan = plan_resume(records, job)
+        if port_url:
+            meta["port"] = port_url
+        if projector_spec:
+            meta["projector"] = _resolve_projector_spec(projector_spec, run_dir)
+        return run_dir, _run(job, run_dir, meta, plan.next_index, plan, clock=clock, yes=yes, prompt=prompt,
+                             controls=controls, progress=progress, client_options=client_options,
+                             connect_options=connect_options, port_opener=port_opener)
 
 
 def _run(job, run_dir, meta, start_index, plan, *, clock, yes, prompt, controls, progress, client_options,

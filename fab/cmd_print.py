@@ -16,12 +16,13 @@ The run folder's path is printed on stdout.
 from __future__ import annotations
 
 import logging
+import os
 import signal
 import sys
 import threading
 
 from drivers.clock import RealClock
-from drivers.errors import JobError
+from drivers.errors import JobError, RunFolderError
 from drivers.runner import Controls
 from fab import __version__
 from fab.progress import Progress
@@ -187,9 +188,11 @@ def run(args) -> int:
                                            config={"fab": __version__, "sim": False}, **common)
     except BaseException as exc:
         bar.done()
-        if simulator is not None and run_dir.is_dir():
+        # nothing of this print is in the folder when it was refused (a bad job, a folder in use or corrupt)
+        ours = not isinstance(exc, (JobError, RunFolderError))
+        if simulator is not None and run_dir.is_dir() and ours:
             simulator.ledger.save(run_dir / "ledger.json")
-        if (run_dir / "journal.jsonl").exists() and not isinstance(exc, JobError):
+        if (run_dir / "journal.jsonl").exists() and ours:
             sys.stderr.write(f"fab print: the run stopped; its folder (journal, logs) is {run_dir}\n")
         raise
     finally:
