@@ -94,12 +94,19 @@ def _prompt(text: str) -> bool:
 
 
 class _Keyboard:
-    """p/r/q + Enter on a terminal, and Ctrl-Z as pause, for the length of a run."""
+    """p/r/q + Enter on a terminal, and Ctrl-Z as pause, for the length of a run.
+
+    The keys are read by a thread that waits on the terminal and on a pipe of its own with ``select``; ``close``
+    writes to the pipe and joins the thread, so none is left once the print returns (inside ``fab make`` too).
+    Where ``select`` cannot wait on a terminal (Windows), keys are not read: Ctrl-C still aborts safely.
+    """
 
     def __init__(self, controls: Controls, prompting: bool):
         self.controls = controls
         self._old = None
         self._old_int = self._old_term = None
+        self._thread = None
+        self._wake = None
         if threading.current_thread() is threading.main_thread():
             # A process started in the background of a shell, under nohup or by a service inherits SIGINT as
             # ignored, and Python then installs no KeyboardInterrupt handler: Ctrl-C or `kill -INT` would be lost
@@ -108,8 +115,11 @@ class _Keyboard:
             self._old_term = signal.signal(signal.SIGTERM, self._on_term)
             if hasattr(signal, "SIGTSTP"):
                 self._old = signal.signal(signal.SIGTSTP, self._on_tstp)
-        if not prompting and sys.stdin is not None and sys.stdin.isatty():
-            threading.Thread(target=self._read_keys, daemon=True, name="fab-print-keys").start()
+        if not prompting and os.name == "posix" and sys.stdin is not None and sys.stdin.isatty():
+            self._wake = os.pipe()
+            self._thread = threading.Thread(target=self._read_keys, args=(sys.stdin.fileno(),), daemon=True,
+                                            name="fab-print-keys")
+            self._thread.start()
 
     @staticmethod
     def _on_term(signum, frame):
@@ -120,19 +130,48 @@ class _Keyboard:
         state = "pausing before the next layer (r + Enter or Ctrl-Z resumes)" if self.controls.paused else "resuming"
         sys.stderr.write(f"\nfab print: {state}\n")
 
-    def _read_keys(self):
-        for line in sys.stdin:
-            key = line.strip().lower()
-            if key == "p":
-                self.controls.pause()
-                sys.stderr.write("fab print: pausing before the next layer\n")
-            elif key in ("r", "c"):
-                self.controls.resume()
-                sys.stderr.write("fab print: resuming\n")
-            elif key == "q":
-                self.controls.abort("q pressed")
+    def key(self, line: str) -> None:
+        """Act on one line typed by the operator."""
+        key = line.strip().lower()
+        if key == "p":
+            self.controls.pause()
+            sys.stderr.write("fab print: pausing before the next layer\n")
+        elif key in ("r", "c"):
+            self.controls.resume()
+            sys.stderr.write("fab print: resuming\n")
+        elif key == "q":
+            self.controls.abort("q pressed")
+
+    def _read_keys(self, fd: int) -> None:
+        import select
+
+        wake = self._wake[0]
+        pending = b""
+        while True:
+            try:
+                ready, _, _ = select.select([fd, wake], [], [])
+            except (OSError, ValueError):
+                return
+            if wake in ready:
+                return
+            try:
+                chunk = os.read(fd, 1024)
+            except OSError:
+                return
+            if not chunk:
+                return  # end of input
+            pending += chunk
+            while b"\n" in pending:
+                line, pending = pending.split(b"\n", 1)
+                self.key(line.decode("utf-8", errors="replace"))
 
     def close(self):
+        if self._thread is not None:
+            os.write(self._wake[1], b"x")
+            self._thread.join()
+            for fd in self._wake:
+                os.close(fd)
+            self._thread = self._wake = None
         if self._old is not None:
             signal.signal(signal.SIGTSTP, self._old)
         if self._old_int is not None:

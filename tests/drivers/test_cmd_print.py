@@ -93,19 +93,16 @@ def test_a_40_minute_job_dry_runs_in_seconds(fab_main, tmp_path, capsys):
     print(f"\n40-minute job: {virtual / 60:.1f} min of virtual print time dry-ran in {wall:.2f} s wall")
 
 
-def test_keys_pause_resume_and_abort(monkeypatch, capsys):
-    import io
-
+def test_keys_pause_resume_and_abort(capsys):
     from drivers.runner import Controls
     from fab.cmd_print import _Keyboard
     controls = Controls()
     keyboard = _Keyboard(controls, prompting=True)  # no reader thread: drive it by hand
     try:
-        monkeypatch.setattr("sys.stdin", io.StringIO("p\n"))
-        keyboard._read_keys()
+        keyboard.key("p\n")
         assert controls.paused
-        monkeypatch.setattr("sys.stdin", io.StringIO("r\nq\n"))
-        keyboard._read_keys()
+        keyboard.key("r\n")
+        keyboard.key(" Q \n")
         assert not controls.paused and controls.aborted
         keyboard._on_tstp(None, None)  # Ctrl-Z toggles pause, never suspends
         assert controls.paused
