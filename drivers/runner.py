@@ -32,8 +32,9 @@ log = logging.getLogger(__name__)
 EXPOSURE_SLICE_S = 0.25  # how often an exposure looks at the abort flag
 LIGHT_COMMAND_TIMEOUT_S = 1.0  # light commands are instant: a lost ok is found (and probed for) quickly
 # A board-bounded exposure dwells the exposure plus this guard: the host's black, not the board's light-off, ends
-# the dose, even when the host reads the light-on's ok (and so shows the mask) a little late.
-EXPOSURE_GUARD_S = 0.25
+# the dose, even when the host reads the light-on's ok (and so shows the mask) late by up to this (a busy host).
+# It costs as much print time per layer.
+EXPOSURE_GUARD_S = 0.5
 EXPOSURE_ATTEMPTS = 5  # attempts whose light-on was not acknowledged in time (each gives no dose) before giving up
 STOP_WAIT_MAX_S = 10.0  # a safe stop waits for a move or a board's dwell shorter than this; longer ones get M112
 
@@ -276,8 +277,10 @@ class Runner:
             if seq is None:
                 self.clock.sleep(min(EXPOSURE_SLICE_S, end - now))
             elif seq.wait(until=self._check_controls, by_s=end):
-                raise PrinterError(f"the board ended its dwell {now - t_on:.3f} s into the {exposure_s} s exposure: "
-                                   "the light went off early (does the firmware run G4 P<milliseconds>?)")
+                raise PrinterError(f"the board ended its dwell {self.clock.monotonic() - t_on:.3f} s into the "
+                                   f"{exposure_s} s exposure: the light went off early (the host read the light-on's "
+                                   f"ok more than {EXPOSURE_GUARD_S} s late, or the firmware does not run "
+                                   "G4 P<milliseconds>)")
         self.projector.black()
         self.dose_s = self.clock.monotonic() - t_on
         self.exposure_started = None

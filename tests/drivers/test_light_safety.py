@@ -193,7 +193,7 @@ def test_each_exposure_is_one_burst_and_the_dose_is_exact(tmp_path):
     finally:
         sim.forget(url)
     sent = [(t, line) for t, d, line in printer.transcript if d == ">"]
-    for dwell_ms in (2250, 3750, 1500):
+    for dwell_ms in (round((e + EXPOSURE_GUARD_S) * 1000) for e in (2.0, 3.5, 1.25)):
         k = next(i for i, (_, line) in enumerate(sent) if line.startswith("N") and f"G4 P{dwell_ms}*" in line)
         on, dwell, off = sent[k - 1], sent[k], sent[k + 1]
         assert "M106 S255" in on[1] and "M107" in off[1]

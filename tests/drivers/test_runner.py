@@ -10,7 +10,7 @@ from drivers.errors import BoardReset, PrinterError, ResumeRefused, RunAborted
 from drivers.job import load_job
 from drivers.journal import read_journal
 from drivers.projector import read_record
-from drivers.runner import Controls
+from drivers.runner import EXPOSURE_GUARD_S, Controls
 from drivers.session import print_job, resume_job
 from driver_jobs import make_job
 
@@ -79,8 +79,9 @@ def test_a_job_runs_layer_by_layer(tmp_path):
     assert fw.received.count("G28 Z") == 1
     # the board bounds each exposure: light-on, G4 P<exposure + guard>, light-off went as one burst
     intervals = light_intervals(fw)
-    assert [round(b - a, 6) for a, b in intervals] == [6.25, 2.25, 2.75, 3.25]
-    assert [c for c in fw.received if c.startswith("G4")] == ["G4 P6250", "G4 P2250", "G4 P2750", "G4 P3250"]
+    assert EXPOSURE_GUARD_S == 0.5
+    assert [round(b - a, 6) for a, b in intervals] == [6.5, 2.5, 3.0, 3.5]
+    assert [c for c in fw.received if c.startswith("G4")] == ["G4 P6500", "G4 P2500", "G4 P3000", "G4 P3500"]
     # every exposure happened with the stage at the layer's Z and its mask on the projector, for its time
     rows = [r for r in read_record(run_dir / "frames") if r["kind"] == "frame"]
     assert len(rows) == 4
