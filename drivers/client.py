@@ -2,7 +2,8 @@
 
 The client is a small state machine (:class:`State`) over the pure functions of :mod:`drivers.gcode`:
 
-- ``connect``: wait for the boot banner to settle, then the ``M110 N0`` handshake resets the line counter.
+- ``connect``: the light-off first of all (unnumbered), then wait for the boot banner to settle, then the
+  ``M110 N0`` handshake resets the line counter and ``M115`` fences off stale oks.
 - ``command``: send one numbered line and wait for its ``ok`` before a deadline derived from the command's
   expected duration; ``busy:`` keep-alives extend the deadline. On expiry the client sends ``M105`` to provoke a
   reply (a lost ``ok`` is then recovered, a dead link is not) and finally raises :class:`PrinterTimeout`.
@@ -12,9 +13,11 @@ The client is a small state machine (:class:`State`) over the pure functions of 
 - ``start`` after the handshake means the board reset (:class:`BoardReset`); ``Error:Printer halted``,
   ``fatal:`` and ``!!`` raise :class:`PrinterHalted`; a port error raises :class:`PortError`.
 - ``emergency_stop`` writes ``M112`` out of band (firmware with EMERGENCY_PARSER acts on it at once).
+- ``sequence`` writes several lines as one burst (an exposure's light-on, dwell and light-off, which the board
+  then finishes on its own) and returns a :class:`Sequence` whose lines are acknowledged in order.
 
 The port is anything with pyserial's ``read``/``readline``/``write``/``timeout``; :func:`open_port` makes one from a
-URL (a device path, ``spy://...``, ``sim://...``) with :func:`serial.serial_for_url`.
+URL (a device path, ``spy://...``, ``sim://...``) with :func:`serial.serial_for_url`, exclusively on POSIX.
 """
 
 from __future__ import annotations

@@ -402,12 +402,14 @@ class Safety:
             # may be running (waiting for it keeps the position, so a resume stays possible). Should nothing
             # acknowledge them, rescue() sends M112.
             commands = ([r.light.off_gcode] if r.light.mode == "gcode" else []) + (["M400"] if moving else [])
+            if r.sequence is not None and not r.sequence.finished:
+                # The board may be dwelling with the light on: a light-off would wait behind the dwell, and the
+                # link may drop again meanwhile. M112 acts on arrival (and an interrupted exposure cannot be
+                # resumed anyway).
+                commands = ["M112"]
             wait_s = 5.0 + (r.zstage.pending_s if r.phase == "moving" else
                             r.zstage.travel_s(None, r.zstage.home_um, r.zstage.home_feed_mm_min) * 1.5
                             if r.phase == "homing" else 0.0)
-            if r.sequence is not None and r.sequence_ends_s is not None:
-                # the fence comes after the board's dwell; one longer than the wait gets M112
-                wait_s += min(STOP_WAIT_MAX_S, max(0.0, r.sequence_ends_s - r.clock.monotonic()))
             outcome = client.rescue(commands, timeout_s=wait_s) if commands else "acknowledged"
             done["rescue"] = outcome
             done["light_off"] = outcome != "unreachable"

@@ -126,6 +126,16 @@ def test_dialects_complete_with_checksum_noise(job_dir, tmp_path, dialect):
     assert check_outcome(printer, error, tmp_path / "run") == "completed"
 
 
+def test_a_cable_pulled_mid_exposure_and_again_during_the_rescue_leaves_the_light_off(job_dir, tmp_path):
+    """Found by the property test: the link drops while the board dwells in an exposure's burst, and again while
+    the host is reaching it once more. A light-off would have waited behind the dwell: the rescue sends M112,
+    which acts on arrival, before the second drop."""
+    printer, exc = dry_run(job_dir, tmp_path / "run", "disconnect@9.00s,disconnect@10.00s", seed=0)
+    assert type(exc).__name__ == "PortError", exc
+    check_outcome(printer, exc, tmp_path / "run")
+    assert printer.ledger.emergency_stops()
+
+
 def test_a_late_ok_for_the_light_on_does_not_pass_for_the_rescue_light_off(job_dir, tmp_path):
     """Found by the property test: the link drops while the board is busy with the light-on of an exposure; after
     the reopen its ok for that line arrives first. Taking it for the ok of the rescue's M107 left the light on."""

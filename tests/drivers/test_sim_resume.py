@@ -138,7 +138,9 @@ def test_a_disconnect_anywhere_resumes_exactly_or_is_refused_with_a_reason(job_d
         try:
             resume_job(tmp_path / "run", clock=printer.clock, yes=True)
         except ResumeRefused as exc:
-            assert any(why in str(exc) for why in ("interrupted during its exposure", "every layer is done")), exc
+            # a cable pulled during an exposure's burst gets M112 (a light-off would wait behind the dwell)
+            assert any(why in str(exc) for why in ("interrupted during its exposure", "every layer is done",
+                                                   "(exposing): the firmware must restart")), exc
             return
         assert ledger_problems(tmp_path / "run", printer.ledger) == []
     finally:
