@@ -14,10 +14,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize, stats
+from scipy import stats
 
 from calibration.errors import CalibrationError
 from calibration.law import Calibration, Materials, today_utc
+from calibration.mixed_model import gls, group_indices, reml_ratio, run_levels, satterthwaite_dof
 from calibration.run_file import Run, load_run
 
 log = logging.getLogger(__name__)
@@ -89,39 +90,14 @@ def fit_law(x: np.ndarray, y: np.ndarray, group: np.ndarray) -> LawFit:
     """
     n = len(y)
     X = np.column_stack([np.ones(n), x])
-    groups = np.unique(group)
-    idx = [np.flatnonzero(group == g) for g in groups]
-
-    def gls(lam):
-        # V = I + lam Z Z'; per group V_g^-1 = I - lam / (1 + lam n_g) 11'
-        XtVX, XtVy = np.zeros((2, 2)), np.zeros(2)
-        for ii in idx:
-            c = lam / (1 + lam * len(ii))
-            Xg, yg = X[ii], y[ii]
-            sx, sy = Xg.sum(0), yg.sum()
-            XtVX += Xg.T @ Xg - c * np.outer(sx, sx)
-            XtVy += Xg.T @ yg - c * sx * sy
-        beta = np.linalg.solve(XtVX, XtVy)
-        r = y - X @ beta
-        rVr = sum(r[ii] @ r[ii] - lam / (1 + lam * len(ii)) * r[ii].sum() ** 2 for ii in idx)
-        logdetV = sum(math.log1p(lam * len(ii)) for ii in idx)
-        reml = -0.5 * ((n - 2) * math.log(max(rVr, 1e-300)) + logdetV + np.linalg.slogdet(XtVX)[1])
-        return beta, XtVX, rVr, reml
-
-    lam = 0.0
-    if len(groups) > 1:
-        res = optimize.minimize_scalar(lambda t: -gls(math.exp(t))[3], bounds=(-12, 8), method="bounded")
-        if -res.fun > gls(0.0)[3]:
-            lam = math.exp(res.x)
-        if lam < 1e-5:
-            lam = 0.0
-    beta, XtVX, rVr, _ = gls(lam)
+    idx = group_indices(group)
+    lam = reml_ratio(X, y, idx)
+    g = gls(X, y, idx, lam)
+    beta, XtVX, rVr = g.beta, g.XtVX, g.rVr
     s2 = rVr / (n - 2)
     cov = s2 * np.linalg.inv(XtVX)
     r = y - X @ beta
-    u = np.zeros(len(groups))
-    for k, ii in enumerate(idx):
-        u[k] = lam / (1 + lam * len(ii)) * r[ii].sum()
+    u = run_levels(r, idx, lam)
     ss_tot = float(np.sum((y - y.mean()) ** 2))
     r2 = 1.0 - float(r @ r) / ss_tot if ss_tot > 0 else float("nan")
     # b is learnt within runs: t with n - 2 degrees of freedom. a also carries the run-to-run scatter, which a
@@ -130,47 +106,9 @@ def fit_law(x: np.ndarray, y: np.ndarray, group: np.ndarray) -> LawFit:
     dof = n - 2
     dof_a = float(dof)
     if lam > 0.0:
-        dof_a = float(min(dof, max(1.0, _satterthwaite_dof(X, y, idx, s2, lam * s2))))
+        dof_a = float(min(dof, max(1.0, satterthwaite_dof(X, y, idx, s2, lam * s2, np.array([[1.0, 0.0]]))[0])))
     return LawFit(beta=beta, cov=cov, sigma_within_rad=math.sqrt(s2), sigma_between_rad=math.sqrt(lam * s2),
                   dof=dof, run_effects_rad=u, r2=r2, dof_a=dof_a)
-
-
-def _reml_and_cov(X, y, idx, s2w: float, s2b: float):
-    """REML log-likelihood at variances (s2w, s2b) and the GLS covariance (X' V^-1 X)^-1."""
-    XtVX, XtVy, logdet = np.zeros((2, 2)), np.zeros(2), 0.0
-    for ii in idx:
-        ng = len(ii)
-        c = s2b / (s2w + ng * s2b)
-        Xg, yg = X[ii], y[ii]
-        sx, sy = Xg.sum(0), yg.sum()
-        XtVX += (Xg.T @ Xg - c * np.outer(sx, sx)) / s2w
-        XtVy += (Xg.T @ yg - c * sx * sy) / s2w
-        logdet += ng * math.log(s2w) + math.log1p(ng * s2b / s2w)
-    beta = np.linalg.solve(XtVX, XtVy)
-    r = y - X @ beta
-    rVr = sum((r[ii] @ r[ii] - s2b / (s2w + len(ii) * s2b) * r[ii].sum() ** 2) / s2w for ii in idx)
-    return -0.5 * (logdet + np.linalg.slogdet(XtVX)[1] + rVr), np.linalg.inv(XtVX)
-
-
-def _satterthwaite_dof(X, y, idx, s2w: float, s2b: float) -> float:
-    """2 var(a)^2 / (g' A g): g the gradient of var(a) in (s2w, s2b), A the inverse REML information."""
-    th = np.array([s2w, s2b])
-    h = 1e-3 * th
-    E = np.eye(2) * h
-    ll = lambda t: _reml_and_cov(X, y, idx, *t)[0]  # noqa: E731
-    va = lambda t: _reml_and_cov(X, y, idx, *t)[1][0, 0]  # noqa: E731
-    H = np.empty((2, 2))
-    for i in range(2):
-        for j in range(2):
-            H[i, j] = (ll(th + E[i] + E[j]) - ll(th + E[i] - E[j]) - ll(th - E[i] + E[j])
-                       + ll(th - E[i] - E[j])) / (4 * h[i] * h[j])
-    try:
-        A = np.linalg.inv(-H)
-    except np.linalg.LinAlgError:
-        return float(len(y) - 2)
-    g = np.array([(va(th + E[i]) - va(th - E[i])) / (2 * h[i]) for i in range(2)])
-    denom = float(g @ A @ g)
-    return 2 * va(th) ** 2 / denom if denom > 0 else float(len(y) - 2)
 
 
 def fit_runs(run_paths, *, exclude_outliers: bool = True, outlier_sigma: float = 3.5,
