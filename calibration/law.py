@@ -1,16 +1,22 @@
-"""The angle-width law of a hinge and its inverse: ``alpha = a + b * sqrt(h / d**3) * L``.
+"""The angle-width law of a hinge and its inverse: linear (the paper's) or monotone piecewise linear.
 
 The paper (Kwok et al., section 5) fits the bending angle alpha (radians, angle between the two panels' normals,
-0 = flat) against the hinge width L, with h the active (film) thickness and d the passive (resin) thickness;
-L * sqrt(h/d^3) has no unit, so h, d and L share one unit: mm. The law's intercept (0.46 rad in the paper) means
-small folds are out of reach: below a small threshold a hinge is made rigid, and between that threshold and the
-smallest calibrated angle the caller must choose (an error by default).
+0 = flat) against the hinge width L as ``alpha = a + b * sqrt(h / d**3) * L``, with h the active (film)
+thickness and d the passive (resin) thickness; L * sqrt(h/d^3) has no unit, so h, d and L share one unit: mm.
+The law's intercept (0.46 rad in the paper) means small folds are out of reach: below a small threshold a hinge is
+made rigid, and between that threshold and the smallest calibrated angle the caller must choose (an error by
+default). A lab whose coupons measure narrow hinges fits the monotone law instead: a non-decreasing piecewise-linear
+alpha(L) through (0, 0) and knots at the measured widths (:mod:`calibration.monotone_fit`), which reaches the
+small folds those hinges make. Either way the reachable folds are the law over the widths it was measured on.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import datetime as _dt
+import enum
+import hashlib
+import json
 import logging
 import math
 import os
@@ -23,12 +29,17 @@ import yaml
 from calibration.atomic_write import atomic_write
 from calibration.errors import CalibrationError
 from calibration.keys import check_keys, integer, number, text
+from calibration.piecewise import evaluate, inverse_narrowest, segment_slope
 
 log = logging.getLogger(__name__)
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 1  # what a linear calibration is written as: every fab4d reads it
+SCHEMA_VERSION_MODEL = 2  # schema 1 + the key `model` (linear or monotone) and the monotone law's knots
+SCHEMAS = (SCHEMA_VERSION, SCHEMA_VERSION_MODEL)
 KIND = "fab4d-calibration"
 MODEL = "alpha_rad = a_rad + b * sqrt(h_mm / d_mm**3) * width_mm"
+FORMULA_MONOTONE = ("alpha_rad = the straight segments through (knots_width_mm, knots_angle_rad), from (0, 0), "
+                    "non-decreasing")
 POLICIES = ("error", "snap", "rigid", "clamp")
 STATUSES = ("ok", "rigid", "snapped", "clamped")
 _EDGE_TOL_RAD = 1e-9  # so that width_for_angle(angle_rad(range edge)) is not refused by a rounding error
@@ -37,6 +48,13 @@ H_MEASURES_DEFAULT = ("h: thickness of the active layer, the pre-strained polyst
                       "as printed on, before baking")
 D_MEASURES_DEFAULT = ("d: thickness of the passive layer, the cured resin that bends with the hinge "
                       "(the constraining layer over the hinge gap, one side)")
+
+
+class LawModel(str, enum.Enum):
+    """The form of the law: the paper's straight line, or a non-decreasing piecewise-linear law from (0, 0)."""
+
+    LINEAR = "linear"
+    MONOTONE = "monotone"
 
 
 @dataclass(frozen=True)
@@ -126,14 +144,23 @@ class Calibration:
 
     Build one with :meth:`paper_default`, :meth:`load` or :func:`calibration.fit.fit_runs`; it is validated
     when built. Angles are radians, lengths mm.
+
+    ``model`` says which law: :attr:`LawModel.LINEAR` uses ``a_rad``, ``b`` and ``covariance`` (2x2, of
+    (a_rad, b)); :attr:`LawModel.MONOTONE` uses ``knots_width_mm`` and ``knots_angle_rad`` (m,), both starting at
+    0 (the origin: a hinge of no width does not fold), widths increasing and angles non-decreasing, with
+    ``knots_covariance`` (m x m, rad^2; row and column 0 zero). The other law's fields stay None / empty.
     """
 
-    a_rad: float
-    b: float
     h_mm: float
     d_mm: float
     range_width_mm: tuple[float, float]
+    a_rad: float | None = None
+    b: float | None = None
     covariance: tuple[tuple[float, float], tuple[float, float]] = ((0.0, 0.0), (0.0, 0.0))
+    model: LawModel = LawModel.LINEAR
+    knots_width_mm: tuple[float, ...] = ()
+    knots_angle_rad: tuple[float, ...] = ()
+    knots_covariance: tuple[tuple[float, ...], ...] = ()
     sigma_within_rad: float = 0.0
     sigma_between_rad: float = 0.0
     dof: int | None = None
@@ -151,30 +178,80 @@ class Calibration:
 
     def __post_init__(self):
         w = "calibration"
+        try:
+            object.__setattr__(self, "model", LawModel(self.model))
+        except ValueError:
+            raise CalibrationError(f"{w}: model: expected linear or monotone, found {self.model!r}") from None
         number(self.h_mm, f"{w}: h_mm", lo=0, lo_open=True, what="a thickness in mm")
         number(self.d_mm, f"{w}: d_mm", lo=0, lo_open=True, what="a thickness in mm")
-        number(self.a_rad, f"{w}: a_rad", lo=-math.pi, hi=math.pi)
-        number(self.b, f"{w}: b", lo=0, lo_open=True, what="a positive slope")
+        if self.model is LawModel.LINEAR:
+            self._check_linear(w)
+        else:
+            self._check_monotone(w)
         lo, hi = self.range_width_mm
         number(lo, f"{w}: range_width_mm[0]", lo=0, what="a width in mm")
         number(hi, f"{w}: range_width_mm[1]", lo=lo, lo_open=True, what="a width in mm greater than the low end")
         number(self.rigid_below_rad, f"{w}: rigid_below_rad", what="an angle in radians")
-        if not 0 <= self.rigid_below_rad <= self.range_angle_rad[0]:
+        if not 0 <= self.rigid_below_rad <= self.range_angle_rad[0] + _EDGE_TOL_RAD:
             raise CalibrationError(f"{w}: rigid_below_deg {math.degrees(self.rigid_below_rad):.2f}: expected between 0 "
                                    f"and the smallest calibrated angle, {math.degrees(self.range_angle_rad[0]):.2f}")
-        c = np.asarray(self.covariance, dtype=float)
-        if c.shape != (2, 2) or not np.all(np.isfinite(c)) or abs(c[0, 1] - c[1, 0]) > 1e-12 * (1 + abs(c).max()):
-            raise CalibrationError(f"{w}: covariance must be a symmetric 2x2 matrix of (a_rad, b), found {c.tolist()}")
-        if np.linalg.eigvalsh(c).min() < -1e-12 * (1 + abs(c).max()):
-            raise CalibrationError(f"{w}: covariance is not positive semi-definite: {c.tolist()}")
+        # the file rounds rigid_below_deg: a threshold at the smallest calibrated angle stays there, so that angle
+        # itself is a fold, not rigid
+        object.__setattr__(self, "rigid_below_rad", min(float(self.rigid_below_rad), self.range_angle_rad[0]))
         number(self.sigma_within_rad, f"{w}: sigma_within_rad", lo=0)
         number(self.sigma_between_rad, f"{w}: sigma_between_rad", lo=0)
         if self.range_angle_rad[1] > math.pi + 1e-9:
             raise CalibrationError(f"{w}: range_width_mm {lo:g}-{hi:g} mm folds past 180 degrees "
                                    f"({math.degrees(self.range_angle_rad[1]):.1f}); lower the high end")
         object.__setattr__(self, "range_width_mm", (float(lo), float(hi)))
-        object.__setattr__(self, "covariance", tuple(tuple(float(x) for x in row) for row in c))
         object.__setattr__(self, "runs", tuple(self.runs))
+
+    def _check_linear(self, w: str) -> None:
+        number(self.a_rad, f"{w}: a_rad", lo=-math.pi, hi=math.pi)
+        number(self.b, f"{w}: b", lo=0, lo_open=True, what="a positive slope")
+        if self.knots_width_mm or self.knots_angle_rad or self.knots_covariance:
+            raise CalibrationError(f"{w}: knots_width_mm, knots_angle_rad, knots_covariance belong to the monotone "
+                                   f"law; this one is linear (model: linear)")
+        c = np.asarray(self.covariance, dtype=float)
+        if c.shape != (2, 2) or not np.all(np.isfinite(c)) or abs(c[0, 1] - c[1, 0]) > 1e-12 * (1 + abs(c).max()):
+            raise CalibrationError(f"{w}: covariance must be a symmetric 2x2 matrix of (a_rad, b), found {c.tolist()}")
+        if np.linalg.eigvalsh(c).min() < -1e-12 * (1 + abs(c).max()):
+            raise CalibrationError(f"{w}: covariance is not positive semi-definite: {c.tolist()}")
+        object.__setattr__(self, "covariance", tuple(tuple(float(x) for x in row) for row in c))
+
+    def _check_monotone(self, w: str) -> None:
+        if self.a_rad is not None or self.b is not None:
+            raise CalibrationError(f"{w}: a_rad and b belong to the linear law; this one is monotone "
+                                   f"(model: monotone): its law is knots_width_mm, knots_angle_rad")
+        kw = tuple(number(x, f"{w}: knots_width_mm[{i}]", lo=0, what="a width in mm")
+                   for i, x in enumerate(self.knots_width_mm))
+        ka = tuple(number(x, f"{w}: knots_angle_rad[{i}]", lo=0, hi=2 * math.pi, what="an angle in radians")
+                   for i, x in enumerate(self.knots_angle_rad))
+        if len(kw) < 2 or len(ka) != len(kw):
+            raise CalibrationError(f"{w}: knots_width_mm and knots_angle_rad: expected two lists of the same length, "
+                                   f"2 or more, found {len(kw)} and {len(ka)}")
+        if kw[0] != 0.0 or ka[0] != 0.0:
+            raise CalibrationError(f"{w}: the first knot must be the origin (0 mm, 0 rad): a hinge of no width does "
+                                   f"not fold; found ({kw[0]:g} mm, {ka[0]:g} rad)")
+        if any(b <= a for a, b in zip(kw, kw[1:])):
+            raise CalibrationError(f"{w}: knots_width_mm: expected strictly increasing widths, found {list(kw)}")
+        if any(b < a for a, b in zip(ka, ka[1:])):
+            i = next(i for i in range(1, len(ka)) if ka[i] < ka[i - 1])
+            raise CalibrationError(f"{w}: knots_angle_rad[{i}] {ka[i]:.6g} is below knots_angle_rad[{i - 1}] "
+                                   f"{ka[i - 1]:.6g}: the monotone law must not decrease")
+        m = len(kw)
+        c = np.zeros((m, m)) if not self.knots_covariance else np.asarray(self.knots_covariance, dtype=float)
+        if (c.shape != (m, m) or not np.all(np.isfinite(c))
+                or np.abs(c - c.T).max() > 1e-12 * (1 + abs(c).max())):
+            raise CalibrationError(f"{w}: knots_covariance must be a symmetric {m}x{m} matrix of knots_angle_rad, "
+                                   f"found shape {c.shape}")
+        if np.abs(c[0]).max() > 0:
+            raise CalibrationError(f"{w}: knots_covariance: row and column 0 must be 0 (the origin is not fitted)")
+        if np.linalg.eigvalsh(c).min() < -1e-12 * (1 + abs(c).max()):
+            raise CalibrationError(f"{w}: knots_covariance is not positive semi-definite")
+        object.__setattr__(self, "knots_width_mm", kw)
+        object.__setattr__(self, "knots_angle_rad", ka)
+        object.__setattr__(self, "knots_covariance", tuple(tuple(float(x) for x in row) for row in c))
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -192,35 +269,69 @@ class Calibration:
     # ------------------------------------------------------------------ the law
     @property
     def slope_rad_per_mm(self) -> float:
-        """d alpha / d L = b * sqrt(h / d^3), radians per mm."""
+        """d alpha / d L = b * sqrt(h / d^3), radians per mm, of the linear law.
+
+        Raises
+        ------
+        CalibrationError
+            For a monotone law, whose slope changes from segment to segment.
+        """
+        if self.model is not LawModel.LINEAR:
+            raise CalibrationError("a monotone law has no single slope; use angle_rad (it is piecewise linear)")
         return self.b * math.sqrt(self.h_mm / self.d_mm ** 3)
+
+    def _forward(self, w):
+        if self.model is LawModel.LINEAR:
+            return self.a_rad + self.slope_rad_per_mm * w
+        return evaluate(self.knots_width_mm, self.knots_angle_rad, w)
 
     @property
     def range_angle_rad(self) -> tuple[float, float]:
         """The angles (radians) the calibrated widths fold to: (angle at range_width_mm[0], at [1])."""
         lo, hi = self.range_width_mm
-        return (self.a_rad + self.slope_rad_per_mm * lo, self.a_rad + self.slope_rad_per_mm * hi)
+        return (float(self._forward(lo)), float(self._forward(hi)))
 
     def angle_rad(self, width_mm):
         """The fold angle (radians) of a hinge ``width_mm`` wide: float for a float, array for an array.
 
-        The forward law is evaluated as given, also outside the calibrated range.
+        The forward law is evaluated as given, also outside the calibrated range (the monotone law continues its
+        first and last segments).
         """
         w = np.asarray(width_mm, dtype=float)
-        out = self.a_rad + self.slope_rad_per_mm * w
+        out = np.asarray(self._forward(w), dtype=float)
         return float(out) if out.ndim == 0 else out
+
+    def angle_fit_sd_rad(self, width_mm):
+        """Standard deviation of the law itself at ``width_mm`` (radians): the fit's uncertainty, no scatter."""
+        w = np.asarray(width_mm, dtype=float)
+        out = np.sqrt(np.maximum(self._fit_var(w), 0.0))
+        return float(out) if out.ndim == 0 else out
+
+    def _fit_var(self, w: np.ndarray) -> np.ndarray:
+        if self.model is LawModel.LINEAR:
+            x = self.slope_rad_per_mm / self.b * w
+            c = self.covariance
+            return c[0][0] + 2 * c[0][1] * x + c[1][1] * x * x
+        # the law at w is (1 - t) y_i + t y_i+1 on its segment: var = B C B' with B's two weights
+        kw, C = np.asarray(self.knots_width_mm), np.asarray(self.knots_covariance)
+        i = np.clip(np.searchsorted(kw, w, side="right") - 1, 0, len(kw) - 2)
+        t = (w - kw[i]) / (kw[i + 1] - kw[i])
+        return (1 - t) ** 2 * C[i, i] + 2 * t * (1 - t) * C[i, i + 1] + t ** 2 * C[i + 1, i + 1]
 
     def angle_sd_rad(self, width_mm):
         """Predicted standard deviation of the angle one new hinge of ``width_mm`` folds to (radians)."""
-        x = self.slope_rad_per_mm / self.b * np.asarray(width_mm, dtype=float)
-        c = self.covariance
-        var = c[0][0] + 2 * c[0][1] * x + c[1][1] * x * x + self.sigma_within_rad ** 2 + self.sigma_between_rad ** 2
+        w = np.asarray(width_mm, dtype=float)
+        var = self._fit_var(w) + self.sigma_within_rad ** 2 + self.sigma_between_rad ** 2
         out = np.sqrt(np.maximum(var, 0.0))
         return float(out) if out.ndim == 0 else out
 
     # ------------------------------------------------------------------ the inverse
     def width_for_angle(self, angle_rad: float, *, policy: str = "error", pitch_mm: float | None = None) -> WidthResult:
         """The hinge width (mm) that folds to ``|angle_rad|``, with its 95 % interval.
+
+        For the monotone law, where it is flat (two knots of one angle) every width of the flat stretch folds to
+        that angle: the narrowest is chosen (the smallest hinge, the most panel kept), and its interval uses the
+        slope of the segment that rises to it.
 
         Parameters
         ----------
@@ -272,7 +383,6 @@ class Calibration:
             i = int(np.flatnonzero(bad)[0])
             raise _PolicyError(i, f"angle {ang[i]!r} rad is not a fold angle (expected finite, |angle| <= 180 degrees)")
         (wlo, whi), (alo, ahi) = self.range_width_mm, self.range_angle_rad
-        k = self.slope_rad_per_mm
         rigid = mag < self.rigid_below_rad
         below = ~rigid & (mag < alo - _EDGE_TOL_RAD)
         above = mag > ahi + _EDGE_TOL_RAD
@@ -293,13 +403,7 @@ class Calibration:
         status[rigid] = "rigid"
         status[above] = "clamped"
         target = np.clip(mag, alo, ahi)  # the angle the printed width aims at
-        width = (target - self.a_rad) / k
-        width = np.clip(width, wlo, whi)
-        width[rigid] = 0.0
-        # delta method on L = (alpha - a) / (b s): dL/da = -1/(b s), dL/db = -L/b
-        c = self.covariance
-        g0, g1 = -1.0 / k, -width / self.b
-        sd = np.sqrt(np.maximum(c[0][0] * g0 * g0 + 2 * c[0][1] * g0 * g1 + c[1][1] * g1 * g1, 0.0))
+        width, sd = (self._invert_linear if self.model is LawModel.LINEAR else self._invert_monotone)(target, rigid)
         q = _t975(self.dof)
         lo, hi = np.maximum(width - q * sd, 0.0), width + q * sd
         lo[rigid] = hi[rigid] = 0.0
@@ -309,29 +413,111 @@ class Calibration:
         if pitch_mm is not None:
             qw = np.round(width / pitch_mm) * pitch_mm
             qw = np.where(rigid, 0.0, np.maximum(qw, pitch_mm))
-            realized = np.where(rigid, 0.0, self.a_rad + k * qw)
-            err = np.where(rigid, 0.0, realized - (self.a_rad + k * width))
+            realized = np.where(rigid, 0.0, self._forward(qw))
+            err = np.where(rigid, 0.0, realized - self._forward(width))
             extra = dict(quantized_width_mm=qw, realized_angle_rad=realized, quantization_error_rad=err)
         return WidthResults(angle_rad=ang.copy(), width_mm=width, width_lo_mm=lo, width_hi_mm=hi, status=status,
                             angle_sd_rad=angle_sd, pitch_mm=None if pitch_mm is None else float(pitch_mm), **extra)
+
+    def _invert_linear(self, target: np.ndarray, rigid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Width (n,) for target angles within the calibrated range, and its standard deviation (delta method)."""
+        wlo, whi = self.range_width_mm
+        k = self.slope_rad_per_mm
+        width = (target - self.a_rad) / k
+        width = np.clip(width, wlo, whi)
+        width[rigid] = 0.0
+        # delta method on L = (alpha - a) / (b s): dL/da = -1/(b s), dL/db = -L/b
+        c = self.covariance
+        g0, g1 = -1.0 / k, -width / self.b
+        sd = np.sqrt(np.maximum(c[0][0] * g0 * g0 + 2 * c[0][1] * g0 * g1 + c[1][1] * g1 * g1, 0.0))
+        return width, sd
+
+    def _invert_monotone(self, target: np.ndarray, rigid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The narrowest width (n,) that folds to each target, and its standard deviation.
+
+        Delta method on L = f^-1(alpha): sd_L = sd(f(L)) / f'(L), with f' the slope of the segment the width
+        lies on; where the width ends a flat stretch's narrow side, the slope of the segment rising to it.
+        """
+        kw, ka = self.knots_width_mm, self.knots_angle_rad
+        wlo, whi = self.range_width_mm
+        width, seg = inverse_narrowest(kw, ka, target)
+        width = np.clip(width, wlo, whi)
+        width[rigid] = 0.0
+        rising = segment_slope(kw, ka, seg)
+        here = np.clip(np.searchsorted(np.asarray(kw), width, side="right") - 1, 0, len(kw) - 2)
+        slope = segment_slope(kw, ka, here)
+        slope = np.where(slope > 0, slope, rising)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sd = np.sqrt(np.maximum(self._fit_var(width), 0.0)) / slope
+        sd = np.where(slope > 0, sd, np.inf)
+        sd[rigid] = 0.0
+        return width, sd
 
     def _reach(self) -> str:
         (wlo, whi), (alo, ahi) = self.range_width_mm, self.range_angle_rad
         return f"{math.degrees(alo):.2f}-{math.degrees(ahi):.2f} degrees with widths {wlo:g}-{whi:g} mm"
 
+    # ------------------------------------------------------------------ what a printer can fold
+    def reachable_set(self, pitch_mm: float):
+        """The folds this calibration can print at a pixel pitch: a :class:`calibration.ReachableFolds`.
+
+        Parameters
+        ----------
+        pitch_mm : float
+            Millimetres per projector pixel across the hinge (along its normal in the build plane).
+
+        Raises
+        ------
+        CalibrationError
+            If ``pitch_mm`` is not a positive number.
+        """
+        from calibration.reachable import reachable_folds
+
+        return reachable_folds(self, pitch_mm)
+
+    def identity(self) -> dict:
+        """What :attr:`sha256` hashes: every number that changes an answer of this calibration.
+
+        The law (model and its parameters), their covariance, the scatter and degrees of freedom, h and d, the
+        calibrated range and the rigid threshold, as the calibration file stores them. Descriptive entries (label,
+        source, notes, date, materials, runs, n_points, r2, h_measures, d_measures) are left out: editing a note
+        does not make another calibration.
+        """
+        d = self.to_dict()
+        keys = ["h_mm", "d_mm", "range_width_mm", "rigid_below_deg", "sigma_within_rad", "sigma_between_rad", "dof"]
+        keys += (["a_rad", "b", "covariance"] if self.model is LawModel.LINEAR
+                 else ["knots_width_mm", "knots_angle_rad", "knots_covariance"])
+        return {"kind": KIND, "model": self.model.value, **{k: _canonical(d[k]) for k in keys}}
+
+    @property
+    def sha256(self) -> str:
+        """The calibration's identity: sha256 (hex) of :meth:`identity` as canonical JSON.
+
+        Canonical JSON: keys sorted, no spaces, every number a float in Python's shortest round-trip form (dof an
+        integer or null). A calibration saved and loaded again keeps its sha256; so does the paper's default.
+        """
+        text_ = json.dumps(self.identity(), sort_keys=True, separators=(",", ":"), allow_nan=False)
+        return hashlib.sha256(text_.encode("utf-8")).hexdigest()
+
     # ------------------------------------------------------------------ the file
     def to_dict(self) -> dict:
-        """The YAML mapping of this calibration (schema_version 1); degrees only where a key says _deg."""
+        """The YAML mapping of this calibration; degrees only where a key says _deg.
+
+        A linear calibration is written as schema_version 1 (every version of fab4d reads it); a monotone one as
+        schema_version 2, which adds ``model`` (linear/monotone) and the knots, and keeps the formula in ``formula``.
+        """
         m = self.materials
+        if self.model is LawModel.LINEAR:
+            head = {"schema_version": SCHEMA_VERSION, "kind": KIND, "label": self.label, "source": self.source,
+                    "model": MODEL, "a_rad": self.a_rad, "b": self.b,
+                    "covariance": [list(r) for r in self.covariance]}
+        else:
+            head = {"schema_version": SCHEMA_VERSION_MODEL, "kind": KIND, "label": self.label, "source": self.source,
+                    "model": self.model.value, "formula": FORMULA_MONOTONE,
+                    "knots_width_mm": list(self.knots_width_mm), "knots_angle_rad": list(self.knots_angle_rad),
+                    "knots_covariance": [list(r) for r in self.knots_covariance]}
         return {
-            "schema_version": SCHEMA_VERSION,
-            "kind": KIND,
-            "label": self.label,
-            "source": self.source,
-            "model": MODEL,
-            "a_rad": self.a_rad,
-            "b": self.b,
-            "covariance": [list(r) for r in self.covariance],
+            **head,
             "sigma_within_rad": self.sigma_within_rad,
             "sigma_between_rad": self.sigma_between_rad,
             "dof": self.dof,
@@ -359,22 +545,36 @@ class Calibration:
         CalibrationError
             Naming ``where`` and the key for any missing, unknown or out-of-range entry.
         """
-        keys = list(cls.paper_default().to_dict())
-        required = ["schema_version", "a_rad", "b", "h_mm", "d_mm", "range_width_mm"]
-        d = check_keys(data, where, required, [k for k in keys if k not in required])
-        ver = integer(d["schema_version"], f"{where}: schema_version", lo=1)
-        if ver != SCHEMA_VERSION:
+        if not isinstance(data, dict):
+            raise CalibrationError(f"{where}: expected a mapping, found {type(data).__name__}")
+        ver = integer(data.get("schema_version"), f"{where}: schema_version", lo=1) if "schema_version" in data \
+            else None
+        if ver is not None and ver not in SCHEMAS:
             raise CalibrationError(f"{where}: schema_version {ver} is not supported (this version reads "
-                                   f"{SCHEMA_VERSION}); upgrade fab4d")
+                                   f"{' and '.join(map(str, SCHEMAS))}); upgrade fab4d")
+        model = LawModel.LINEAR
+        if ver == SCHEMA_VERSION_MODEL:
+            model = _law_model(data.get("model"), where)
+        common = ["sigma_within_rad", "sigma_between_rad", "dof", "r2", "n_points", "h_measures", "d_measures",
+                  "range_angle_deg", "rigid_below_deg", "materials", "runs", "date", "notes", "kind", "label",
+                  "source"]
+        if ver == SCHEMA_VERSION_MODEL and model is LawModel.MONOTONE:
+            required = ["schema_version", "model", "knots_width_mm", "knots_angle_rad", "h_mm", "d_mm",
+                        "range_width_mm"]
+            optional = ["formula", "knots_covariance"] + common
+        elif ver == SCHEMA_VERSION_MODEL:
+            required = ["schema_version", "model", "a_rad", "b", "h_mm", "d_mm", "range_width_mm"]
+            optional = ["formula", "covariance"] + common
+        else:
+            required = ["schema_version", "a_rad", "b", "h_mm", "d_mm", "range_width_mm"]
+            optional = ["model", "covariance"] + common
+        d = check_keys(data, where, required, optional)
         if d.get("kind", KIND) != KIND:
             raise CalibrationError(f"{where}: kind is {d['kind']!r}, expected {KIND!r} (is this a run file?)")
         rw = d["range_width_mm"]
         if not isinstance(rw, list) or len(rw) != 2:
             raise CalibrationError(f"{where}: range_width_mm: expected [low, high] in mm, found {rw!r}")
-        cov = d.get("covariance", [[0.0, 0.0], [0.0, 0.0]])
-        if not (isinstance(cov, list) and len(cov) == 2 and all(isinstance(r, list) and len(r) == 2 for r in cov)):
-            raise CalibrationError(f"{where}: covariance: expected a 2x2 nested list, found {cov!r}")
-        cov = tuple(tuple(number(x, f"{where}: covariance") for x in r) for r in cov)
+        law = (_linear_fields(d, where) if model is LawModel.LINEAR else _monotone_fields(d, where))
         mat = check_keys(d.get("materials") or {}, f"{where}: materials", [],
                          [f.name for f in dataclasses.fields(Materials)])
         materials = Materials(
@@ -388,13 +588,11 @@ class Calibration:
         dof = d.get("dof")
         try:
             cal = cls(
-                a_rad=number(d["a_rad"], f"{where}: a_rad"),
-                b=number(d["b"], f"{where}: b", lo=0, lo_open=True, what="a positive slope"),
+                **law,
                 h_mm=number(d["h_mm"], f"{where}: h_mm", lo=0, lo_open=True, what="a thickness in mm"),
                 d_mm=number(d["d_mm"], f"{where}: d_mm", lo=0, lo_open=True, what="a thickness in mm"),
                 range_width_mm=(number(rw[0], f"{where}: range_width_mm[0]", lo=0, what="a width in mm"),
                                 number(rw[1], f"{where}: range_width_mm[1]", lo=0, what="a width in mm")),
-                covariance=cov,
                 sigma_within_rad=number(d.get("sigma_within_rad", 0.0), f"{where}: sigma_within_rad", lo=0),
                 sigma_between_rad=number(d.get("sigma_between_rad", 0.0), f"{where}: sigma_between_rad", lo=0),
                 dof=None if dof is None else integer(dof, f"{where}: dof", lo=1),
@@ -418,8 +616,9 @@ class Calibration:
             want = [math.degrees(x) for x in cal.range_angle_rad]
             if (not isinstance(ra, list) or len(ra) != 2
                     or any(abs(number(x, f"{where}: range_angle_deg") - w) > 1e-6 for x, w in zip(ra, want))):
+                fix = "a_rad/b" if model is LawModel.LINEAR else "the knots"
                 raise CalibrationError(f"{where}: range_angle_deg {ra!r} does not match the law at range_width_mm "
-                                       f"(expected [{want[0]:.6f}, {want[1]:.6f}]); delete it or fix a_rad/b/range")
+                                       f"(expected [{want[0]:.6f}, {want[1]:.6f}]); delete it or fix {fix}/range")
         return cal
 
     @classmethod
@@ -444,9 +643,13 @@ class Calibration:
 
     def save(self, path: str | os.PathLike) -> None:
         """Write this calibration as YAML, atomically (a reader never sees a half-written file)."""
-        header = (f"# fab4d hinge calibration: {MODEL}\n"
+        formula = MODEL if self.model is LawModel.LINEAR else FORMULA_MONOTONE
+        header = (f"# fab4d hinge calibration: {formula}\n"
                   f"# angles in radians unless a key ends in _deg; lengths in mm\n")
-        atomic_write(path, header + yaml.safe_dump(self.to_dict(), sort_keys=False, allow_unicode=True))
+        # a monotone law's knots and their covariance, one row a line (a linear file keeps schema 1's layout)
+        flow = None if self.model is LawModel.MONOTONE else False
+        atomic_write(path, header + yaml.safe_dump(self.to_dict(), sort_keys=False, allow_unicode=True,
+                                                   default_flow_style=flow, width=100000 if flow is None else 80))
         log.info("wrote calibration %s", path)
 
     def replace(self, **changes) -> "Calibration":
@@ -462,3 +665,59 @@ class _PolicyError(Exception):
 
 def today_utc() -> str:
     return _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+
+
+def _canonical(v):
+    """A value of :meth:`Calibration.to_dict` for hashing: floats as floats (-0.0 as 0.0), lists of them."""
+    if isinstance(v, (list, tuple)):
+        return [_canonical(x) for x in v]
+    if v is None or isinstance(v, bool):
+        return v
+    if isinstance(v, int) and not isinstance(v, bool):
+        return v
+    return float(v) + 0.0
+
+
+def _law_model(value, where: str) -> LawModel:
+    try:
+        return LawModel(value)
+    except ValueError:
+        raise CalibrationError(f"{where}: model: expected linear or monotone, found {value!r}") from None
+
+
+def _nested(value, where: str, shape: tuple[int, int]) -> tuple:
+    """A nested list of numbers of the given shape, as a tuple of tuples."""
+    rows = value
+    if not (isinstance(rows, list) and all(isinstance(r, list) for r in rows)
+            and len(rows) == shape[0] and all(len(r) == shape[1] for r in rows)):
+        found = (f"{len(rows)} rows of {sorted({len(r) for r in rows if isinstance(r, list)})} entries"
+                 if isinstance(rows, list) else repr(rows))
+        raise CalibrationError(f"{where}: expected a {shape[0]}x{shape[1]} nested list (one row and column per "
+                               f"knot), found {found}")
+    return tuple(tuple(number(x, where) for x in r) for r in rows)
+
+
+def _linear_fields(d: dict, where: str) -> dict:
+    cov = d.get("covariance", [[0.0, 0.0], [0.0, 0.0]])
+    if not (isinstance(cov, list) and len(cov) == 2 and all(isinstance(r, list) and len(r) == 2 for r in cov)):
+        raise CalibrationError(f"{where}: covariance: expected a 2x2 nested list, found {cov!r}")
+    return dict(model=LawModel.LINEAR,
+                a_rad=number(d["a_rad"], f"{where}: a_rad"),
+                b=number(d["b"], f"{where}: b", lo=0, lo_open=True, what="a positive slope"),
+                covariance=tuple(tuple(number(x, f"{where}: covariance") for x in r) for r in cov))
+
+
+def _monotone_fields(d: dict, where: str) -> dict:
+    out = {"model": LawModel.MONOTONE}
+    for key in ("knots_width_mm", "knots_angle_rad"):
+        v = d[key]
+        if not isinstance(v, list):
+            raise CalibrationError(f"{where}: {key}: expected a list of numbers, found {v!r}")
+        out[key] = tuple(number(x, f"{where}: {key}[{i}]") for i, x in enumerate(v))
+    if len(out["knots_width_mm"]) != len(out["knots_angle_rad"]):
+        raise CalibrationError(f"{where}: knots_width_mm and knots_angle_rad: expected lists of the same length, "
+                               f"found {len(out['knots_width_mm'])} and {len(out['knots_angle_rad'])}")
+    if "knots_covariance" in d:
+        m = len(out["knots_width_mm"])
+        out["knots_covariance"] = _nested(d["knots_covariance"], f"{where}: knots_covariance", (m, m))
+    return out

@@ -13,7 +13,7 @@ import numpy as np
 from calibration import coupon, marker_sheet
 from calibration.errors import CalibrationError
 from calibration.keys import number
-from calibration.law import Calibration, today_utc
+from calibration.law import Calibration, LawModel, today_utc
 from calibration.run_file import DIRECTIONS, MARKERS_IN_DICTIONARY, Run, new_run_doc, write_new_run
 
 log = logging.getLogger(__name__)
@@ -73,7 +73,11 @@ def plan_run(run_path: str | os.PathLike, *, widths_mm, replicates: int, h_mm: f
     panel_mm = float(panel_mm) if panel_mm is not None else float(math.ceil(marker_side_mm * 4 / 3 + max(widths) / 2 + 2))
     coupon.check_fits(panel_mm, marker_side_mm, widths)
     law = law or Calibration.paper_default()
-    k = law.b * math.sqrt(h_mm / d_mm ** 3)
+    if law.model is LawModel.LINEAR:  # the law's a and b at this run's thicknesses
+        k = law.b * math.sqrt(h_mm / d_mm ** 3)
+        nominal_law = {"a_rad": law.a_rad, "b": law.b, "h_mm": h_mm, "d_mm": d_mm}
+    else:  # a monotone law is its knots, for the thicknesses it was measured with
+        nominal_law = {"model": law.model.value, "sha256": law.sha256, "h_mm": law.h_mm, "d_mm": law.d_mm}
     rng = np.random.default_rng(seed)
     slots = rng.permutation(n).tolist()
     run_path = pathlib.Path(run_path)
@@ -87,7 +91,7 @@ def plan_run(run_path: str | os.PathLike, *, widths_mm, replicates: int, h_mm: f
     hinges = doc["hinges"]
     nominal = []
     for hd in hinges:
-        a = law.a_rad + k * hd["width_mm"]
+        a = law.a_rad + k * hd["width_mm"] if law.model is LawModel.LINEAR else law.angle_rad(hd["width_mm"])
         if a > coupon.MAX_NOMINAL_RAD:
             log.warning("hinge %d: %.2f mm folds to %.1f degrees by the nominal law; folded.obj shows 179",
                         hd["id"], hd["width_mm"], math.degrees(a))
@@ -98,8 +102,7 @@ def plan_run(run_path: str | os.PathLike, *, widths_mm, replicates: int, h_mm: f
     lay = coupon.layout(nominal, slots, panel_mm=panel_mm, spacing_mm=spacing_mm, columns=4)
     meta = {"run_file": run_path.name, "marker_dictionary": "DICT_4X4_50", "marker_side_mm": marker_side_mm,
             "marker_placement": "centred on its panel, front (+z) side, marker top edge toward +y",
-            "panel_mm": panel_mm, "nominal_law": {"a_rad": law.a_rad, "b": law.b, "h_mm": h_mm, "d_mm": d_mm,
-                                                  "source": law.label or law.source},
+            "panel_mm": panel_mm, "nominal_law": {**nominal_law, "source": law.label or law.source},
             "note": "print each hinge at coupon.hinges[k].width_mm (hinges.csv row k); the angles in hinges.csv "
                     "are what the nominal law expects; other rows are panel diagonals (rigid)"}
     bh = [{"width_mm": hd["width_mm"], "direction": hd["direction"], "nominal_angle_rad": nominal[i],

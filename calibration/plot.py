@@ -1,4 +1,5 @@
-"""The fit as a PNG, drawn with PIL: data, fitted law with its 95 % band, and residuals below."""
+"""The fit as a PNG, drawn with PIL: data, fitted law (linear or monotone, its knots marked) with its 95 % band,
+and residuals below."""
 
 from __future__ import annotations
 
@@ -74,11 +75,8 @@ def plot_fit(path: str | os.PathLike, res) -> None:
     xlim = (max(0.0, w.min() - 0.1 * np.ptp(w) - 0.1), w.max() + 0.1 * np.ptp(w) + 0.1)
     ws = np.linspace(*xlim, 100)
     fit_deg = np.degrees(cal.angle_rad(ws))
-    k = cal.slope_rad_per_mm
-    c = np.array(cal.covariance)
-    xs = k / cal.b * ws
-    mean_sd = np.sqrt(np.maximum(c[0, 0] + 2 * c[0, 1] * xs + c[1, 1] * xs ** 2, 0))
-    from calibration.law import _t975
+    mean_sd = np.asarray(cal.angle_fit_sd_rad(ws))
+    from calibration.law import LawModel, _t975
 
     q = _t975(cal.dof)
     pred_sd = np.asarray(cal.angle_sd_rad(ws))
@@ -86,8 +84,10 @@ def plot_fit(path: str | os.PathLike, res) -> None:
     ylo = min(ang.min(), fit_deg.min() - np.degrees(q * pred_sd.max())) - 5
     yhi = max(ang.max(), fit_deg.max() + np.degrees(q * pred_sd.max())) + 5
     top = _Axes(d, (90, 50, W - 30, 520), xlim, (ylo, yhi))
+    law = (f"a = {cal.a_rad:.4f} rad, b = {cal.b:.4f}" if cal.model is LawModel.LINEAR
+           else f"monotone, {len(cal.knots_width_mm) - 1} knots (squares)")
     top.frame("hinge width (mm)", "angle (deg)",
-              f"a = {cal.a_rad:.4f} rad, b = {cal.b:.4f}, R^2 = {cal.r2:.4f}, "
+              f"{law}, R^2 = {cal.r2:.4f}, "
               f"scatter {math.degrees(cal.sigma_within_rad):.2f} within / "
               f"{math.degrees(cal.sigma_between_rad):.2f} between runs (deg); band: 95 % fit, dashes: 95 % hinge")
     band = [top.px(x, y) for x, y in zip(ws, fit_deg + np.degrees(q * mean_sd))]
@@ -104,6 +104,11 @@ def plot_fit(path: str | os.PathLike, res) -> None:
     for i in range(len(w)):
         colour = RUN_COLOURS[int(p.run[i]) % len(RUN_COLOURS)]
         top.dot(w[i], ang[i], (220, 0, 0) if res.outlier[i] else colour, cross=bool(res.outlier[i]))
+    if cal.model is LawModel.MONOTONE:
+        for kw_, ka_ in zip(cal.knots_width_mm, np.degrees(cal.knots_angle_rad)):
+            if xlim[0] <= kw_ <= xlim[1]:
+                X, Y = top.px(kw_, ka_)
+                d.rectangle([X - 4, Y - 4, X + 4, Y + 4], outline=(0, 0, 0), width=2)
     for j, run in enumerate(res.runs[:8]):
         d.text((100, 60 + 14 * j), f"o {run}", fill=RUN_COLOURS[j % len(RUN_COLOURS)])
     resid = np.degrees(res.conditional_residual_rad)

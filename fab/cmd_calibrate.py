@@ -82,6 +82,11 @@ def add_parser(subparsers) -> None:
     sp.add_argument("--outlier-sigma", type=float, default=3.5)
     sp.add_argument("--rigid-below-deg", type=float, default=3.0)
     sp.add_argument("--label", default="")
+    sp.add_argument("--model", choices=["linear", "monotone"], default="linear",
+                    help="linear: the paper's alpha = a + b sqrt(h/d^3) L (default); monotone: a non-decreasing "
+                         "piecewise-linear law from (0, 0) through knots at the measured widths")
+    sp.add_argument("--knots-mm", metavar="W,W,...",
+                    help="knot widths of the monotone law, mm (default: one per designed width of the runs)")
     sp.set_defaults(run=_fit)
 
     sp = common(sub.add_parser("width", help="the hinge width for a fold angle"))
@@ -243,33 +248,57 @@ def _camera(args):
 def _fit(args):
     import pathlib
 
+    from calibration import CalibrationError
     from calibration.fit import fit_runs
     from calibration.plot import plot_fit
 
-    res = fit_runs(args.run_files, exclude_outliers=not args.keep_outliers, outlier_sigma=args.outlier_sigma,
-                   rigid_below_rad=math.radians(args.rigid_below_deg), label=args.label)
+    knots = _floats(args.knots_mm, "--knots-mm") if args.knots_mm else None
+    if knots is not None and args.model != "monotone":
+        raise CalibrationError("--knots-mm: knots belong to the monotone law; add --model monotone")
+    res = fit_runs(args.run_files, model=args.model, knots_mm=knots, exclude_outliers=not args.keep_outliers,
+                   outlier_sigma=args.outlier_sigma, rigid_below_rad=math.radians(args.rigid_below_deg),
+                   label=args.label)
     res.calibration.save(args.output)
     plot = args.plot or str(pathlib.Path(args.output).with_suffix(".png"))
     plot_fit(plot, res)
+    result, human = _fit_summary(res)
+    _emit(args, {"calibration_file": args.output, "plot": plot, **result}, human + f"wrote {args.output} and {plot}")
+
+
+def _fit_summary(res) -> tuple[dict, str]:
+    """The fit's result for --json (degrees beside radians) and its human lines."""
     cal = res.calibration
     ci = res.ci95
-    result = {"calibration_file": args.output, "plot": plot, "a_rad": cal.a_rad, "b": cal.b,
-              "a_deg": math.degrees(cal.a_rad), "ci95_a_rad": ci["a_rad"], "ci95_b": ci["b"],
+    common = {"model": cal.model.value, "sha256": cal.sha256,
               "sigma_within_deg": math.degrees(cal.sigma_within_rad),
               "sigma_between_deg": math.degrees(cal.sigma_between_rad), "r2": cal.r2, "n_points": cal.n_points,
-              "range_width_mm": list(cal.range_width_mm),
+              "dof": cal.dof, "range_width_mm": list(cal.range_width_mm),
               "range_angle_deg": [math.degrees(x) for x in cal.range_angle_rad],
+              "rigid_below_deg": math.degrees(cal.rigid_below_rad),
               "outliers": [dict(o) for o in res.outliers], "runs": list(cal.runs)}
-    _emit(args, result,
-          f"a = {cal.a_rad:.4f} rad ({math.degrees(cal.a_rad):.2f} deg) [{ci['a_rad'][0]:.4f}, {ci['a_rad'][1]:.4f}]\n"
-          f"b = {cal.b:.4f} [{ci['b'][0]:.4f}, {ci['b'][1]:.4f}]  (95 %)\n"
-          f"scatter within runs {math.degrees(cal.sigma_within_rad):.2f} deg, between runs "
-          f"{math.degrees(cal.sigma_between_rad):.2f} deg; R^2 {cal.r2:.4f}; {cal.n_points} points\n"
-          f"calibrated {cal.range_width_mm[0]:g}-{cal.range_width_mm[1]:g} mm = "
-          f"{math.degrees(cal.range_angle_rad[0]):.1f}-{math.degrees(cal.range_angle_rad[1]):.1f} deg\n"
-          + "".join(f"outlier: {o['run']} hinge {o['hinge']}: residual {o['residual_deg']:.1f} deg"
-                    f"{' (excluded)' if o['excluded'] else ''}\n" for o in res.outliers)
-          + f"wrote {args.output} and {plot}")
+    if cal.model.value == "linear":
+        result = {"a_rad": cal.a_rad, "b": cal.b, "a_deg": math.degrees(cal.a_rad), "ci95_a_rad": ci["a_rad"],
+                  "ci95_b": ci["b"], **common}
+        law = (f"a = {cal.a_rad:.4f} rad ({math.degrees(cal.a_rad):.2f} deg) [{ci['a_rad'][0]:.4f}, "
+               f"{ci['a_rad'][1]:.4f}]\nb = {cal.b:.4f} [{ci['b'][0]:.4f}, {ci['b'][1]:.4f}]  (95 %)\n")
+    else:
+        knots = [{"width_mm": w, "angle_deg": math.degrees(a), "se_deg": math.degrees(se),
+                  "ci95_deg": [math.degrees(lo), math.degrees(hi)], "merged": m}
+                 for w, a, se, (lo, hi), m in zip(cal.knots_width_mm, cal.knots_angle_rad, ci["se_knots_rad"],
+                                                  ci["knots_angle_rad"], ci["merged"])]
+        result = {"knots": knots, **common}
+        law = "monotone law, knots (width mm: angle deg +/- standard error, 95 %):\n" + "".join(
+            f"  {k['width_mm']:7.3f}: {k['angle_deg']:7.2f} +/- {k['se_deg']:.2f}  [{k['ci95_deg'][0]:.2f}, "
+            f"{k['ci95_deg'][1]:.2f}]{'  (flat: held equal to the knot before)' if k['merged'] else ''}\n"
+            for k in knots[1:])
+    human = (law + f"scatter within runs {math.degrees(cal.sigma_within_rad):.2f} deg, between runs "
+             f"{math.degrees(cal.sigma_between_rad):.2f} deg; R^2 {cal.r2:.4f}; {cal.n_points} points\n"
+             f"calibrated {cal.range_width_mm[0]:g}-{cal.range_width_mm[1]:g} mm = "
+             f"{math.degrees(cal.range_angle_rad[0]):.1f}-{math.degrees(cal.range_angle_rad[1]):.1f} deg; "
+             f"rigid below {math.degrees(cal.rigid_below_rad):.1f} deg; sha256 {cal.sha256[:16]}\n"
+             + "".join(f"outlier: {o['run']} hinge {o['hinge']}: residual {o['residual_deg']:.1f} deg"
+                       f"{' (excluded)' if o['excluded'] else ''}\n" for o in res.outliers))
+    return result, human
 
 
 # ------------------------------------------------------------------------------------------------ width

@@ -169,7 +169,8 @@ def _write(tmp_path, mutate):
 @pytest.mark.parametrize("mutate, pattern", [
     (lambda d: d.update(sigma_withn_rad=0.1), r"unknown key 'sigma_withn_rad'; did you mean 'sigma_within_rad'\?"),
     (lambda d: d.pop("b"), r"missing key 'b'"),
-    (lambda d: d.update(schema_version=2), r"schema_version 2 is not supported"),
+    (lambda d: d.update(schema_version=3), r"schema_version 3 is not supported"),
+    (lambda d: d.update(schema_version=2), r"model: expected linear or monotone, found .alpha_rad"),
     (lambda d: d.update(h_mm=-0.3), r"h_mm: expected a thickness in mm > 0, found -0.3"),
     (lambda d: d.update(range_width_mm=[-1, 3]), r"range_width_mm\[0\]: expected a width in mm >= 0, found -1"),
     (lambda d: d.update(a_rad="0.46 rad"), r"a_rad: expected a number, found '0.46 rad'"),
