@@ -42,7 +42,7 @@ FORMULA_MONOTONE = ("alpha_rad = the straight segments through (knots_width_mm, 
                     "non-decreasing")
 POLICIES = ("error", "snap", "rigid", "clamp")
 STATUSES = ("ok", "rigid", "snapped", "clamped")
-_EDGE_TOL_RAD = 1e-9  # so that width_for_angle(angle_rad(range edge)) is not refused by a rounding error
+EDGE_TOL_RAD = 1e-9  # so that width_for_angle(angle_rad(range edge)) is not refused by a rounding error
 
 H_MEASURES_DEFAULT = ("h: thickness of the active layer, the pre-strained polystyrene (Shrinky-Dinks) film "
                       "as printed on, before baking")
@@ -192,7 +192,7 @@ class Calibration:
         number(lo, f"{w}: range_width_mm[0]", lo=0, what="a width in mm")
         number(hi, f"{w}: range_width_mm[1]", lo=lo, lo_open=True, what="a width in mm greater than the low end")
         number(self.rigid_below_rad, f"{w}: rigid_below_rad", what="an angle in radians")
-        if not 0 <= self.rigid_below_rad <= self.range_angle_rad[0] + _EDGE_TOL_RAD:
+        if not 0 <= self.rigid_below_rad <= self.range_angle_rad[0] + EDGE_TOL_RAD:
             raise CalibrationError(f"{w}: rigid_below_deg {math.degrees(self.rigid_below_rad):.2f}: expected between 0 "
                                    f"and the smallest calibrated angle, {math.degrees(self.range_angle_rad[0]):.2f}")
         # the file rounds rigid_below_deg: a threshold at the smallest calibrated angle stays there, so that angle
@@ -384,8 +384,8 @@ class Calibration:
             raise _PolicyError(i, f"angle {ang[i]!r} rad is not a fold angle (expected finite, |angle| <= 180 degrees)")
         (wlo, whi), (alo, ahi) = self.range_width_mm, self.range_angle_rad
         rigid = mag < self.rigid_below_rad
-        below = ~rigid & (mag < alo - _EDGE_TOL_RAD)
-        above = mag > ahi + _EDGE_TOL_RAD
+        below = ~rigid & (mag < alo - EDGE_TOL_RAD)
+        above = mag > ahi + EDGE_TOL_RAD
         status = np.full(ang.shape, "ok", dtype="<U7")
         if below.any() and policy == "error":
             i = int(np.flatnonzero(below)[0])

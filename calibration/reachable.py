@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from calibration.keys import number
+from calibration.law import EDGE_TOL_RAD
 
-_EDGE_TOL_RAD = 1e-9  # as calibration.law: an angle this close to a range edge is inside it
 _PX_TOL = 1e-9  # a width within this many pixels of the range edge counts as inside
 
 
@@ -84,8 +84,8 @@ class ReachableFolds:
         bool array of the same shape (a bool for a scalar).
         """
         mag = np.abs(np.asarray(angle_rad, dtype=float))
-        ok = (mag < self.rigid_below_rad) | ((mag >= self.alpha_min_rad - _EDGE_TOL_RAD)
-                                             & (mag <= self.alpha_max_rad + _EDGE_TOL_RAD))
+        ok = (mag < self.rigid_below_rad) | ((mag >= self.alpha_min_rad - EDGE_TOL_RAD)
+                                             & (mag <= self.alpha_max_rad + EDGE_TOL_RAD))
         return bool(ok) if ok.ndim == 0 else ok
 
     def nearest_printable(self, angle_rad) -> np.ndarray:
