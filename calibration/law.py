@@ -22,6 +22,7 @@ import math
 import os
 import pathlib
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import yaml
@@ -30,6 +31,9 @@ from calibration.atomic_write import atomic_write
 from calibration.errors import CalibrationError
 from calibration.keys import check_keys, integer, number, text
 from calibration.piecewise import evaluate, inverse_narrowest, segment_slope
+
+if TYPE_CHECKING:
+    from calibration.reachable import ReachableFolds
 
 log = logging.getLogger(__name__)
 
@@ -458,7 +462,7 @@ class Calibration:
         return f"{math.degrees(alo):.2f}-{math.degrees(ahi):.2f} degrees with widths {wlo:g}-{whi:g} mm"
 
     # ------------------------------------------------------------------ what a printer can fold
-    def reachable_set(self, pitch_mm: float):
+    def reachable_set(self, pitch_mm: float) -> "ReachableFolds":
         """The folds this calibration can print at a pixel pitch: a :class:`calibration.ReachableFolds`.
 
         Parameters
