@@ -13,27 +13,46 @@ import pathlib
 import numpy as np
 
 
+# stroke colour per class; given as attributes too (some cutter software ignores CSS and fills the shapes black)
+SVG_STROKE = {"cut": "#d00", "outline": "#00d", "fiducial": "#080"}
+SVG_STROKE_WIDTH_MM = 0.1
+
+
 def write_svg(path, loops_mm: list[np.ndarray], outline_mm: np.ndarray, fiducials_mm: np.ndarray,
               fid_radius_mm: float, size_mm: tuple[float, float]) -> None:
-    """Write an SVG with ``width``/``height`` in mm and a viewBox in mm (1 user unit = 1 mm)."""
+    """Write an SVG with ``width``/``height`` in mm and a viewBox in mm (1 user unit = 1 mm).
+
+    Every element carries its style twice: as presentation attributes (``stroke``, ``fill="none"``,
+    ``stroke-width``), which every SVG reader applies, and through its class in a ``<style>`` sheet.
+    """
     W, H = size_mm
+    css = "".join(f".{c}{{fill:none;stroke:{col};stroke-width:{SVG_STROKE_WIDTH_MM:g}}}"
+                  for c, col in SVG_STROKE.items())
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{W:.4f}mm" height="{H:.4f}mm" '
-           f'viewBox="0 0 {W:.4f} {H:.4f}">',
-           '<style>.cut{fill:none;stroke:#d00;stroke-width:0.1}.outline{fill:none;stroke:#00d;stroke-width:0.1}'
-           '.fiducial{fill:none;stroke:#080;stroke-width:0.1}</style>']
+           f'viewBox="0 0 {W:.4f} {H:.4f}">', f"<style>{css}</style>"]
+
+    def style(cls):
+        return f'class="{cls}" fill="none" stroke="{SVG_STROKE[cls]}" stroke-width="{SVG_STROKE_WIDTH_MM:g}"'
+
     for L in [outline_mm] + list(loops_mm):
         cls = "outline" if L is outline_mm else "cut"
         pts = " ".join(f"{x:.4f},{y:.4f}" for x, y in L)
-        out.append(f'<polygon class="{cls}" points="{pts}"/>')
+        out.append(f'<polygon {style(cls)} points="{pts}"/>')
     for x, y in fiducials_mm:
-        out.append(f'<circle class="fiducial" cx="{x:.4f}" cy="{y:.4f}" r="{fid_radius_mm:.4f}"/>')
+        out.append(f'<circle {style("fiducial")} cx="{x:.4f}" cy="{y:.4f}" r="{fid_radius_mm:.4f}"/>')
     out.append("</svg>")
     pathlib.Path(path).write_text("\n".join(out) + "\n")
 
 
 def write_dxf(path, loops_mm, outline_mm, fiducials_mm, fid_radius_mm, size_mm) -> None:
-    """Write a DXF (R2010, $INSUNITS = mm) with closed LWPOLYLINEs on CUT/OUTLINE and CIRCLEs on FIDUCIAL."""
+    """Write a DXF (R2010, $INSUNITS = mm) with closed LWPOLYLINEs on CUT/OUTLINE and CIRCLEs on FIDUCIAL.
+
+    The drawing extents ($EXTMIN/$EXTMAX) are the entities' bounding box (computed by ``ezdxf.bbox``), and the
+    view is zoomed to them, so a reader that trusts the header frames the part.
+    """
     import ezdxf
+    import ezdxf.bbox
+    import ezdxf.zoom
 
     H = size_mm[1]
     doc = ezdxf.new("R2010")
@@ -51,4 +70,10 @@ def write_dxf(path, loops_mm, outline_mm, fiducials_mm, fid_radius_mm, size_mm) 
         msp.add_lwpolyline(up(L), close=True, dxfattribs={"layer": "CUT"})
     for c in up(fiducials_mm):
         msp.add_circle(c, fid_radius_mm, dxfattribs={"layer": "FIDUCIAL"})
+    box = ezdxf.bbox.extents(msp)
+    if box.has_data:
+        lo, hi = (float(box.extmin.x), float(box.extmin.y), 0.0), (float(box.extmax.x), float(box.extmax.y), 0.0)
+        doc.header["$EXTMIN"], doc.header["$EXTMAX"] = lo, hi
+        msp.reset_extents(lo, hi)
+        ezdxf.zoom.extents(msp)
     doc.saveas(str(path))

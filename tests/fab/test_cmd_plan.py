@@ -177,7 +177,7 @@ def test_cut_files_at_scale(job):
     # the strip is 4 x 1 squares of 20 model units at model_unit_mm 0.5: 40 x 10 mm
     assert np.ptp(pts[:, 0]) == pytest.approx(40.0) and np.ptp(pts[:, 1]) == pytest.approx(10.0)
     svg_pts = np.array([[float(v) for v in xy.split(",")] for xy in
-                        re.search(r'class="cut" points="([^"]+)"', svg).group(1).split()])
+                        re.search(r'class="cut"[^>]* points="([^"]+)"', svg).group(1).split()])
     assert np.ptp(svg_pts[:, 0]) == pytest.approx(40.0, abs=1e-3)
 
 
