@@ -11,7 +11,7 @@ import numpy as np
 
 from design.errors import DesignError
 from design.mesh import Mesh
-from design.topology import boundary_loops, face_components, topology, vertex_fans
+from design.topology import boundary_loops, corner_fans, face_components, topology, vertex_fans
 
 log = logging.getLogger(__name__)
 
@@ -20,12 +20,14 @@ FORMATS = (".stl", ".obj", ".ply", ".off")
 
 @dataclass(frozen=True)
 class IntakeReport:
-    """What intake changed: counts of merged vertices, dropped faces and unreferenced vertices removed."""
+    """What intake changed: counts of merged vertices, dropped faces and unreferenced vertices removed, and of the
+    coincident vertices kept apart (merging them would have joined faces only at a point)."""
 
     merged_vertices: int
     dropped_degenerate_faces: int
     removed_unreferenced_vertices: int
     boundary_loops: int
+    kept_apart_vertices: int = 0
 
     def as_dict(self) -> dict:
         return dict(self.__dict__)
@@ -98,6 +100,10 @@ def clean(V: np.ndarray, F: np.ndarray, source: str = "mesh") -> tuple[Mesh, Int
     """Merge exactly coincident vertices, drop degenerate faces and unreferenced vertices (first-occurrence order
     is kept), then check that the result is one connected, consistently oriented two-manifold with boundary.
 
+    Coincident vertices are merged only where the merged vertex stays manifold: where a surface's boundary touches
+    itself at a point (two fans of faces that share no edge there), the vertices stay apart and the mesh is
+    accepted; a vertex that the file itself gives to two such fans is refused.
+
     Raises
     ------
     DesignError
@@ -113,24 +119,24 @@ def clean(V: np.ndarray, F: np.ndarray, source: str = "mesh") -> tuple[Mesh, Int
                           f"first at vertex {int(np.flatnonzero(bad)[0])}")
     if F.min() < 0 or F.max() >= len(V):
         raise DesignError(f"{source}: a face refers to a vertex that does not exist")
-    # merge exact duplicates, keeping the first occurrence's position in the order
+    # merge exact duplicates (an STL's triangle soup), keeping the first occurrence's position in the order
     _, first, inv = np.unique(V, axis=0, return_index=True, return_inverse=True)
-    rep = first[inv.ravel()]  # representative (first occurrence) of every vertex
-    merged = int(len(V) - len(first))
-    F = rep[F]
-    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    Fg = first[inv.ravel()][F]  # every corner on the first occurrence of its position
+    a, b, c = V[Fg[:, 0]], V[Fg[:, 1]], V[Fg[:, 2]]
     area2 = np.linalg.norm(np.cross(b - a, c - a), axis=1)
     scale = float(np.linalg.norm(V.max(0) - V.min(0))) or 1.0
-    degenerate = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0]) | (area2 <= 1e-14 * scale**2)
-    F = F[~degenerate]
+    degenerate = (Fg[:, 0] == Fg[:, 1]) | (Fg[:, 1] == Fg[:, 2]) | (Fg[:, 2] == Fg[:, 0]) | (area2 <= 1e-14 * scale**2)
+    F, Fg = F[~degenerate], Fg[~degenerate]
     if len(F) == 0:
         raise DesignError(f"{source}: every face is degenerate")
+    referenced = len(np.unique(F))  # the given vertices the faces use
+    F, apart = _merge_keeping_manifold(F, Fg, len(V))
     used = np.zeros(len(V), dtype=bool)
     used[F.ravel()] = True
     keep = np.flatnonzero(used)
     remap = -np.ones(len(V), dtype=np.int64)
     remap[keep] = np.arange(len(keep))
-    removed = int(len(V) - len(keep) - merged)
+    merged, removed = referenced - len(keep), len(V) - referenced
     V, F = V[keep], remap[F]
     n = len(V)
 
@@ -160,8 +166,36 @@ def clean(V: np.ndarray, F: np.ndarray, source: str = "mesh") -> tuple[Mesh, Int
     if not loops:
         raise DesignError(f"{source}: the surface is closed (no boundary); a flat sheet can only fold into an open "
                           f"surface: cut it open first, e.g. remove the faces of one side or cut along a loop")
-    report = IntakeReport(merged, int(degenerate.sum()), max(removed, 0), len(loops))
+    report = IntakeReport(merged, int(degenerate.sum()), removed, len(loops), apart)
     return Mesh(V, F), report
+
+
+def _merge_keeping_manifold(F: np.ndarray, Fg: np.ndarray, n: int) -> tuple[np.ndarray, int]:
+    """Merge coincident vertices except where the merged vertex would join faces only at a point.
+
+    Parameters
+    ----------
+    F : (m, 3) int64, the given vertex ids.
+    Fg : (m, 3) int64, the same corners with every exact duplicate merged (ids of first occurrences).
+    n : number of given vertices.
+
+    Returns
+    -------
+    (m, 3) int64 vertex ids, each the smallest given id of its merged vertex, and how many more vertices this keeps
+    than merging every duplicate would (positions kept apart). Corners of a merged vertex stay together where
+    their faces are joined across edges (one fan) or the given mesh already shared the vertex; fans that meet
+    only at the merged point (a boundary that touches itself) keep a vertex each. A given vertex that is
+    already non-manifold stays as it is, for the checks that follow to refuse it.
+    """
+    given = F.ravel()
+    order = np.argsort(given, kind="stable")
+    same = given[order[1:]] == given[order[:-1]]
+    join = np.column_stack([order[:-1][same], order[1:][same]])
+    label = corner_fans(Fg, n, join=join)
+    rep = np.full(label.max() + 1, np.iinfo(np.int64).max)
+    np.minimum.at(rep, label, given)
+    out = rep[label].reshape(-1, 3)
+    return out, int(len(np.unique(out)) - len(np.unique(Fg)))
 
 
 def load_mesh(path) -> tuple[Mesh, IntakeReport]:
@@ -171,4 +205,7 @@ def load_mesh(path) -> tuple[Mesh, IntakeReport]:
     if report.merged_vertices or report.dropped_degenerate_faces:
         log.info("%s: merged %d duplicate vertices, dropped %d degenerate faces", path, report.merged_vertices,
                  report.dropped_degenerate_faces)
+    if report.kept_apart_vertices:
+        log.info("%s: kept %d coincident vertices apart (the surface touches itself there only at a point)", path,
+                 report.kept_apart_vertices)
     return mesh, report

@@ -100,8 +100,13 @@ def face_components(F: np.ndarray, n_vertices: int) -> tuple[int, np.ndarray]:
     return sp.csgraph.connected_components(A, directed=False)
 
 
-def vertex_fans(F: np.ndarray, n_vertices: int) -> np.ndarray:
-    """Number of edge-connected fans of faces around each vertex (1 on a manifold; 0 if unreferenced)."""
+def corner_fans(F: np.ndarray, n_vertices: int, join: np.ndarray | None = None) -> np.ndarray:
+    """Label each corner (face k's corner j at index 3k + j) by the edge-connected fan of faces around its vertex.
+
+    Two corners of one vertex share a label when their faces are joined across edges at that vertex (a manifold
+    vertex has one fan, a vertex where faces meet only at a point has several). ``join``, (p, 2) corner indices,
+    puts further pairs of corners under one label. Returns (3m,) int labels.
+    """
     F = np.asarray(F, dtype=np.int64)
     m = len(F)
     topo = topology(F, n_vertices)
@@ -113,9 +118,17 @@ def vertex_fans(F: np.ndarray, n_vertices: int) -> np.ndarray:
         v = topo.E[inner, end]
         rows.append(corner(f1, v))
         cols.append(corner(f2, v))
+    if join is not None and len(join):
+        rows.append(np.asarray(join)[:, 0])
+        cols.append(np.asarray(join)[:, 1])
     rows, cols = np.concatenate(rows), np.concatenate(cols)
     A = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(3 * m, 3 * m))
-    _, label = sp.csgraph.connected_components(A, directed=False)
-    vert = F.ravel()
-    pairs = np.unique(np.column_stack([vert, label]), axis=0)
+    return sp.csgraph.connected_components(A, directed=False)[1]
+
+
+def vertex_fans(F: np.ndarray, n_vertices: int) -> np.ndarray:
+    """Number of edge-connected fans of faces around each vertex (1 on a manifold; 0 if unreferenced)."""
+    F = np.asarray(F, dtype=np.int64)
+    label = corner_fans(F, n_vertices)
+    pairs = np.unique(np.column_stack([F.ravel(), label]), axis=0)
     return np.bincount(pairs[:, 0], minlength=n_vertices)

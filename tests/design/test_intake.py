@@ -102,3 +102,53 @@ def test_other_formats_read(tmp_path):
         mesh, _ = load_mesh(p)
         assert len(mesh.F) == len(F)
         np.testing.assert_allclose(np.sort(mesh.V, axis=0), np.sort(V, axis=0), atol=1e-6)
+
+
+def pinched_c(split: bool):
+    """A 3 x 3 grid of cells without its centre and its top-right cell: a C whose two ends touch at one point,
+    grid vertex (2, 2) (index 10). With ``split`` the cells on either side have their own copy of it (index 16)."""
+    V, F = grid_mesh(4, 4)
+    cells = [(ci, cj) for cj in range(3) for ci in range(3) if (ci, cj) not in ((1, 1), (2, 2))]
+    rows = []
+    for ci, cj in cells:
+        a = cj * 4 + ci
+        rows += [[a, a + 1, a + 5], [a, a + 5, a + 4]]
+    F = np.array(rows)
+    if split:
+        V = np.vstack([V, V[10]])
+        right = np.isin(np.arange(len(F)), [i for i, r in enumerate(rows) if 6 in r])  # cell (2, 1)
+        F[right] = np.where(F[right] == 10, 16, F[right])
+    return V, F
+
+
+def test_a_boundary_that_touches_itself_at_a_point_is_accepted(tmp_path):
+    from design.topology import boundary_loops, vertex_fans
+
+    V, F = pinched_c(split=True)
+    from_file, rep = load_mesh(write_obj(tmp_path / "c.obj", V, F))
+    assert rep.kept_apart_vertices == 1 and len(from_file.F) == len(F)
+    mesh, rep = clean(V, F)
+    # the two coincident vertices stay two: merging them would join the surface at a single point
+    assert rep.kept_apart_vertices == 1 and rep.merged_vertices == 0 and rep.removed_unreferenced_vertices == 1
+    keep = [i for i in range(len(V)) if i != 15]  # (3, 3) belonged to the cell left out
+    np.testing.assert_array_equal(mesh.V, V[keep])  # first-occurrence order kept
+    assert (vertex_fans(mesh.F, len(mesh.V)) == 1).all() and len(boundary_loops(mesh.F, len(mesh.V))) == 1
+    np.testing.assert_array_equal(mesh.V[10], mesh.V[15])
+
+
+def test_the_same_surface_as_a_triangle_soup_merges_everywhere_else():
+    V, F = pinched_c(split=True)
+    soup_V = V[F].reshape(-1, 3)
+    soup_F = np.arange(len(soup_V)).reshape(-1, 3)
+    mesh, rep = clean(soup_V, soup_F)
+    # 15 distinct positions are used; the pinch is two vertices, every other position one
+    assert len(mesh.V) == 16 and rep.kept_apart_vertices == 1
+    assert rep.merged_vertices == len(soup_V) - len(mesh.V)
+    pos, count = np.unique(mesh.V, axis=0, return_counts=True)
+    assert count.max() == 2 and np.array_equal(pos[count == 2][0], V[10])
+
+
+def test_a_vertex_the_file_itself_shares_between_two_fans_is_refused(tmp_path):
+    V, F = pinched_c(split=False)
+    with pytest.raises(DesignError, match="1 non-manifold vertices .* first vertex 10"):
+        load_mesh(write_obj(tmp_path / "c.obj", V, F))
