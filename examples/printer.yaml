@@ -41,8 +41,6 @@ serial:
   baud: 115200
 limits:
   max_exposure_s: 120.0
-sl1:
-  printer_model: SL1
-  printer_profile: fab4d-mip-sl-4k
+sl1:                        # the .sl1 archives (docs/fabrication.md); printerModel is this profile's name, as
+  printer_profile: fab4d-mip-sl-4k  # these images are not a Prusa SL1's (printer_model: to name another)
   material_name: clear-resin
-  num_fade: 0

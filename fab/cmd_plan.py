@@ -29,7 +29,8 @@ def add_parser(sub) -> None:
                    help="angles outside the calibrated range: error (default), snap, rigid or clamp")
     p.add_argument("-o", "--output", required=True, metavar="JOB_DIR", help="job directory to create")
     p.add_argument("--force", action="store_true", help="replace an existing JOB_DIR")
-    p.add_argument("--name", help="job name (default: the design directory's name)")
+    p.add_argument("--name", help="job name (default: the design directory's name); it names the .sl1 archives' "
+                                  "layer files, so no path separators, line breaks, '=' or '\"'")
     p.set_defaults(run=run)
 
 
@@ -43,6 +44,26 @@ def load_calibration(path, profile):
     h_mm = profile.film_thickness_um / 1000
     d_mm = profile.layer("body_front").thickness_um / 1000
     return Calibration.paper_default().replace(h_mm=h_mm, d_mm=d_mm)
+
+
+def job_name(design_dir, name=None) -> str:
+    """The job's name: ``name``, or the design directory's; it names the .sl1 files (:mod:`fab.sl1`).
+
+    Raises
+    ------
+    FabError
+        If the name cannot name the .sl1 archives' files.
+    """
+    from fab.sl1 import job_name_problem
+
+    chosen = name if name is not None else pathlib.Path(design_dir).resolve().name
+    problem = job_name_problem(chosen)
+    if problem and name is not None:
+        raise FabError(f"--name {chosen!r}: {problem}; the name becomes the .sl1 archives' jobDir and layer file "
+                       f"names")
+    if problem:
+        raise FabError(f"the design directory's name {chosen!r} cannot name the job: {problem}; pass --name NAME")
+    return chosen
 
 
 def plan_to_dir(design_dir, printer, out, cal=None, calibration_path=None, policy="error", force=False,
@@ -62,6 +83,7 @@ def plan_to_dir(design_dir, printer, out, cal=None, calibration_path=None, polic
     out = pathlib.Path(out)
     if out.exists() and not force:
         raise FabError(f"{out} exists; pass --force to replace it")
+    name = job_name(design_dir, name)
     profile = load_profile(printer)
     bundle = read_bundle(design_dir)
     cal = cal if cal is not None else load_calibration(calibration_path, profile)

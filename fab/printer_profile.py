@@ -78,10 +78,10 @@ SCHEMA = {
     "serial": {"baud": (int, 300, 10_000_000, 115200)},
     "limits": {"max_exposure_s": (float, 0.01, 3600.0, 120.0)},
     "sl1": {
-        "printer_model": (str, None, None, "SL1"),
+        # "": SL1/SL1S where the projector is that printer's display, else the profile's name (fab.sl1)
+        "printer_model": (str, None, None, ""),
         "printer_profile": (str, None, None, "fab4d"),
         "material_name": (str, None, None, "resin"),
-        "num_fade": (int, 0, 100, 0),
     },
 }
 
@@ -208,7 +208,9 @@ def profile_from_dict(data: dict, source: str = "printer.yaml") -> PrinterProfil
     Raises
     ------
     FabError
-        On an unknown key (with a did-you-mean), a missing key, a wrong type or a value out of range.
+        On an unknown key (with a did-you-mean), a missing key, a wrong type or a value out of range, or an
+        ``sl1.printer_model`` that names a Prusa printer whose display the projector is not
+        (:func:`fab.sl1.printer_model`).
     """
     raw = _check(data, SCHEMA, "", source)
     layers = []
@@ -224,7 +226,15 @@ def profile_from_dict(data: dict, source: str = "printer.yaml") -> PrinterProfil
         layers.append(LayerSpec(name, d["thickness_um"], d["slice_um"], d["exposure_s"], d["exposure_first_s"]))
     if raw["z_stage"]["min_um"] >= raw["z_stage"]["max_um"]:
         raise FabError(f"{source}: z_stage.min_um must be below z_stage.max_um")
-    return PrinterProfile(raw=raw, source=source, layers=tuple(layers))
+    # these become `key = value` lines of the .sl1's config.ini and prusaslicer.ini
+    for path, value in (("name", raw["name"]), *((f"sl1.{k}", v) for k, v in raw["sl1"].items())):
+        if any(ord(c) < 32 or ord(c) == 127 for c in value):
+            raise FabError(f"{source}: {path} must be one line without control characters, got {value!r}")
+    profile = PrinterProfile(raw=raw, source=source, layers=tuple(layers))
+    from fab.sl1 import printer_model
+
+    printer_model(profile)  # a profile that claims a Prusa printer it does not match is refused here
+    return profile
 
 
 def load_profile(path) -> PrinterProfile:
