@@ -256,7 +256,8 @@ def _fit(args):
     result = {"calibration_file": args.output, "plot": plot, "a_rad": cal.a_rad, "b": cal.b,
               "a_deg": math.degrees(cal.a_rad), "ci95_a_rad": ci["a_rad"], "ci95_b": ci["b"],
               "sigma_within_deg": math.degrees(cal.sigma_within_rad),
-              "sigma_between_deg": math.degrees(cal.sigma_between_rad), "r2": cal.r2, "n_points": cal.n_points,
+              "sigma_between_deg": math.degrees(cal.sigma_between_rad),
+              "r2": cal.r2 if math.isfinite(cal.r2) else None, "n_points": cal.n_points,
               "range_width_mm": list(cal.range_width_mm),
               "range_angle_deg": [math.degrees(x) for x in cal.range_angle_rad],
               "outliers": [dict(o) for o in res.outliers], "runs": list(cal.runs)}
@@ -264,7 +265,9 @@ def _fit(args):
           f"a = {cal.a_rad:.4f} rad ({math.degrees(cal.a_rad):.2f} deg) [{ci['a_rad'][0]:.4f}, {ci['a_rad'][1]:.4f}]\n"
           f"b = {cal.b:.4f} [{ci['b'][0]:.4f}, {ci['b'][1]:.4f}]  (95 %)\n"
           f"scatter within runs {math.degrees(cal.sigma_within_rad):.2f} deg, between runs "
-          f"{math.degrees(cal.sigma_between_rad):.2f} deg; R^2 {cal.r2:.4f}; {cal.n_points} points\n"
+          f"{math.degrees(cal.sigma_between_rad):.2f} deg; "
+          + (f"R^2 {cal.r2:.4f}" if math.isfinite(cal.r2) else "R^2 undefined (every angle measured the same)")
+          + f"; {cal.n_points} points\n"
           f"calibrated {cal.range_width_mm[0]:g}-{cal.range_width_mm[1]:g} mm = "
           f"{math.degrees(cal.range_angle_rad[0]):.1f}-{math.degrees(cal.range_angle_rad[1]):.1f} deg\n"
           + "".join(f"outlier: {o['run']} hinge {o['hinge']}: residual {o['residual_deg']:.1f} deg"

@@ -13,11 +13,13 @@ to print the job is shown. The steps' own output goes to stderr; stdout gets the
 from __future__ import annotations
 
 import contextlib
+import io
 import json
 import pathlib
 import sys
 
 from fab.errors import FabError
+from fab.verdict import parse_error_limit
 
 
 class UsageError(FabError):
@@ -45,6 +47,9 @@ def add_parser(sub) -> None:
     p.add_argument("--policy", default="rigid", choices=("error", "snap", "rigid", "clamp"),
                    help="angles outside the calibrated range (default rigid here: most meshes have folds under "
                         "the paper's 26 degrees; the report shows the predicted as-printed error)")
+    p.add_argument("--max-predicted-error", type=parse_error_limit, metavar="MM|P%",
+                   help="stop after the design when the planned part would be further than this from it "
+                        "(fab plan --max-predicted-error: mm, or a percentage of its diagonal like 1.5%%)")
     p.add_argument("--force", action="store_true", help="reuse an OUT_DIR that is not empty")
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     p.set_defaults(run=run)
@@ -72,9 +77,10 @@ def _step(argv: list[str], quiet: bool) -> int:
     """Run one subcommand in-process; its stdout goes to stderr so that ours stays the summary."""
     from fab.cli import build_parser
 
-    print("$ fab " + " ".join(argv), file=sys.stderr, flush=True)
+    if not quiet:  # -q: errors only, and a step's error comes back as its exception
+        print("$ fab " + " ".join(argv), file=sys.stderr, flush=True)
     args = build_parser().parse_args((["-q"] if quiet else []) + argv)
-    with contextlib.redirect_stdout(sys.stderr):
+    with contextlib.redirect_stdout(io.StringIO() if quiet else sys.stderr):
         rc = args.run(args)
     return 0 if rc is None else int(rc)
 
@@ -93,7 +99,9 @@ def run(args) -> int:
     _step(["design", args.mesh, "-o", str(d), "--unit-mm", repr(args.unit_mm), "--samples", str(args.samples)], q)
     summary["steps"].append("design")
     plan = ["plan", str(d), "--printer", args.printer, "--policy", args.policy, "-o", str(j), "--force"]
-    _step(plan + (["--calibration", args.calibration] if args.calibration else []), q)
+    plan += ["--calibration", args.calibration] if args.calibration else []
+    plan += ["--max-predicted-error", args.max_predicted_error.text] if args.max_predicted_error else []
+    _step(plan, q)
     summary["steps"].append("plan")
     rc = 0
     printing = args.sim or args.port

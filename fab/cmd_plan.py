@@ -1,9 +1,11 @@
-"""``fab plan DESIGN_DIR --printer PRINTER.yaml [--calibration CAL.yaml] [--policy P] -o JOB_DIR``.
+"""``fab plan DESIGN_DIR --printer PRINTER.yaml [--calibration CAL.yaml] [--policy P] [--max-predicted-error E]
+[--json] -o JOB_DIR``.
 
 Reads a design bundle, computes hinge widths, masks for every layer, the film cut file, the print job, the
 predicted shape and the .sl1 archives, and writes them to JOB_DIR atomically: everything is built in a temporary
 directory beside JOB_DIR and moved into place with ``os.replace`` at the end, so a failure leaves no partial
-JOB_DIR (an existing JOB_DIR is replaced only with ``--force``).
+JOB_DIR (an existing JOB_DIR is replaced only with ``--force``). Every plan ends with its verdict on stderr
+(fab.verdict); past ``--max-predicted-error`` it is an error and nothing is written.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import sys
 from design.atomic import atomic_directory
 from fab.errors import FabError
 from fab.hinge_widths import POLICIES
+from fab.verdict import parse_error_limit
 
 log = logging.getLogger(__name__)
 
@@ -31,6 +34,10 @@ def add_parser(sub) -> None:
     p.add_argument("--force", action="store_true", help="replace an existing JOB_DIR")
     p.add_argument("--name", help="job name (default: the design directory's name); it names the .sl1 archives' "
                                   "layer files, so no path separators, line breaks, '=' or '\"'")
+    p.add_argument("--max-predicted-error", type=parse_error_limit, metavar="MM|P%",
+                   help="exit 1, writing nothing, when the predicted part is further than this from the design "
+                        "(Hausdorff max in mm, or a percentage of its diagonal like 1.5%%)")
+    p.add_argument("--json", action="store_true", help="print the decisive figures as JSON on stdout")
     p.set_defaults(run=run)
 
 
@@ -67,18 +74,23 @@ def job_name(design_dir, name=None) -> str:
 
 
 def plan_to_dir(design_dir, printer, out, cal=None, calibration_path=None, policy="error", force=False,
-                name=None, progress=None, now=None) -> dict:
+                name=None, progress=None, now=None, max_error=None) -> dict:
     """Everything ``fab plan`` does, callable from Python; returns the job report.
+
+    ``max_error`` (a :class:`fab.verdict.ErrorLimit`) refuses a plan whose predicted part is further from the
+    design; the report carries the verdict (``verdict``) and the predicted shape's distance to input.obj
+    (``predicted.to_input``).
 
     Raises
     ------
     FabError
-        On any user-fixable problem; JOB_DIR is then left as it was.
+        On any user-fixable problem, or a predicted error past ``max_error``; JOB_DIR is then left as it was.
     """
     from fab.bundle_io import read_bundle
     from fab.job import write_job
     from fab.plan import make_plan
     from fab.printer_profile import load_profile
+    from fab.verdict import check_limit, distance_to_input, verdict
 
     out = pathlib.Path(out)
     if out.exists() and not force:
@@ -88,27 +100,64 @@ def plan_to_dir(design_dir, printer, out, cal=None, calibration_path=None, polic
     bundle = read_bundle(design_dir)
     cal = cal if cal is not None else load_calibration(calibration_path, profile)
     plan = make_plan(bundle, profile, cal, policy=policy, progress=progress)
+    if progress:
+        progress("distance to input.obj")
+    plan.report["predicted"]["to_input"] = distance_to_input(bundle, plan.predicted)
+    v = verdict(plan.report)
+    plan.report["verdict"] = v.as_dict()
+    if max_error is not None:
+        past = check_limit(v, max_error)
+        plan.report["max_predicted_error"] = {"limit": max_error.text, "limit_mm": max_error.limit_mm(v.diagonal_mm),
+                                              "passed": past is None}
+        if past:
+            raise FabError(f"{past}; {out} not written")
     with atomic_directory(out) as tmp:
         report = write_job(plan, tmp, name=name, progress=progress, now=now)
     return report
 
 
 def run(args) -> int:
-    from fab.progress import Progress
+    import json
 
-    prog = Progress(enabled=not getattr(args, "quiet", False))
+    from fab.progress import Progress
+    from fab.verdict import plan_summary
+
+    quiet = bool(getattr(args, "quiet", False))
+    prog = Progress(enabled=not quiet)
     report = plan_to_dir(args.design_dir, args.printer, args.output, calibration_path=args.calibration,
-                         policy=args.policy, force=args.force, name=args.name, progress=prog)
+                         policy=args.policy, force=args.force, name=args.name, progress=prog,
+                         max_error=args.max_predicted_error)
     prog.done()
-    h, p, g = report["hinges"], report["predicted"], report.get("gap_measurement", {})
-    print(f"{args.output}: {report['layers']} layers, {h['count']} hinges ({h['rigid']} rigid, {h['valley']} valley, "
-          f"{h['mountain']} mountain, {len(h['unreachable'])} unreachable under --policy {report['policy']})")
-    print(f"  placement: rotated {report['placement']['rotation_deg']:.1f} deg, "
-          f"{report['placement']['pattern_box_mm'][0]:.1f} x {report['placement']['pattern_box_mm'][1]:.1f} mm")
-    print(f"  masks: {report['timings']['masks_s']:.2f} s; gap error max {g.get('error_px_max_abs', float('nan')):.3f} "
-          f"px over {g.get('hinges_measured', 0)} hinges")
-    print(f"  predicted shape: Hausdorff {p['hausdorff_max_mm']:.4f} mm max, {p['hausdorff_mean_mm']:.4f} mm mean "
-          f"to the design's folded shape")
-    for w in report["warnings"] + report["sl1"]["warnings"]:
-        print(f"  warning: {w}", file=sys.stderr)
+    summary = plan_summary(report, args.output)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        for line in summary_lines(report, args.output):
+            print(line)
+    if not quiet:
+        for w in summary["warnings"]:
+            print(f"  warning: {w}", file=sys.stderr)
+        print(f"fab plan: {summary['verdict']['text']}", file=sys.stderr)
     return 0
+
+
+def summary_lines(report: dict, output) -> list[str]:
+    """The human summary of a job's report (stdout of ``fab plan``)."""
+    h, p, g = report["hinges"], report["predicted"], report.get("gap_measurement") or {}
+    gap = (f"gap error max {g['error_px_max_abs']:.3f} px over {g['hinges_measured']} hinges" if g else
+           "no hinge gap measured (none long and wide enough)")
+    out = [f"{output}: {report['layers']} layers, {h['count']} hinges ({h['rigid']} rigid, {h['valley']} valley, "
+           f"{h['mountain']} mountain, {len(h['unreachable'])} unreachable under --policy {report['policy']})",
+           f"  placement: rotated {report['placement']['rotation_deg']:.1f} deg, "
+           f"{report['placement']['pattern_box_mm'][0]:.1f} x {report['placement']['pattern_box_mm'][1]:.1f} mm",
+           f"  masks: {report['timings']['masks_s']:.2f} s; {gap}",
+           f"  predicted shape: Hausdorff {p['hausdorff_max_mm']:.4f} mm max, {p['hausdorff_mean_mm']:.4f} mm mean "
+           f"to the design's folded shape"]
+    ti = p.get("to_input")
+    if ti:
+        of = (f"the {ti['simplified_from_faces']}-face mesh given, as simplified in input.obj"
+              if ti.get("simplified_from_faces") else "the input mesh (input.obj)")
+        out.append(f"  predicted shape: Hausdorff {ti['hausdorff_max_mm']:.4f} mm max "
+                   f"({100 * ti['hausdorff_max_rel']:.2f} % of its diagonal), {ti['hausdorff_mean_mm']:.4f} mm mean "
+                   f"to {of}")
+    return out

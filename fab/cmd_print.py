@@ -15,6 +15,7 @@ The run folder's path is printed on stdout.
 
 from __future__ import annotations
 
+import json
 import logging
 import signal
 import sys
@@ -51,6 +52,8 @@ def add_parser(sub):
     p.add_argument("--faults", default="", metavar="SPEC", help="simulated faults, e.g. 'checksum:0.05' (--sim)")
     p.add_argument("--seed", type=int, default=0, help="seed of the simulated faults (--sim)")
     p.add_argument("--dialect", default="marlin", help="simulated firmware dialect (--sim)")
+    p.add_argument("--json", action="store_true", help="print the run's figures as JSON on stdout (not the run "
+                                                       "folder's path)")
     p.set_defaults(run=run)
     return p
 
@@ -171,6 +174,8 @@ def run(args) -> int:
     bar, progress = _progress_callback(args)
     common = dict(yes=args.yes, prompt=_prompt, controls=controls, progress=progress)
     simulator = None
+    heard = _Warnings()
+    logging.getLogger("drivers").addHandler(heard)
     try:
         if args.sim:
             simulator, url, clock = _simulator(args)
@@ -194,23 +199,70 @@ def run(args) -> int:
         raise
     finally:
         keyboard.close()
+        logging.getLogger("drivers").removeHandler(heard)
     bar.done()
+    quiet = bool(getattr(args, "quiet", False))
     stats = summary.get("stats", {})
-    sys.stderr.write(f"fab print: {summary['layers']} layer(s) in {_hms(summary['elapsed_s'])} "
-                     f"({'virtual' if args.sim else 'wall'} time); resends {stats.get('resends', 0)}, "
-                     f"lost oks recovered {stats.get('lost_oks_recovered', 0)}, probes {stats.get('probes', 0)}\n")
+    if not quiet:
+        sys.stderr.write(f"fab print: {summary['layers']} layer(s) in {_hms(summary['elapsed_s'])} "
+                         f"({'virtual' if args.sim else 'wall'} time); resends {stats.get('resends', 0)}, "
+                         f"lost oks recovered {stats.get('lost_oks_recovered', 0)}, probes {stats.get('probes', 0)}\n")
+    problems = None
     if simulator is not None:
         simulator.ledger.save(run_dir / "ledger.json")
         problems = ledger_problems(run_dir, simulator.ledger)
         if problems:
             sys.stderr.write("fab print: the simulator's ledger differs from the job:\n  " + "\n  ".join(problems)
                              + "\n")
-            print(run_dir)
-            return 3
-        sys.stderr.write("fab print: the simulator's ledger matches the job: each layer exposed once, at its Z, "
-                         "through its mask, for its time\n")
-    print(run_dir)
-    return 0
+        elif not quiet:
+            sys.stderr.write("fab print: the simulator's ledger matches the job: each layer exposed once, at its Z, "
+                             "through its mask, for its time\n")
+    if args.json:
+        print(json.dumps(run_summary(run_dir, summary, args.sim, problems, heard.messages)))
+    else:
+        print(run_dir)
+    return 3 if problems else 0
+
+
+class _Warnings(logging.Handler):
+    """The driver's warnings of one run (lost oks recovered, probes, firmware complaints), for ``--json``."""
+
+    def __init__(self):
+        super().__init__(logging.WARNING)
+        self.messages: list[str] = []
+
+    def emit(self, record):
+        self.messages.append(record.getMessage())
+
+
+def run_summary(run_dir, summary: dict, simulated: bool, problems, warnings) -> dict:
+    """``fab print --json``: the run's figures, the simulator's ledger check and the job's plan figures.
+
+    Keys: ``run_dir``, ``job_dir``, ``layers`` (printed in this run), ``elapsed_s``, ``clock`` (``virtual`` or
+    ``wall``), ``stats`` (the serial client's counters: ``resends``, ``lost_oks_recovered``, ``probes``, ...),
+    ``ledger`` (null for a real print, else ``matches`` and ``problems``), ``plan`` (the job's
+    :func:`fab.verdict.plan_summary`, null when its report.json is missing), ``warnings``.
+    """
+    import pathlib
+
+    from fab.verdict import plan_summary
+
+    run_dir = pathlib.Path(run_dir)
+    try:
+        job_dir = json.loads((run_dir / "run.json").read_text())["job_dir"]
+    except (OSError, ValueError, KeyError):
+        job_dir = None
+    plan = None
+    if job_dir is not None:
+        try:
+            plan = plan_summary(json.loads((pathlib.Path(job_dir) / "report.json").read_text()), job_dir)
+        except (OSError, ValueError, KeyError):
+            plan = None
+    return {"run_dir": str(run_dir), "job_dir": job_dir, "layers": summary["layers"],
+            "elapsed_s": summary["elapsed_s"], "clock": "virtual" if simulated else "wall",
+            "stats": dict(summary.get("stats", {})),
+            "ledger": None if problems is None else {"matches": not problems, "problems": list(problems)},
+            "plan": plan, "warnings": list(warnings)}
 
 
 def _simulator(args):

@@ -241,7 +241,7 @@ def make_plan(bundle: Bundle, profile: PrinterProfile, cal, policy: str = "error
         "gap_measurement": gap,
         "panels_vanished": int((~ok).sum()),
         "predicted": {"hausdorff_max_mm": h_pred["max"], "hausdorff_mean_mm": h_pred["mean"],
-                      "hausdorff_max_rel": h_pred["max"] / diag if diag else 0.0,
+                      "hausdorff_max_rel": h_pred["max"] / diag if diag else 0.0, "diagonal_mm": diag,
                       "sampling_resolution_mm": h_pred["resolution"],
                       "closure_error_max_mm": fold_r.closure_error_max, "method": method_r, **fit_r,
                       "design_refold_hausdorff_max_mm": h_refold["max"],
