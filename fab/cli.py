@@ -8,9 +8,12 @@ from :mod:`fab.exitcodes`, never a traceback.
 from __future__ import annotations
 
 import argparse
+import difflib
 import importlib
 import logging
+import re
 import sys
+import warnings
 
 from fab import __version__
 from fab.exitcodes import OK, USAGE, exit_code_of
@@ -31,8 +34,81 @@ EPILOG = """exit codes: 0 ok, 1 a problem you can fix (input, configuration), 2 
 
 
 class _Parser(argparse.ArgumentParser):
+    """Usage errors in one line that names the (sub)command, with a did-you-mean; no abbreviated options."""
+
+    def __init__(self, *args, **kwargs):
+        # `--tol` must not silently mean `--tolerance` (nor stop working when a `--tolerance-x` is added)
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+
+    def parse_known_args(self, args=None, namespace=None):
+        self._argv = list(sys.argv[1:] if args is None else args)  # for error(): the options this parser saw
+        return super().parse_known_args(args, namespace)
+
+    def unknown_options(self, tokens) -> list[str]:
+        """The tokens that look like options (``--x``, ``--x=v``, ``-x``; not numbers) this parser does not have."""
+        known = {o for a in self._actions for o in a.option_strings}
+        out = []
+        for t in tokens:
+            if t == "--":
+                break
+            word = t.split("=", 1)[0]
+            if t.startswith("-") and len(t) > 1 and word not in known and not _is_number(t):
+                out.append(word)
+        return out
+
+    def unknown_option_message(self, word: str) -> str:
+        hint = closest(word, [o for a in self._actions for o in a.option_strings])
+        return f"unrecognized option {word}" + (f"; did you mean {hint}?" if hint else f" (see {self.prog} --help)")
+
     def error(self, message):  # usage errors: one line, exit 2
+        if message.startswith("the following arguments are required"):
+            # a mistyped required option (`--printr`) is the cause: say that, not that --printer is missing
+            unknown = self.unknown_options(getattr(self, "_argv", []))
+            if unknown:
+                message = self.unknown_option_message(unknown[0])
+        m = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)$", message)
+        if m:
+            hint = closest(m.group(1), re.findall(r"'([^']*)'", m.group(2)))
+            message += f"; did you mean '{hint}'?" if hint else ""
         self.exit(USAGE, f"{self.prog}: error: {message}\n")
+
+
+def closest(word: str, candidates) -> str | None:
+    """The candidate ``word`` was most likely meant as: the only one it begins, else the nearest by difflib."""
+    candidates = list(candidates)
+    starts = [c for c in candidates if c.startswith(word)] if len(word) > 2 else []
+    if len(starts) == 1:
+        return starts[0]
+    near = difflib.get_close_matches(word, candidates, n=1, cutoff=0.6)
+    return near[0] if near else None
+
+
+def _deepest_parser(parser: argparse.ArgumentParser, args) -> argparse.ArgumentParser:
+    """The parser of the (sub)subcommand ``args`` was parsed for (``fab calibrate fit`` -> fit's)."""
+    while True:
+        subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+        name = getattr(args, subs[0].dest, None) if subs else None
+        if not subs or name not in subs[0].choices:
+            return parser
+        parser = subs[0].choices[name]
+
+
+def _is_number(token: str) -> bool:
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return True
+
+
+def _refuse_unknown(parser: argparse.ArgumentParser, args, extra: list[str]) -> None:
+    """Exit 2 naming the subcommand, the first unknown option and the option of that subcommand it is closest to."""
+    target = _deepest_parser(parser, args)
+    unknown = target.unknown_options(extra)
+    if unknown:
+        target.error(target.unknown_option_message(unknown[0]))
+    target.error(f"unrecognized argument(s): {' '.join(extra)}")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -62,13 +138,18 @@ def _configure_logging(verbose: int, quiet: bool) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        _refuse_unknown(parser, args, extra)
     if args.command is None:
         parser.print_help(sys.stderr)
         return USAGE
     _configure_logging(args.verbose, args.quiet)
     try:
-        rc = args.run(args)
+        with warnings.catch_warnings():
+            if args.quiet:  # errors only: library warnings (numpy, ezdxf, ...) too are silenced
+                warnings.simplefilter("ignore")
+            rc = args.run(args)
     except BaseException as exc:  # noqa: BLE001 - mapped below, bugs re-raised
         code = exit_code_of(exc)
         if code is None:
