@@ -207,8 +207,8 @@ def slafw_read(path, printer_model: str) -> dict:
             cfg[key] = float(v) if kind == "float" else v
         if cfg["printerModel"] != printer_model:
             raise ReaderError(f"slafw: Wrong printer model '{cfg['printerModel']}', expected '{printer_model}'")
-        layers = sorted(n for n in names
-                        if os.path.splitext(n)[1].lower() == ".png" and os.path.splitext(n)[0].startswith(cfg["jobDir"]))
+        layers = sorted(n for n in names if os.path.splitext(n)[1].lower() == ".png"
+                        and os.path.splitext(n)[0].startswith(cfg["jobDir"]))
         if not layers:
             raise ReaderError("slafw: Not enough layers")
         modes = [Image.open(io.BytesIO(z.read(n))).mode for n in layers]
