@@ -271,7 +271,7 @@ def _fit_summary(res) -> tuple[dict, str]:
     ci = res.ci95
     common = {"model": cal.model.value, "sha256": cal.sha256,
               "sigma_within_deg": math.degrees(cal.sigma_within_rad),
-              "sigma_between_deg": math.degrees(cal.sigma_between_rad), "r2": cal.r2, "n_points": cal.n_points,
+              "sigma_between_deg": math.degrees(cal.sigma_between_rad), "r2": cal.r2 if math.isfinite(cal.r2) else None, "n_points": cal.n_points,
               "dof": cal.dof, "range_width_mm": list(cal.range_width_mm),
               "range_angle_deg": [math.degrees(x) for x in cal.range_angle_rad],
               "rigid_below_deg": math.degrees(cal.rigid_below_rad),
@@ -292,7 +292,9 @@ def _fit_summary(res) -> tuple[dict, str]:
             f"{k['ci95_deg'][1]:.2f}]{'  (flat: held equal to the knot before)' if k['merged'] else ''}\n"
             for k in knots[1:])
     human = (law + f"scatter within runs {math.degrees(cal.sigma_within_rad):.2f} deg, between runs "
-             f"{math.degrees(cal.sigma_between_rad):.2f} deg; R^2 {cal.r2:.4f}; {cal.n_points} points\n"
+             f"{math.degrees(cal.sigma_between_rad):.2f} deg; "
+             + (f"R^2 {cal.r2:.4f}" if math.isfinite(cal.r2) else "R^2 undefined (every angle measured the same)")
+             + f"; {cal.n_points} points\n"
              f"calibrated {cal.range_width_mm[0]:g}-{cal.range_width_mm[1]:g} mm = "
              f"{math.degrees(cal.range_angle_rad[0]):.1f}-{math.degrees(cal.range_angle_rad[1]):.1f} deg; "
              f"rigid below {math.degrees(cal.rigid_below_rad):.1f} deg; sha256 {cal.sha256[:16]}\n"
