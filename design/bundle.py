@@ -66,6 +66,6 @@ def write_bundle(out_dir, design, report: dict, unit_mm: float = 1.0) -> pathlib
                 w.writerow([row[0], row[1], repr(row[2]), repr(row[3])])
         (tmp / "report.json").write_text(json.dumps(_jsonable(report), indent=1))
         render_pattern_svg(tmp / "pattern.svg", design, unit_mm=unit_mm)
-        render_preview_png(tmp / "preview.png", design)
+        render_preview_png(tmp / "preview.png", design, unit_mm=unit_mm)
     return out_dir
 

@@ -1,6 +1,7 @@
 """`fab design --cuts ...`: the bundle carries the cuts and the stages; bad constraint files are exit 1."""
 
 import json
+import xml.etree.ElementTree as ET
 
 import numpy as np
 
@@ -30,7 +31,10 @@ def test_hybrid_bundle_lists_cuts_and_stages(tmp_path, capsys):
     assert f["iso_rel_max"] <= 1e-3 and f["flipped_faces"] == 0 and f["overlap_area"] == 0
     assert rep["stages"][-1]["hausdorff_mean"] < rep["stages"][1]["hausdorff_mean"]
     assert "stage interior and boundary cuts" in capsys.readouterr().out
-    assert "stroke=\"black\"" in (out / "pattern.svg").read_text()
+    # pattern.svg draws each cut's sides: two pattern edges per input edge along it
+    svg = ET.fromstring((out / "pattern.svg").read_text())
+    cut = svg.find("{http://www.w3.org/2000/svg}g[@class='cut']")
+    assert len(cut) == 2 * sum(len(c["vertices"]) - 1 for c in rep["cuts"])
 
 
 def test_constraint_naming_a_missing_vertex_is_exit_1(tmp_path, capsys):
