@@ -259,18 +259,11 @@ def inspect(scan: Scan, Vd, Fd, samples: int = 20000, seed: int = 0) -> tuple[di
 
 
 def write_heatmap_png(path, Vd, Fd, face_distance_mm, size: int = 640) -> float:
-    """The design coloured by distance from the scan (blue 0 to red at the largest), with a scale bar; returns
-    the scale's maximum (mm)."""
-    from PIL import ImageDraw
+    """The design coloured by distance from the scan, over a colour bar in mm with labelled ticks; returns the
+    largest distance (mm)."""
+    from fab.report_html import heat_image
 
-    from design.render import colormap
-    from fab.report_html import mesh_image
-
-    dmax = max(float(np.max(face_distance_mm)), 1e-12)
-    img = mesh_image([(Vd, Fd, colormap(face_distance_mm / dmax))], size=size, footer=40)
-    d = ImageDraw.Draw(img)
-    d.text((10, size + 4), f"design coloured by distance from the scan: blue 0 to red {dmax:.3g} mm", fill="black")
-    for i, c in enumerate(colormap(np.linspace(0, 1, 200))):
-        d.line([(10 + i, size + 22), (10 + i, size + 34)], fill=tuple(int(v) for v in c))
+    img, _ = heat_image([(Vd, Fd, None)], face_distance_mm, "design coloured by distance from the scan (mm)", size,
+                        None)
     img.save(path)
-    return dmax
+    return float(np.max(face_distance_mm, initial=0.0))

@@ -1,8 +1,12 @@
 """One self-contained HTML page per design (and job, and print run): pictures inlined, no network, no scripts.
 
-Sections: the input and the folded shape side by side, the error heat map, the pattern (cuts, hinge angles),
-the masks, the hinge table, the four-stage figures, the predicted as-printed error, the print run's journal.
-Every part that is absent (no job, no run, an older bundle without stages) is said to be absent, not left out.
+Sections, in the order of :data:`SECTIONS`: the input and the folded shape side by side; the design's heat map
+against the mesh; the predicted print (the job's ``predicted.obj``) beside the mesh, coloured by its distance to
+it; the pattern as the job prints it (design/render.py's conventions: valley dashed, mountain dash-dot, rigid
+dotted, hinge ids of hinges.csv and the job); the hinge table with each hinge's status, problems first; the masks
+in print order; the four-stage figures; the print run's journal. Distances are in mm: ``input.obj`` times
+``report.json`` ``units.model_unit_mm`` is the mesh. Every part that is absent (no job, no run, an older bundle
+without stages) is said to be absent, not left out.
 """
 
 from __future__ import annotations
@@ -12,7 +16,7 @@ import html
 import io
 import json
 import pathlib
-import re
+from dataclasses import dataclass
 
 import numpy as np
 from PIL import Image, ImageDraw
@@ -21,6 +25,9 @@ from design.render import view_basis
 from fab.errors import FabError
 
 GREY = 200
+SECTIONS = ("Input and folded shape", "Error heat map: design against the mesh", "Predicted print against the mesh",
+            "Pattern: cuts, folds and hinge ids", "Hinges", "Masks in print order", "Design figures by stage",
+            "Print run")
 # nothing may be fetched: pictures are data: URIs, the style is inline, there are no scripts
 CSP = "default-src 'none'; img-src data:; style-src 'unsafe-inline'"
 
@@ -75,13 +82,20 @@ def _img(uri: str, alt: str, cls: str = "") -> str:
     return f'<img src="{uri}" alt="{html.escape(alt)}" class="{cls}">'
 
 
-def _scale_bar(img: Image.Image, x: int, y: int, vmax: float, label: str) -> None:
-    from design.render import colormap
+def heat_image(items, face_distance_mm: np.ndarray, label: str, size: int, basis, captions=()) -> tuple:
+    """Meshes side by side (the last one coloured by ``face_distance_mm``) over a colour bar in mm with labelled
+    ticks; returns (image, the design.render.ColourBar)."""
+    from design.render import colour_bar, colormap, font
 
+    bar = colour_bar(float(np.max(face_distance_mm, initial=0.0)), label)
+    V, F, _ = items[-1]
+    items = list(items[:-1]) + [(V, F, colormap(np.asarray(face_distance_mm) / bar.top))]
+    img = mesh_image(items, size=size, footer=bar.image.height + 24, basis=basis)
     d = ImageDraw.Draw(img)
-    for i, c in enumerate(colormap(np.linspace(0, 1, 200))):
-        d.line([(x + i, y + 16), (x + i, y + 28)], fill=tuple(int(v) for v in c))
-    d.text((x, y), f"{label}: blue 0 to red {vmax:.3g}", fill="black")
+    for k, text in enumerate(captions):
+        d.text((k * size + 10, size + 4), text, fill="black", font=font(14))
+    img.paste(bar.image, ((len(items) - 1) * size, size + 24))
+    return img, bar
 
 
 # ---------------------------------------------------------------------------------------------- inputs
@@ -151,17 +165,118 @@ def read_journal_summary(run_dir) -> dict:
     return out
 
 
-def _read_job_hinges(job_dir: pathlib.Path) -> list[dict] | None:
+def _read_job(job_dir: pathlib.Path) -> dict:
     import yaml
 
     path = job_dir / "job.yaml"
     if not path.is_file():
-        return None
+        raise FabError(f"{job_dir}: no job.yaml; is this a job directory written by `fab plan`?")
     try:
         doc = yaml.safe_load(path.read_text())
     except yaml.YAMLError as exc:
         raise FabError(f"{path}: not valid YAML: {exc}") from exc
-    return list(doc.get("hinges") or [])
+    if not isinstance(doc, dict):
+        raise FabError(f"{path}: expected a mapping (docs/job-format.md), got {type(doc).__name__}")
+    return doc
+
+
+@dataclass(frozen=True)
+class HingeRow:
+    """One hinge as the job prints it: ``id`` is its hinges.csv row and job.yaml id.
+
+    status: rigid/ok/snapped/clamped (fab/hinge_widths.py); unreachable: the calibration could not give the design
+    angle (snapped, clamped, or made rigid by the policy); fold: valley/mountain by the printed angle's sign, or
+    rigid (no gap, no fold).
+    """
+
+    id: int
+    status: str
+    unreachable: bool
+    angle_rad: float
+    realized_angle_rad: float
+    width_mm: float
+    realized_width_mm: float
+
+    @property
+    def fold(self) -> str:
+        if self.status == "rigid" or self.realized_width_mm <= 0:
+            return "rigid"
+        return "valley" if self.realized_angle_rad > 0 else "mountain"
+
+    @property
+    def angle_error_rad(self) -> float:
+        return self.realized_angle_rad - self.angle_rad
+
+    @property
+    def note(self) -> str:
+        if not self.unreachable:
+            return ""
+        return "unreachable: made rigid" if self.status == "rigid" else f"unreachable: {self.status}"
+
+
+def job_hinge_rows(job_hinges: list[dict], job_report: dict) -> list[HingeRow]:
+    """The job's hinges, problems first: the unreachable ones, then the others, each by how far the printed angle
+    is from the design's (largest first), then by id.
+
+    A row's status is job.yaml's ``status`` where the job has one; otherwise ``report.json``
+    ``hinges.unreachable`` gives it for the unreachable hinges, and the others are rigid (printed width 0) or ok.
+    """
+    unreach = {int(u["id"]): str(u.get("status", "")) for u in
+               (job_report.get("hinges", {}) or {}).get("unreachable", []) or []}
+    rows = []
+    for h in job_hinges:
+        i = int(h["id"])
+        rw = float(h.get("realized_width_mm") or 0.0)
+        status = str(h.get("status") or unreach.get(i) or ("rigid" if rw <= 0 else "ok"))
+        rows.append(HingeRow(id=i, status=status, unreachable=i in unreach or status in ("snapped", "clamped"),
+                             angle_rad=float(h.get("angle_rad") or 0.0),
+                             realized_angle_rad=float(h.get("realized_angle_rad") or 0.0),
+                             width_mm=float(h.get("width_mm") or 0.0), realized_width_mm=rw))
+    return sorted(rows, key=lambda r: (not r.unreachable, -abs(r.angle_error_rad), r.id))
+
+
+def masks_in_print_order(layers: list[dict]) -> list[dict]:
+    """Each mask file once, in the order the job first projects it: ``{"mask", "side", "kind", "layers" (indices),
+    "z_um" (first, last)}``."""
+    out: dict[str, dict] = {}
+    for lay in layers:
+        m = out.setdefault(lay["mask"], {"mask": lay["mask"], "side": lay.get("side"), "kind": lay.get("kind"),
+                                         "layers": [], "z_um": []})
+        m["layers"].append(int(lay["index"]))
+        m["z_um"].append(int(lay["z_um"]))
+    return [dict(m, z_um=(min(m["z_um"]), max(m["z_um"]))) for m in out.values()]
+
+
+@dataclass(frozen=True)
+class MeshDistance:
+    """A surface against the mesh, in mm: each face centre's distance (the heat map's colours) and the two-sided
+    sampled Hausdorff figures (design.hausdorff)."""
+
+    face_distance_mm: np.ndarray
+    hausdorff_mean_mm: float
+    hausdorff_max_mm: float
+    hausdorff_max_rel: float
+
+
+def face_centre_distance(V: np.ndarray, F: np.ndarray, tree) -> np.ndarray:
+    """(m,) distance of each face's centre to the mesh of ``tree`` (a design.closest_point.ClosestPoint)."""
+    return tree.query(np.asarray(V, float)[F].mean(axis=1))[0]
+
+
+def distance_to_mesh(V: np.ndarray, F: np.ndarray, Vm: np.ndarray, Fm: np.ndarray, samples: int = 20000,
+                     tree=None) -> MeshDistance:
+    """Distances of surface (V, F) to the mesh (Vm, Fm), both in mm; vertices no face uses are ignored.
+    ``tree``: a design.closest_point.ClosestPoint of the mesh, when one is at hand."""
+    from design.closest_point import ClosestPoint
+    from design.hausdorff import hausdorff
+
+    used, Fc = np.unique(F, return_inverse=True)
+    Vc, Fc = np.asarray(V, float)[used], Fc.reshape(-1, 3)
+    tree = tree or ClosestPoint(Vm, Fm)
+    d_face = face_centre_distance(Vc, Fc, tree)
+    h = hausdorff(Vc, Fc, Vm, Fm, samples=samples, tree_b=tree)
+    return MeshDistance(face_distance_mm=d_face, hausdorff_mean_mm=float(h.mean), hausdorff_max_mm=float(h.max),
+                        hausdorff_max_rel=float(h.max_rel))
 
 
 # ---------------------------------------------------------------------------------------------- sections
@@ -219,179 +334,298 @@ def _pct(x):
     return None if x is None else f"{100 * float(x):.3f} %"
 
 
-def _inline_svg(path: pathlib.Path) -> str:
-    text = path.read_text()
-    text = re.sub(r"<\?xml[^>]*\?>", "", text)
-    return re.sub(r"<script.*?</script>", "", text, flags=re.S)
+@dataclass(frozen=True)
+class _Inputs:
+    """What the sections of one page draw from: the bundle and its meshes (the mesh in mm), the job, the run."""
+
+    design_dir: pathlib.Path
+    bundle: object                  # fab.bundle_io.Bundle
+    Vin: np.ndarray                 # input.obj, model units
+    Fin: np.ndarray
+    Vf: np.ndarray                  # folded.obj, model units
+    Ff: np.ndarray
+    tree: object                    # design.closest_point.ClosestPoint of the mesh in mm
+    basis: np.ndarray               # the view of every 3D picture
+    job_dir: pathlib.Path | None
+    job: dict | None                # job.yaml
+    job_report: dict                # the job's report.json ({} without one)
+    rows: list | None               # HingeRow, problems first
+    run_dir: pathlib.Path | None
+    hinge_rows: int
+    size: int
+
+    @property
+    def unit(self) -> float:
+        return self.bundle.model_unit_mm
+
+    @property
+    def final(self) -> dict:
+        return self.bundle.report.get("metrics", {}).get("final", {})
+
+
+def _check_job_hinges(bundle, job: dict, job_dir: pathlib.Path) -> None:
+    """The job's hinge table must be the bundle's hinges.csv, row for row (same ids, same vertex pairs)."""
+    hinges = list(job.get("hinges") or [])
+    k = len(bundle.hinge_v)
+    ids = [h.get("id") for h in hinges]
+    if ids != list(range(k)):
+        raise FabError(f"{job_dir / 'job.yaml'}: its {len(hinges)} hinges are not the {k} rows of "
+                       f"{bundle.path / 'hinges.csv'} (ids 0 to {k - 1} in order); was the job planned from "
+                       f"this design?")
+    for h in hinges:
+        if (h.get("v0"), h.get("v1")) != tuple(int(v) for v in bundle.hinge_v[h["id"]]):
+            raise FabError(f"{job_dir / 'job.yaml'}: hinge {h['id']} joins vertices {h.get('v0')}, {h.get('v1')}, "
+                           f"row {h['id']} of {bundle.path / 'hinges.csv'} joins {bundle.hinge_v[h['id']].tolist()}; "
+                           f"was the job planned from this design?")
+
+
+def _pair_section(ctx: _Inputs, summary: dict) -> str:
+    from design.render import font
+
+    size = ctx.size
+    pair = mesh_image([(ctx.Vin, ctx.Fin, None), (ctx.Vf, ctx.Ff, None)], size=size, footer=24, basis=ctx.basis)
+    d = ImageDraw.Draw(pair)
+    d.text((10, size + 4), "input", fill="black", font=font(14))
+    d.text((size + 10, size + 4), "folded (rigid panels)", fill="black", font=font(14))
+    summary["images"].append("pair")
+    return _img(_png_data_uri(pair), "input and folded shape side by side", "pair")
+
+
+def _heat_section(ctx: _Inputs, summary: dict) -> str:
+    unit, fin = ctx.unit, ctx.final
+    dist = face_centre_distance(ctx.Vf * unit, ctx.Ff, ctx.tree)
+    heat, bar = heat_image([(ctx.Vf, ctx.Ff, None)], dist, "distance of each panel's centre to the mesh (mm)",
+                           ctx.size, ctx.basis)
+    summary["images"].append("heat")
+    summary["heat_max_mm"] = float(dist.max(initial=0.0))
+    summary["heat_bar_ticks_mm"] = bar.ticks.tolist()
+    return (_img(_png_data_uri(heat), "folded shape coloured by distance to the mesh", "heat")
+            + f"<p>The design's folded shape coloured by the distance of each panel's centre to the mesh: largest "
+              f"<b>{float(dist.max(initial=0.0)):.4g} mm</b> (colour bar 0 to {bar.top:g} mm); final Hausdorff mean "
+              f"<b>{_fmt(_mm(fin.get('hausdorff_mean'), unit))} mm</b>, max "
+              f"<b>{_fmt(_mm(fin.get('hausdorff_max'), unit))} mm</b> ({_pct(fin.get('hausdorff_max_rel'))} of "
+              f"the bounding-box diagonal).</p>")
+
+
+def _predicted_section(ctx: _Inputs, summary: dict) -> str:
+    from fab.bundle_io import read_obj
+
+    path = ctx.job_dir / "predicted.obj" if ctx.job_dir else None
+    if path is None or not path.is_file():
+        summary["absent"].append("predicted")
+        why = "no job given (--job JOB_DIR)" if path is None else f"no predicted.obj in {ctx.job_dir}"
+        return f'<p class="note">{html.escape(why)}</p>'
+    Vp, Fp = read_obj(path)
+    if not np.array_equal(Fp, ctx.bundle.faces):
+        raise FabError(f"{path}: its faces are not the design's ({len(Fp)} against {len(ctx.bundle.faces)}); was "
+                       f"the job planned from this design?")
+    unit, fin, jr = ctx.unit, ctx.final, ctx.job_report
+    md = distance_to_mesh(Vp, Fp, ctx.tree.V, ctx.tree.F, tree=ctx.tree)
+    used = np.unique(Fp)
+    remap = np.zeros(len(Vp), dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    img, bar = heat_image([(ctx.tree.V, ctx.tree.F, None), (Vp[used], remap[Fp], None)], md.face_distance_mm,
+                          "predicted print: distance of each panel's centre to the mesh (mm)", ctx.size, ctx.basis,
+                          captions=("mesh given (input.obj, mm)", "predicted print (predicted.obj)"))
+    p = jr.get("predicted") or {}
+    dmax = float(md.face_distance_mm.max(initial=0.0))
+    summary["images"].append("predicted")
+    summary["predicted_vs_mesh"] = {"hausdorff_mean_mm": md.hausdorff_mean_mm, "hausdorff_max_mm": md.hausdorff_max_mm,
+                                    "hausdorff_max_rel": md.hausdorff_max_rel, "face_distance_max_mm": dmax,
+                                    "face_distance_mean_mm": float(md.face_distance_mm.mean()),
+                                    "bar_ticks_mm": bar.ticks.tolist()}
+    summary["predicted"] = {k: p.get(k) for k in ("hausdorff_max_mm", "hausdorff_mean_mm")}
+    return (_img(_png_data_uri(img), "the mesh and the predicted print coloured by distance to it", "predicted")
+            + f"<p>The shape the printed hinges fold to (their realized widths and angles), placed as the plan "
+              f"placed it (best fit to the design's folded shape), against the mesh: Hausdorff mean "
+              f"<b>{md.hausdorff_mean_mm:.4g} mm</b>, max <b>{md.hausdorff_max_mm:.4g} mm</b> "
+              f"({_pct(md.hausdorff_max_rel)} of the mesh's diagonal); each panel's centre at most "
+              f"<b>{dmax:.4g} mm</b> from the mesh (colour bar 0 to {bar.top:g} mm). The design itself: mean "
+              f"{_fmt(_mm(fin.get('hausdorff_mean'), unit))} mm, max {_fmt(_mm(fin.get('hausdorff_max'), unit))} "
+              f"mm.</p>"
+            + _dl([("against the design's folded shape (fab plan)",
+                    f"Hausdorff max {_fmt(p.get('hausdorff_max_mm'))} mm, mean {_fmt(p.get('hausdorff_mean_mm'))} mm"),
+                   ("method", p.get("method")), ("closure error max (mm)", p.get("closure_error_max_mm")),
+                   ("angle residual rms (rad)", p.get("angle_residual_rad_rms")), ("policy", jr.get("policy")),
+                   ("unreachable hinges", len(jr.get("hinges", {}).get("unreachable", [])))]))
+
+
+def _pattern_section(ctx: _Inputs, summary: dict) -> str:
+    """The pattern as SVG (design.render.pattern_svg), folds as the job prints them when there is a job."""
+    from design.render import LABEL_MAX, overlap_faces, pattern_svg
+    from fab.plan import cut_side_edges
+    from fab.topology import edge_map
+
+    bundle, rows = ctx.bundle, ctx.rows
+    emap = edge_map(bundle.faces)
+    cut_ids = cut_side_edges(emap, bundle.report.get("vertex_source"))
+    outline_ids = np.setdiff1d(np.flatnonzero(~emap.interior), cut_ids)
+    k = len(bundle.hinge_angle_rad)
+    if rows is not None:
+        ordered = sorted(rows, key=lambda r: r.id)
+        angle = np.array([r.realized_angle_rad for r in ordered])
+        rigid = np.array([r.fold == "rigid" for r in ordered], dtype=bool)
+        notes = [f"design {np.degrees(r.angle_rad):.1f} deg, {r.status}" + (f" ({r.note})" if r.note else "")
+                 for r in ordered]
+        labels = None if k <= LABEL_MAX else [r.id for r in rows[:ctx.hinge_rows]]
+    else:
+        angle, rigid, notes, labels = bundle.hinge_angle_rad, None, None, None
+    svg = pattern_svg(bundle.pattern_mm, bundle.faces, bundle.hinge_v, angle, cut_edges=emap.edges[cut_ids],
+                      outline_edges=emap.edges[outline_ids],
+                      overlap_faces=overlap_faces(bundle.report.get("metrics", {})), rigid=rigid, labels=labels,
+                      status=notes, title="fold pattern, seen from the front (+z)")
+    n_lab = (k if k <= LABEL_MAX else 0) if labels is None else len(labels)
+    summary["pattern"] = {"hinges": k, "labelled": n_lab, "cut_edges": len(cut_ids), "printed_folds": rows is not None}
+    cuts = bundle.report.get("cuts") or []
+    cut_text = (f"{len(cuts)} cut(s), total length {sum(float(c.get('length', 0)) for c in cuts) * ctx.unit:.4g} mm"
+                if cuts else "No cuts")
+    lab = ("every hinge carries its number" if n_lab == k else
+           f"the {n_lab} hinges of the table below carry their number (more than {LABEL_MAX} hinges: the others "
+           f"only in their tooltips)" if n_lab else "hinge numbers are in the tooltips")
+    folds = ("Folds as the job prints them: a hinge printed without a gap is rigid (dotted grey), neither valley "
+             "nor mountain. " if rows is not None else "Folds of the design (no job given). ")
+    return (f'<div class="svg">{svg}</div><p>To scale in mm (scale bar below the legend), seen from the front. '
+            f"{folds}Valley dashed blue, mountain dash-dot red, darker = larger angle; cuts solid black, the "
+            f"outline grey, overlapping panels red. Hinge N is row N of hinges.csv and id N of the job; {lab}; "
+            f"hover a hinge for its angle. {html.escape(cut_text)}.</p>")
+
+
+def _hinge_section(ctx: _Inputs, summary: dict) -> str:
+    bundle, rows, n_rows = ctx.bundle, ctx.rows, ctx.hinge_rows
+    if rows is not None:
+        st = [r.status for r in rows]
+        folds = [r.fold for r in rows]
+        hs = [("hinges", len(rows))] + [(f"status {s}", st.count(s)) for s in ("rigid", "ok", "snapped", "clamped")]
+        hs += [("unreachable (design angle not printed)", sum(r.unreachable for r in rows)),
+               ("printed valley / mountain / rigid",
+                f"{folds.count('valley')} / {folds.count('mountain')} / {folds.count('rigid')}")]
+        hdr = ["id", "status", "printed fold", "design angle (deg)", "printed angle (deg)", "angle error (deg)",
+               "width (mm)", "printed width (mm)", "note"]
+        body = [(r.id, r.status, r.fold, _deg(r.angle_rad), _deg(r.realized_angle_rad), _deg(r.angle_error_rad),
+                 r.width_mm, r.realized_width_mm, r.note) for r in rows[:n_rows]]
+        left = (1, 2, 8)
+        note = ("problems first (the unreachable hinges), then by the printed angle's error; widths and angles from "
+                "job.yaml, statuses from the job")
+        summary["hinge_order"] = [r.id for r in rows]
+    else:
+        from design.render import hinge_kinds
+
+        angles = np.degrees(bundle.hinge_angle_rad)
+        kinds = hinge_kinds(bundle.hinge_angle_rad)
+        hs = [("hinges", len(angles)), ("valley (positive)", int((kinds == "valley").sum())),
+              ("mountain (negative)", int((kinds == "mountain").sum())),
+              ("rigid (flat)", int((kinds == "rigid").sum())),
+              ("angle range, deg", f"{angles.min():.2f} to {angles.max():.2f}" if len(angles) else "-")]
+        hdr = ["id", "v0", "v1", "fold", "angle (deg)", "length (mm)"]
+        P = bundle.pattern_mm
+        body = [(i, int(a), int(b), str(kinds[i]), float(angles[i]), float(np.linalg.norm(P[a] - P[b])))
+                for i, (a, b) in enumerate(bundle.hinge_v[:n_rows])]
+        left = (3,)
+        note = "angles from hinges.csv (no job)"
+    n_all = len(bundle.hinge_angle_rad)
+    summary["hinge_rows"] = len(body)
+    return (_dl(hs) + _table(hdr, body, left=left)
+            + f'<p class="note">first {min(n_rows, n_all)} of {n_all} rows; {note}</p>')
+
+
+def _mask_section(ctx: _Inputs, summary: dict) -> str:
+    if ctx.job is None:
+        summary["absent"].append("masks")
+        return '<p class="note">no job given (--job JOB_DIR)</p>'
+    job_dir = ctx.job_dir
+    present = [m for m in masks_in_print_order(list(ctx.job.get("layers") or [])) if (job_dir / m["mask"]).is_file()]
+    if present:
+        figs = []
+        for n, m in enumerate(present, 1):
+            lay = m["layers"]
+            span = f"layer {lay[0]}" if len(lay) == 1 else f"layers {lay[0]}-{lay[-1]}"
+            cap = (f"{n}. {m['side']} {m['kind']} ({pathlib.Path(m['mask']).name}): {span}, "
+                   f"Z {m['z_um'][0]}-{m['z_um'][1]} um")
+            figs.append(f"<figure>{_img(_file_data_uri(job_dir / m['mask']), 'mask ' + m['mask'], 'mask')}"
+                        f"<figcaption>{html.escape(cap)}</figcaption></figure>")
+        imgs = "".join(figs)
+        summary["images"] += [f"mask:{pathlib.Path(m['mask']).name}" for m in present]
+        summary["masks"] = [m["mask"] for m in present]
+    elif (job_dir / "contact_sheet.png").is_file():
+        imgs = _img(_file_data_uri(job_dir / "contact_sheet.png"), "contact sheet of the masks", "mask")
+        summary["images"].append("contact_sheet")
+    else:
+        imgs = '<p class="note">the job has no masks/ and no contact_sheet.png</p>'
+        summary["absent"].append("masks")
+    return (f'<div class="masks">{imgs}</div><p class="note">in the order the job projects them (job.yaml '
+            f'layers); white = cure; scaled down for the page</p>')
+
+
+def _stage_section(ctx: _Inputs, summary: dict) -> str:
+    source, rows = _stage_rows(ctx.bundle.report, ctx.unit)
+    summary["stages"] = [r[0] for r in rows]
+    return (_table(["stage", "Hausdorff mean (model units)", "Hausdorff max (model units)", "Hausdorff max (mm)",
+                    "max / diagonal", "isometry error max"], rows, left=(0,))
+            + f'<p class="note">from {html.escape(source)}</p>')
+
+
+def _run_section(ctx: _Inputs, summary: dict) -> str:
+    if not ctx.run_dir:
+        summary["absent"].append("run")
+        return '<p class="note">no print run given (--run RUN_DIR)</p>'
+    js = read_journal_summary(ctx.run_dir)
+    summary["run"] = js
+    if not js["present"]:
+        summary["absent"].append("run")
+        return f'<p class="note">{html.escape(js["note"])}</p>'
+    keys = [("outcome", js["outcome"]), ("layers done", f"{js['layers_done']} of {js['layers_planned']}"),
+            ("exposure, total (s)", js["exposure_s_total"]), ("duration (s)", js.get("duration_s")),
+            ("started (UTC)", js["started_utc"]), ("port", js["port"]), ("projector", js["projector"]),
+            ("simulated", js.get("simulated")), ("operator steps", js["operator_steps"]),
+            ("pauses", js["pauses"]), ("job sha256", js["job_sha256"])]
+    if js.get("stopped"):
+        st = js["stopped"]
+        keys.insert(1, ("stopped at", f"layer {st['layer']}, {st['phase']}: {st['reason']}"))
+        keys.insert(2, ("safe stop", ", ".join(f"{k.replace('_', ' ')}: {st.get(k)}" for k in
+                                               ("projector_black", "light_off", "motion_stopped", "emergency_stop"))))
+    if js["unreadable_lines"]:
+        keys.append(("unreadable journal lines", js["unreadable_lines"]))
+    return _dl(keys) + f'<p class="note">from {html.escape(js["run_dir"])}/journal.jsonl</p>'
+
+
+_BUILDERS = dict(zip(SECTIONS, (_pair_section, _heat_section, _predicted_section, _pattern_section, _hinge_section,
+                                _mask_section, _stage_section, _run_section)))
 
 
 def build_report(design_dir, job_dir=None, run_dir=None, hinge_rows: int = 40, size: int = 480) -> tuple[str, dict]:
-    """The HTML page and a summary of what it shows (figures, images, absent parts).
+    """The HTML page and a summary of what it shows (sections in order, figures, images, absent parts).
 
     Raises
     ------
     FabError
-        When the design bundle (or a given job) cannot be read.
+        When the design bundle (or a given job) cannot be read, or the job is not of this design.
     """
     from design.closest_point import ClosestPoint
-    from design.render import colormap
     from fab.bundle_io import read_bundle, read_obj
 
     design_dir = pathlib.Path(design_dir)
     bundle = read_bundle(design_dir)
-    report = bundle.report
-    unit = bundle.model_unit_mm
     if not (design_dir / "input.obj").is_file():
         raise FabError(f"{design_dir}: no input.obj; is this a bundle written by `fab design`?")
     Vin, Fin = read_obj(design_dir / "input.obj")
     Vf, Ff = read_obj(design_dir / "folded.obj")
-    summary = {"design_dir": str(design_dir), "images": [], "absent": []}
-    parts = []
-
-    def section(title, body):
-        parts.append(f"<section><h2>{html.escape(title)}</h2>{body}</section>")
-
-    # input and folded, side by side
-    basis = view_basis(Vin, Fin)
-    pair = mesh_image([(Vin, Fin, None), (Vf, Ff, None)], size=size, footer=24, basis=basis)
-    d = ImageDraw.Draw(pair)
-    d.text((10, size + 4), "input", fill="black")
-    d.text((size + 10, size + 4), "folded (rigid panels)", fill="black")
-    section("Input and folded shape", _img(_png_data_uri(pair), "input and folded shape side by side", "pair"))
-    summary["images"].append("pair")
-
-    # error heat map
-    dist = ClosestPoint(Vin, Fin).query(Vf[Ff].mean(axis=1))[0] * unit
-    dmax = max(float(dist.max()), 1e-12)
-    heat = mesh_image([(Vf, Ff, colormap(dist / dmax))], size=size, footer=36, basis=basis)
-    _scale_bar(heat, 10, size + 2, dmax, "distance to the input, mm")
-    fin = report.get("metrics", {}).get("final", {})
-    section("Error heat map", _img(_png_data_uri(heat), "folded shape coloured by distance to the input", "heat")
-            + f"<p>Folded shape coloured by the distance of each panel's centre to the input: largest "
-              f"<b>{dmax:.4g} mm</b>; final Hausdorff mean <b>{_fmt(_mm(fin.get('hausdorff_mean'), unit))} mm</b>, "
-              f"max <b>{_fmt(_mm(fin.get('hausdorff_max'), unit))} mm</b> ({_pct(fin.get('hausdorff_max_rel'))} of "
-              f"the bounding-box diagonal).</p>")
-    summary["images"].append("heat")
-    summary["heat_max_mm"] = dmax
-
-    # pattern
-    svg = design_dir / "pattern.svg"
-    cuts = report.get("cuts") or []
-    cut_text = (f"{len(cuts)} cut(s), total length {sum(float(c.get('length', 0)) for c in cuts) * unit:.4g} mm"
-                if cuts else "no cuts")
-    amax_deg = float(np.degrees(np.abs(bundle.hinge_angle_rad).max())) if len(bundle.hinge_angle_rad) else 0.0
-    if svg.is_file():
-        section("Pattern: cuts and hinge angles",
-                f'<div class="svg">{_inline_svg(svg)}</div><p>To scale in mm. Hinges blue = valley, red = '
-                f'mountain, darker = larger angle (the darkest: {amax_deg:.1f} deg); cuts thick black, the outline grey, '
-                f'overlapping panels red. {html.escape(cut_text)}.</p>')
-        summary["pattern_svg"] = True
-    else:
-        section("Pattern: cuts and hinge angles", '<p class="note">no pattern.svg in the bundle</p>')
-        summary["absent"].append("pattern.svg")
-
-    # the four stages
-    source, rows = _stage_rows(report, unit)
-    section("Design figures by stage", _table(["stage", "Hausdorff mean (model units)", "Hausdorff max (model units)",
-                                               "Hausdorff max (mm)", "max / diagonal", "isometry error max"],
-                                              rows, left=(0,)) + f'<p class="note">from {html.escape(source)}</p>')
-    summary["stages"] = [r[0] for r in rows]
-
-    # hinges (job's realized values when there is a job)
     job_dir = pathlib.Path(job_dir) if job_dir else None
-    job_hinges = _read_job_hinges(job_dir) if job_dir else None
-    angles = np.degrees(bundle.hinge_angle_rad)
-    hs = [("hinges", len(angles)), ("valley (positive)", int((angles > 0).sum())),
-          ("mountain (negative)", int((angles < 0).sum())),
-          ("angle range, deg", f"{angles.min():.2f} to {angles.max():.2f}" if len(angles) else "-")]
-    if job_hinges:
-        hdr = ["id", "v0", "v1", "angle (deg)", "width (mm)", "realized width (mm)", "realized angle (deg)", "fold"]
-        body = [(h.get("id"), h.get("v0"), h.get("v1"), _deg(h.get("angle_rad")), h.get("width_mm"),
-                 h.get("realized_width_mm"), _deg(h.get("realized_angle_rad")), h.get("fold"))
-                for h in job_hinges[:hinge_rows]]
-        rigid = sum(1 for h in job_hinges if not h.get("realized_width_mm"))
-        hs.append(("printed rigid (width 0)", rigid))
-    else:
-        hdr = ["id", "v0", "v1", "angle (deg)", "length (mm)"]
-        P = bundle.pattern_mm
-        body = [(i, int(a), int(b), float(angles[i]), float(np.linalg.norm(P[a] - P[b])))
-                for i, (a, b) in enumerate(bundle.hinge_v[:hinge_rows])]
-    n_all = len(job_hinges) if job_hinges else len(angles)
-    section("Hinges", _dl(hs) + _table(hdr, body, left=(7,)) +
-            f'<p class="note">first {min(hinge_rows, n_all)} of {n_all} rows; '
-            f'{"widths and realized angles from job.yaml" if job_hinges else "angles from hinges.csv (no job)"}</p>')
-    summary["hinge_rows"] = len(body)
-
-    # masks, predicted error
-    if job_dir:
-        if not (job_dir / "job.yaml").is_file():
-            raise FabError(f"{job_dir}: no job.yaml; is this a job directory written by `fab plan`?")
-        masks = sorted((job_dir / "masks").glob("*.png"))
-        if masks:
-            imgs = "".join(f"<figure>{_img(_file_data_uri(m), 'mask ' + m.stem, 'mask')}"
-                           f"<figcaption>{html.escape(m.name)}</figcaption></figure>" for m in masks)
-            summary["images"] += [f"mask:{m.name}" for m in masks]
-        elif (job_dir / "contact_sheet.png").is_file():
-            imgs = _img(_file_data_uri(job_dir / "contact_sheet.png"), "contact sheet of the masks", "mask")
-            summary["images"].append("contact_sheet")
-        else:
-            imgs = '<p class="note">the job has no masks/ and no contact_sheet.png</p>'
-            summary["absent"].append("masks")
-        section("Masks", f'<div class="masks">{imgs}</div><p class="note">white = cure; scaled down for the '
-                         f'page</p>')
-        jr = _read_json(job_dir / "report.json") if (job_dir / "report.json").is_file() else {}
-        p = jr.get("predicted")
-        if p:
-            summary["predicted"] = {k: p.get(k) for k in ("hausdorff_max_mm", "hausdorff_mean_mm")}
-            section("Predicted as-printed error",
-                    f"<p>The shape the printed hinges fold to (realized widths and angles), against the design's "
-                    f"folded shape: Hausdorff max <b>{_fmt(p.get('hausdorff_max_mm'))} mm</b>, mean "
-                    f"<b>{_fmt(p.get('hausdorff_mean_mm'))} mm</b>.</p>"
-                    + _dl([("method", p.get("method")), ("max / diagonal", _pct(p.get("hausdorff_max_rel"))),
-                           ("closure error max (mm)", p.get("closure_error_max_mm")),
-                           ("angle residual rms (rad)", p.get("angle_residual_rad_rms")),
-                           ("policy", jr.get("policy")),
-                           ("unreachable hinges", len(jr.get("hinges", {}).get("unreachable", [])))]))
-        else:
-            section("Predicted as-printed error", '<p class="note">the job has no report.json "predicted"</p>')
-            summary["absent"].append("predicted")
-    else:
-        section("Masks", '<p class="note">no job given (--job JOB_DIR)</p>')
-        section("Predicted as-printed error", '<p class="note">no job given (--job JOB_DIR)</p>')
-        summary["absent"] += ["masks", "predicted"]
-
-    # print run
-    if run_dir:
-        js = read_journal_summary(run_dir)
-        summary["run"] = js
-        if js["present"]:
-            keys = [("outcome", js["outcome"]), ("layers done", f"{js['layers_done']} of {js['layers_planned']}"),
-                    ("exposure, total (s)", js["exposure_s_total"]), ("duration (s)", js.get("duration_s")),
-                    ("started (UTC)", js["started_utc"]), ("port", js["port"]), ("projector", js["projector"]),
-                    ("simulated", js.get("simulated")), ("operator steps", js["operator_steps"]),
-                    ("pauses", js["pauses"]), ("job sha256", js["job_sha256"])]
-            if js.get("stopped"):
-                keys.insert(1, ("stopped at", f"layer {js['stopped']['layer']}, {js['stopped']['phase']}: "
-                                              f"{js['stopped']['reason']}"))
-                st = js["stopped"]
-                keys.insert(2, ("safe stop", ", ".join(f"{k.replace('_', ' ')}: {st.get(k)}" for k in
-                                                       ("projector_black", "light_off", "motion_stopped",
-                                                        "emergency_stop"))))
-            if js["unreadable_lines"]:
-                keys.append(("unreadable journal lines", js["unreadable_lines"]))
-            section("Print run", _dl(keys) + f'<p class="note">from {html.escape(js["run_dir"])}/journal.jsonl</p>')
-        else:
-            section("Print run", f'<p class="note">{html.escape(js["note"])}</p>')
-            summary["absent"].append("run")
-    else:
-        section("Print run", '<p class="note">no print run given (--run RUN_DIR)</p>')
-        summary["absent"].append("run")
-
+    job = _read_job(job_dir) if job_dir else None
+    jr = _read_json(job_dir / "report.json") if job_dir and (job_dir / "report.json").is_file() else {}
+    if job is not None:
+        _check_job_hinges(bundle, job, job_dir)
+    ctx = _Inputs(design_dir=design_dir, bundle=bundle, Vin=Vin, Fin=Fin, Vf=Vf, Ff=Ff,
+                  tree=ClosestPoint(Vin * bundle.model_unit_mm, Fin), basis=view_basis(Vin, Fin), job_dir=job_dir,
+                  job=job, job_report=jr, rows=job_hinge_rows(list(job.get("hinges") or []), jr) if job else None,
+                  run_dir=pathlib.Path(run_dir) if run_dir else None, hinge_rows=hinge_rows, size=size)
+    summary = {"design_dir": str(design_dir), "images": [], "absent": [], "sections": list(SECTIONS)}
+    parts = [f"<section><h2>{html.escape(title)}</h2>{build(ctx, summary)}</section>"
+             for title, build in _BUILDERS.items()]
     title = f"fab report: {design_dir.resolve().name}"
     head = _dl([("design bundle", str(design_dir)), ("job", str(job_dir) if job_dir else "-"),
-                ("print run", str(run_dir) if run_dir else "-"), ("model unit", f"{unit:g} mm"),
+                ("print run", str(run_dir) if run_dir else "-"), ("model unit", f"{bundle.model_unit_mm:g} mm"),
                 ("input", f"{len(Vin)} vertices, {len(Fin)} faces"),
-                ("software", report.get("software_version"))])
+                ("software", bundle.report.get("software_version"))])
     page = (f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">'
             f'<meta http-equiv="Content-Security-Policy" content="{CSP}"><title>{html.escape(title)}</title>'
             f"<style>{CSS}</style></head><body><h1>{html.escape(title)}</h1>{head}{''.join(parts)}</body></html>")

@@ -22,3 +22,8 @@ def grid_mesh(nx=6, ny=5, size=1.0):
             a = j * nx + i
             F += [[a, a + 1, a + nx + 1], [a, a + nx + 1, a + nx]]
     return V, np.array(F)
+
+
+def svg_line_ends(e) -> np.ndarray:
+    """(2, 2) the ends of an SVG ``<line>`` element (xml.etree)."""
+    return np.array([[float(e.get("x1")), float(e.get("y1"))], [float(e.get("x2")), float(e.get("y2"))]])

@@ -1,14 +1,13 @@
 """Fixtures of the end-to-end tests: a small designed, planned and dry-run-printed cube; headless Chromium.
 
-Chromium: Debian's ``chromium`` package. When it is not on PATH, the set-up installs it with apt-get (as root, once
-per session: ``apt-get update`` then ``apt-get install -y chromium``); where that cannot be done the browser tests
-skip, saying why. ``FAB_NO_APT=1`` turns the install off.
+The browser is driven by Playwright (the ``test`` extra) through ``executable_path``: Debian's ``chromium``
+package (``apt-get install -y chromium``, which .ci/run does), or ``FAB_CHROMIUM``. Nothing is installed from
+here; without Playwright or a Chromium the browser test skips with one line saying which is missing.
 """
 
 import os
 import pathlib
 import shutil
-import subprocess
 
 import pytest
 
@@ -30,39 +29,46 @@ def cube_run(tmp_path_factory):
     return d, j, r
 
 
-def _install_chromium() -> str | None:
-    """Why Chromium could not be installed, or None when it now is."""
-    if os.environ.get("FAB_NO_APT"):
-        return "chromium is not installed and FAB_NO_APT is set"
-    if not shutil.which("apt-get"):
-        return "chromium is not installed and there is no apt-get to install it"
-    if os.geteuid() != 0:
-        return "chromium is not installed (as root: apt-get install -y chromium)"
-    env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
-    for cmd in (["apt-get", "update", "-qq"], ["apt-get", "install", "-y", "-qq", "chromium"]):
-        try:
-            p = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900)
-        except subprocess.TimeoutExpired:
-            return f"{' '.join(cmd)} timed out"
-        if p.returncode:
-            return f"{' '.join(cmd)} failed: {(p.stderr or p.stdout).strip().splitlines()[-1:]}"
-    return None if shutil.which("chromium") else "apt-get installed chromium but it is not on PATH"
+def chromium_path() -> tuple[str | None, str]:
+    """A Chromium to drive and where it came from: ``FAB_CHROMIUM``, then Chromium on PATH (Debian's ``chromium``),
+    then a browser Playwright installed itself; (None, why not) when there is none."""
+    env = os.environ.get("FAB_CHROMIUM")
+    if env:
+        return (env, "FAB_CHROMIUM") if os.access(env, os.X_OK) else (None, f"FAB_CHROMIUM={env} is not an executable")
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        exe = shutil.which(name)
+        if exe:
+            return exe, "PATH"
+    try:
+        from playwright.sync_api import sync_playwright
+
+        with sync_playwright() as p:
+            own = p.chromium.executable_path
+        if own and os.access(own, os.X_OK):
+            return own, "playwright"
+    except Exception:  # noqa: BLE001  no driver, no browser of its own: the message below says what to do
+        pass
+    return None, "no Chromium: apt-get install -y chromium (Debian), or set FAB_CHROMIUM to a Chromium binary"
 
 
 @pytest.fixture(scope="session")
-def chromium():
-    """The path of a headless-capable chromium, installing Debian's package if needed; skips when impossible."""
-    exe = shutil.which("chromium") or shutil.which("chromium-browser")
+def browser():
+    """Headless Chromium driven by Playwright (a declared test dependency), with no network of its own; skips with
+    one line when Playwright or a Chromium is missing (.ci/run installs Debian's chromium)."""
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        pytest.skip("browser test: playwright is not installed (pip install -e '.[test]')")
+    exe, why = chromium_path()
     if exe is None:
-        why = _install_chromium()
-        if why:
-            pytest.skip(why)
-        exe = shutil.which("chromium")
-    return exe
+        pytest.skip(f"browser test: {why}")
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS)
+        try:
+            yield b
+        finally:
+            b.close()
 
 
-def chromium_argv(exe, profile_dir) -> list[str]:
-    """Headless, no network of its own (no updates, sync, QUIC), a throw-away profile."""
-    return [exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-            "--disable-background-networking", "--disable-component-update", "--disable-sync",
-            "--hide-scrollbars", f"--user-data-dir={profile_dir}"]
+CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--hide-scrollbars"]

@@ -20,7 +20,7 @@ def test_make_sim_end_to_end_json(tmp_path, capsys):
     assert s["steps"] == ["design", "plan", "print", "report"] and s["printed"] is True
     for key, name in (("design", "folded.obj"), ("job", "job.yaml"), ("run", "journal.jsonl")):
         assert (out / key / name).is_file() and s[key] == str(out / key)
-    assert (out / "report.html").is_file() and s["report_images"] == 6
+    assert (out / "report.html").is_file() and s["report_images"] == 3 + 4  # pair, heat map, predicted print, 4 masks
     assert json.loads((out / "make.json").read_text()) == s
     assert '"event": "completed"' in (out / "run" / "journal.jsonl").read_text().splitlines()[-1]
     # again into the same folder: refused without --force

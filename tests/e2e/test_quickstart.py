@@ -43,7 +43,6 @@ def test_quick_start_from_a_clean_clone(tmp_path):
     (clone / ".venv").mkdir()
     (clone / ".venv" / ".installed").touch()  # `make demo`'s install step, done: this interpreter has everything
     env = dict(os.environ, PYTHONPATH=str(clone))
-    env.pop("FAB_NO_APT", None)
     where = subprocess.run([sys.executable, "-c", "import fab; print(fab.__file__)"], cwd=clone, env=env,
                            capture_output=True, text=True, check=True).stdout.strip()
     assert where.startswith(str(clone)), f"the clone's fab is not the one imported: {where}"
