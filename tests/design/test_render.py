@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from design.render import (LABEL_MAX, MIN_CONTRAST, STYLES, colormap, colour_bar, contrast_ratio, hinge_kinds, nice_length,
-                           nice_ticks, pattern_svg, render_pattern_svg, render_preview_png, tick_label)
+from design.render import (LABEL_MAX, MIN_CONTRAST, STYLES, colormap, colour_bar, contrast_ratio, hinge_kinds,
+                           nice_length, nice_ticks, pattern_svg, render_pattern_svg, render_preview_png, tick_label)
 from design.topology import topology
 from tests.conftest import grid_mesh
+from tests.conftest import svg_line_ends as ends
 
 NS = {"s": "http://www.w3.org/2000/svg"}
 
@@ -90,10 +91,9 @@ def test_hinge_ids_are_hinges_csv_rows_and_drawn_to_scale(grid):
     lines = {e.get("id"): e for e in root.iter("{%s}line" % NS["s"]) if (e.get("id") or "").startswith("h")}
     assert sorted(lines) == sorted(f"h{i}" for i in range(len(hv)))
     # one translation (and the y flip) maps every hinge's pattern ends, in mm, onto its line: row i is line hi
-    xy = lambda e: np.array([[float(e.get("x1")), float(e.get("y1"))], [float(e.get("x2")), float(e.get("y2"))]])  # noqa: E731
-    shift = xy(lines["h0"])[0] - P[hv[0, 0]] * [1, -1]
+    shift = ends(lines["h0"])[0] - P[hv[0, 0]] * [1, -1]
     for i, (a, b) in enumerate(hv):
-        np.testing.assert_allclose(xy(lines[f"h{i}"]), np.array([P[a], P[b]]) * [1, -1] + shift, atol=1e-3)
+        np.testing.assert_allclose(ends(lines[f"h{i}"]), np.array([P[a], P[b]]) * [1, -1] + shift, atol=1e-3)
         title = lines[f"h{i}"].find("s:title", NS).text
         assert title.startswith(f"hinge {i}: ") and f"{np.degrees(ang[i]):.1f} deg" in title
     # labels: every hinge numbered at its midpoint (few hinges)
@@ -101,7 +101,7 @@ def test_hinge_ids_are_hinges_csv_rows_and_drawn_to_scale(grid):
     assert sorted(labels) == list(range(len(hv)))
     for i, t in labels.items():
         assert t.text == str(i)
-        mid = xy(lines[f"h{i}"]).mean(0)
+        mid = ends(lines[f"h{i}"]).mean(0)
         assert abs(float(t.get("x")) - mid[0]) < 1e-3 and abs(float(t.get("y")) - mid[1]) < 1e-3
 
 
@@ -131,7 +131,8 @@ def test_legend_and_scale_bar_in_mm(grid):
     assert f"({(ang == 0).sum()})" in entries["rigid"] and "(2)" in entries["cut"]
     # the legend's samples are drawn in the styles of the pattern
     sample = {e.get("data-kind"): e.find("s:g", NS) for e in legend.findall("s:g", NS)}
-    assert len(sample["mountain"].get("stroke-dasharray").split()) == 4 and sample["cut"].get("stroke-dasharray") is None
+    assert len(sample["mountain"].get("stroke-dasharray").split()) == 4
+    assert sample["cut"].get("stroke-dasharray") is None
     bar = root.find(".//s:g[@id='scale-bar']", NS)
     length = float(bar.get("data-length-mm"))
     line = bar.find("s:line[@class='bar']", NS)
@@ -190,7 +191,8 @@ def test_render_pattern_svg_of_a_design(grid, tmp_path):
     # interior, so the two pattern edges are the sides of cuts; every other boundary edge is the outline
     Vin = np.vstack([np.column_stack([P, np.zeros(len(P))]), [[10.0, -10.0, 0.0]]])
     extra = np.array([[1, 0, len(P)], [2, 1, len(P)]])
-    d = SimpleNamespace(P=P, F=F, vertex_source=np.arange(len(P)), input=SimpleNamespace(V=Vin, F=np.vstack([F, extra])),
+    d = SimpleNamespace(P=P, F=F, vertex_source=np.arange(len(P)),
+                        input=SimpleNamespace(V=Vin, F=np.vstack([F, extra])),
                         hinges=SimpleNamespace(v0=hv[:, 0], v1=hv[:, 1], angle_rad=ang),
                         metrics={"final": {"overlapping_face_pairs": [[3, 4]]}})
     render_pattern_svg(tmp_path / "pattern.svg", d, unit_mm=2.0, rigid_below_rad=0.7)
