@@ -52,7 +52,7 @@ STYLES = {
     "overlap": LineStyle((0xB0, 0x00, 0x00), (0xB0, 0x00, 0x00), 0.6),
 }
 OVERLAP_FILL = "#ff3030"
-LEGEND = (("valley", "valley"), ("mountain", "mountain"), ("rigid", "rigid (no gap)"), ("cut", "cut"),
+LEGEND = (("valley", "valley"), ("mountain", "mountain"), ("rigid", "rigid, no gap"), ("cut", "cut"),
           ("outline", "outline"), ("overlap", "overlapping panels"))
 
 
@@ -410,7 +410,7 @@ def render_preview_png(path, design, size: int = 640, unit_mm: float = 1.0) -> C
     S = np.vstack([Vin, X]) @ basis.T
     lo, hi = S[:, :2].min(0), S[:, :2].max(0)
     scale = 0.9 * size / float(max(hi - lo))
-    bar = colour_bar(float(dist.max()), "folded: distance of each panel's centre to the input (mm)")
+    bar = colour_bar(float(dist.max()), "distance of each panel's centre to the input (mm)")
     foot = bar.image.height + 26
     img = Image.new("RGB", (2 * size, size + foot), "white")
     ext = (hi - lo) * scale  # centre the picture in its half, both ways

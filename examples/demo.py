@@ -37,7 +37,8 @@ def run() -> int:
           f"\n  print job:     {OUT / 'job'} (job.yaml, masks/, cut.svg, cut.dxf, front.sl1, back.sl1, "
           f"contact_sheet.png, report.json)"
           f"\n  print run:     {run_dir} (journal.jsonl, run.log, serial.log, frames/, ledger.json)"
-          f"\n  report:        {OUT / 'report.html'} (open it in a browser; no network needed)")
+          f"\n  report:        {OUT / 'report.html'} (open it in a browser; no network needed: the predicted print "
+          f"against the mesh, the pattern as printed, hinge statuses, masks in print order)")
     return 0
 
 

@@ -14,8 +14,10 @@ import tempfile
 def add_parser(sub) -> None:
     p = sub.add_parser("report", help="one self-contained HTML page for a design, its job and its print run",
                        description="Write one HTML page (no network needed) showing the input and folded shape, "
-                                   "the error heat map, the pattern, the masks, the hinges, the stage figures, "
-                                   "the predicted as-printed error and the print run's summary.")
+                                   "the design's heat map against the mesh, the predicted print against the mesh, "
+                                   "the pattern as the job prints it, the hinges with their status (problems "
+                                   "first), the masks in print order, the stage figures and the print run's "
+                                   "summary.")
     p.add_argument("design_dir", metavar="DESIGN_DIR", help="a design bundle (fab design -o DIR)")
     p.add_argument("--job", metavar="JOB_DIR", help="a job directory (fab plan -o JOB_DIR)")
     p.add_argument("--run", dest="run_dir", metavar="RUN_DIR", help="a print run folder (fab print --run-dir RUN_DIR)")

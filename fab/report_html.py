@@ -288,7 +288,7 @@ img{max-width:100%;height:auto;border:1px solid #ddd}
 table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #ccc;padding:.2em .6em;text-align:right}
 th{background:#f3f3f3}td.l,th.l{text-align:left}
 .masks figure{display:inline-block;width:48%;margin:.5%;vertical-align:top}.masks img{width:100%}
-.svg svg{width:100%;height:auto;max-height:700px;border:1px solid #ddd}.note{color:#666}
+.svg svg{width:100%;height:auto;max-height:90vh;border:1px solid #ddd}.note{color:#666}
 dl{display:grid;grid-template-columns:max-content auto;gap:.2em 1em}dt{font-weight:600}
 """
 
