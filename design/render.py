@@ -315,15 +315,15 @@ def font(size_px: int):
         return ImageFont.load_default()
 
 
-def nice_ticks(vmax: float, target: int = 5) -> np.ndarray:
+def nice_ticks(vmax: float, target: int = 5, zero: float = 1e-9) -> np.ndarray:
     """Ticks 0, s, 2s, ... up to the first at or above ``vmax``, with s 1, 2, 2.5 or 5 times a power of ten and at
-    most ``target`` steps. ``vmax`` <= 0 gives [0, 1]."""
-    if not vmax > 0:
+    most ``target`` steps. ``vmax`` at or below ``zero`` (round-off of an exact design, in mm) gives [0, 1]."""
+    if not vmax > zero:
         return np.array([0.0, 1.0])
     p = 10.0 ** np.floor(np.log10(vmax / target))
     step = next(m * p for m in (1, 2, 2.5, 5, 10, 20) if vmax / (m * p) <= target + 1e-9)
-    n = int(np.ceil(vmax / step - 1e-9))
-    return np.round(np.arange(n + 1) * step, 12)
+    n = max(1, int(np.ceil(vmax / step - 1e-9)))
+    return np.array([float(f"{k * step:.12g}") for k in range(n + 1)])
 
 
 def tick_label(value: float, ticks: np.ndarray) -> str:

@@ -153,7 +153,9 @@ def test_nice_length_and_ticks_hand_cases():
     np.testing.assert_allclose(nice_ticks(4.0), [0, 1, 2, 3, 4])
     assert [tick_label(t, nice_ticks(11.0)) for t in nice_ticks(11.0)][:2] == ["0.0", "2.5"]
     assert tick_label(0.4, nice_ticks(0.73)) == "0.4"
-    assert nice_ticks(0.0).tolist() == [0.0, 1.0]
+    assert nice_ticks(0.0).tolist() == nice_ticks(3e-16).tolist() == [0.0, 1.0]  # an exact design: nothing to show
+    np.testing.assert_allclose(nice_ticks(3e-6), [0, 1e-6, 2e-6, 3e-6])
+    assert nice_ticks(2.0).tolist() == [0.0, 0.5, 1.0, 1.5, 2.0]
 
 
 def test_colour_bar_ticks_and_colours():
