@@ -112,10 +112,11 @@ class PatternStyle:
 
     @staticmethod
     def for_pattern(extent_mm: float, hinge_length_mm: np.ndarray) -> PatternStyle:
-        """Strokes and dashes scaled to the pattern: a typical hinge shows two or more dash periods."""
+        """Strokes and dashes scaled to the pattern: a typical hinge shows two or more dash periods; strokes no
+        wider than a fine pen's 0.35 mm when printed at scale."""
         L = float(np.median(hinge_length_mm)) if len(hinge_length_mm) else 0.1 * extent_mm
         L = max(L, 1e-6 * extent_mm, 1e-9)
-        stroke = min(0.004 * extent_mm, L / 14)
+        stroke = min(0.004 * extent_mm, L / 14, 0.35)
         dash = max(L / 5, 3 * stroke)
         return PatternStyle(stroke_mm=stroke, dash_mm=dash, label_mm=min(0.25 * L, 0.02 * extent_mm),
                             legend_mm=max(0.025 * extent_mm, 1e-3), margin_mm=0.05 * extent_mm + 1.0)
