@@ -81,10 +81,10 @@ SCHEMA = {
     "serial": {"baud": (int, 300, 10_000_000, 115200)},
     "limits": {"max_exposure_s": (float, 0.01, EXPOSURE_CEILING_S, 120.0)},
     "sl1": {
-        "printer_model": (str, None, None, "SL1"),
+        # "": SL1/SL1S where the projector is that printer's display, else the profile's name (fab.sl1)
+        "printer_model": (str, None, None, ""),
         "printer_profile": (str, None, None, "fab4d"),
         "material_name": (str, None, None, "resin"),
-        "num_fade": (int, 0, 100, 0),
     },
 }
 
@@ -211,8 +211,10 @@ def profile_from_dict(data: dict, source: str = "printer.yaml") -> PrinterProfil
     Raises
     ------
     FabError
-        On an unknown key (with a did-you-mean), a missing key, a wrong type, a value out of range, or a G-code
-        string that cannot go on the line protocol (:func:`drivers.gcode.command_problem`).
+        On an unknown key (with a did-you-mean), a missing key, a wrong type or a value out of range, a G-code
+        string that cannot go on the line protocol (:func:`drivers.gcode.command_problem`), or an
+        ``sl1.printer_model`` that names a Prusa printer whose display the projector is not
+        (:func:`fab.sl1.printer_model`).
     """
     raw = _check(data, SCHEMA, "", source)
     layers = []
@@ -235,7 +237,15 @@ def profile_from_dict(data: dict, source: str = "printer.yaml") -> PrinterProfil
         problem = command_problem(command)
         if problem:
             raise FabError(f"{source}: {section}.{key}: {command!r} {problem}")
-    return PrinterProfile(raw=raw, source=source, layers=tuple(layers))
+    # these become `key = value` lines of the .sl1's config.ini and prusaslicer.ini
+    for path, value in (("name", raw["name"]), *((f"sl1.{k}", v) for k, v in raw["sl1"].items())):
+        if any(ord(c) < 32 or ord(c) == 127 for c in value):
+            raise FabError(f"{source}: {path} must be one line without control characters, got {value!r}")
+    profile = PrinterProfile(raw=raw, source=source, layers=tuple(layers))
+    from fab.sl1 import printer_model
+
+    printer_model(profile)  # a profile that claims a Prusa printer it does not match is refused here
+    return profile
 
 
 def load_profile(path) -> PrinterProfile:
