@@ -778,6 +778,23 @@ class Sequence(_Exchange):
         self.numbers = tuple(numbers)
         self.outstanding = list(numbers)
         self.finished = False
+        self.answered = False  # an ok came for a line of the burst: the board is alive and talking
+
+    def ack_through(self, k: int, direct: bool = True) -> None:
+        before = len(self.outstanding)
+        super().ack_through(k, direct)
+        if direct and len(self.outstanding) < before:
+            self.answered = True
+
+    def on_silence(self, now: float) -> None:
+        # Plain oks name no line: one lost anywhere in the burst shows as the last line's missing. Once any of
+        # the burst's oks came, the probe budget doubles, as it does for a command once its own ok is in.
+        own = self.heard_own_ok
+        self.heard_own_ok = own or self.answered
+        try:
+            super().on_silence(now)
+        finally:
+            self.heard_own_ok = own
 
     def acknowledged(self, k: int) -> bool:
         """Whether the ``k``-th line of the burst (0-based) has been acknowledged (and is not to be sent again)."""

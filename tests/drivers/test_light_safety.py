@@ -225,6 +225,28 @@ def test_a_lost_ok_for_the_light_on_is_exposed_again_with_no_dose_given(tmp_path
     assert frames[0]["start_s"] > first_on + 3.0 + EXPOSURE_GUARD_S  # after the first burst's light went off
 
 
+def test_a_lost_ok_in_a_burst_is_recovered_even_when_probe_answers_are_lost_too(tmp_path):
+    """Plain oks name no line: the light-on's lost ok shows as the light-off's missing. The oks that did come
+    prove the board alive, so the client probes as long as after a command's own ok (4 probes, not 2)."""
+    lost = []
+
+    def lose_two_probe_answers(fw, n, cmd):
+        fw.expected += 1
+        fw.received.append(cmd)
+        lost.append(n)  # run, but its answer never comes
+        if len(lost) < 2:
+            fw.script["M105"] = lose_two_probe_answers
+        return True
+    job = make_job(tmp_path / "job", layers=1, exposure_s=2.0)
+    clock = FakeClock(0.0)
+    fw = MiniMarlin(clock, script={"M106": "lose_ok", "M105": lose_two_probe_answers})
+    _, summary = run_fake(tmp_path, job, fw, clock)
+    assert len(lost) == 2 and fw.received.count("M105") == 3
+    assert summary["stats"]["lost_oks_recovered"] >= 1
+    frames = [r for r in read_record(tmp_path / "run" / "frames") if r["kind"] == "frame"]
+    assert [round(f["end_s"] - f["start_s"], 6) for f in frames] == [2.0]
+
+
 def test_a_board_that_ends_its_dwell_early_stops_the_run(tmp_path):
     """A firmware that does not know G4 answers ok at once and runs the light-off: the dose would be short."""
     def no_dwell(fw, n, cmd):
