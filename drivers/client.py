@@ -6,6 +6,9 @@ The client is a small state machine (:class:`State`) over the pure functions of 
 - ``command``: send one numbered line and wait for its ``ok`` before a deadline derived from the command's
   expected duration; ``busy:`` keep-alives extend the deadline. On expiry the client sends ``M105`` to provoke a
   reply (a lost ``ok`` is then recovered, a dead link is not) and finally raises :class:`PrinterTimeout`.
+- A query's answer is read wherever the firmware puts it: before its ``ok``, on the ``ok`` line, or after it
+  (see :class:`_Exchange`). The probe's answer is recognised the same way, by its temperatures, so a lost ``ok``
+  is recovered on every dialect.
 - ``Resend: n`` is served from a history of sent lines, after the firmware's trailing ``ok`` (or after a short
   grace when an old firmware forgets it); more than ``resend_limit`` requests for one line raise
   :class:`ResendLoop`.
@@ -40,6 +43,7 @@ class State(enum.Enum):
     AWAITING_OK = "awaiting_ok"  # one line in flight
     RESEND_PENDING = "resend_pending"  # a resend was asked for; waiting for the trailing ok before sending it
     PROBING = "probing"  # the deadline passed; an M105 is out to provoke a reply
+    AWAITING_DATA = "awaiting_data"  # acknowledged; the answer that follows its ok is still coming
     FAILED = "failed"  # halted, reset, disconnected or unresponsive: only emergency_stop and close are allowed
 
 
@@ -79,7 +83,11 @@ def open_port(url: str, baud: int, *, timeout_s: float = 0.1):
 
 @dataclass
 class Response:
-    """What came back for one command: its ``ok`` line and the data lines before it (``M114``'s position...)."""
+    """What came back for one command: its ``ok`` line and its data (``M114``'s position, ``M115``'s report).
+
+    ``lines`` holds the command's data wherever the firmware put it: the lines before its ``ok``, the payload of
+    the ``ok`` line itself (``T:21.3 /0.0``, ``C: X:0.0000 ...``), and the lines after it.
+    """
 
     command: str
     line_number: int
@@ -122,6 +130,9 @@ class GcodeClient:
         Deadline of each probe.
     resend_grace_s : float
         How long to wait for the ``ok`` that follows a ``Resend:`` before resending anyway.
+    data_grace_s : float
+        After an answer that came behind its ``ok``: how long the line must stay quiet before the answer counts
+        as complete (``M115``'s ``Cap:`` lines follow its name), and the time an extra ``ok`` is taken as stale.
     transcript : callable(direction: str, text: str, t: float) or None
         Called with ``">"`` for every line written and ``"<"`` for every line read (the run's serial log).
     reopen : callable() -> port, or None
@@ -130,7 +141,8 @@ class GcodeClient:
 
     def __init__(self, port, clock: Clock, *, margin_s: float = 5.0, keepalive_s: float = 10.0,
                  resend_limit: int = 10, probes: int = 2, probe_timeout_s: float = 5.0,
-                 resend_grace_s: float = 1.0, history: int = 64, transcript=None, reopen=None):
+                 resend_grace_s: float = 1.0, history: int = 64, transcript=None, reopen=None,
+                 data_grace_s: float = 0.25):
         self.port = port
         self.clock = clock
         self.margin_s = margin_s
@@ -139,6 +151,7 @@ class GcodeClient:
         self.probes = probes
         self.probe_timeout_s = probe_timeout_s
         self.resend_grace_s = resend_grace_s
+        self.data_grace_s = data_grace_s
         self.transcript = transcript
         self.reopen = reopen
         # RepRapFirmware drops a line with a bad checksum without a word: no error, no resend. Against such
@@ -267,7 +280,7 @@ class GcodeClient:
         self.command("M110 N0", timeout_s=self.probe_timeout_s)
         if query_capabilities:
             for _ in range(2):  # once more if the answer was lost (the probe's ok carries no capabilities)
-                response = self.command("M115", timeout_s=self.probe_timeout_s)
+                response = self.command("M115", timeout_s=self.probe_timeout_s, expect=r"FIRMWARE_NAME")
                 self.capabilities = gcode.parse_capabilities(response.lines + [response.ok])
                 if self.capabilities:
                     break
@@ -400,8 +413,9 @@ class GcodeClient:
         timeout_s : float or None
             An explicit deadline, instead of ``duration_s + margin_s``.
         expect : str or None
-            A regular expression a data line must match before the ``ok`` counts (``M114``'s ``Z:``): an
-            ``ok`` before it is a stale one (a late acknowledgement of an earlier line) and is skipped.
+            A regular expression the command's answer matches (``M114``'s ``Z:``): the command is done once both
+            its ``ok`` and a line (or ``ok`` payload) matching it came, in either order. When the answer comes
+            after an ``ok``, a second ``ok`` right behind it is the command's own and the first a stale one.
         strict : bool
             Raise :class:`PrinterError` when the firmware reported an ``Error:`` while the command was in
             flight (a refused light or move must not pass for done).
@@ -467,7 +481,21 @@ class _Exchange:
     ``outstanding`` holds the lines on the wire not yet acknowledged, oldest first: normally just ``number``; also
     the ``M105`` probes sent once the deadline passed. After a ``Resend: r`` the lines from ``r`` on are replayed
     one at a time from ``replay``. Each reply kind has its handler; :meth:`run` returns when nothing is
-    outstanding, and raises the client's errors otherwise.
+    outstanding and the answer the command expects has come, and raises the client's errors otherwise.
+
+    Where the answer stands is the firmware's choice, and the rules read it in every order without being told:
+
+    - before the ``ok`` (Marlin's ``M114``): the data line is kept, the ``ok`` ends the command;
+    - on the ``ok`` line (``ok T:21.3 /0.0``, ``ok C: X:0.0000 ...``): the ``ok``'s payload is the answer;
+    - after the ``ok`` (``ok`` then ``FIRMWARE_NAME:...``): the ``ok`` acknowledges the line, the answer is awaited
+      until the deadline, and the line must then stay quiet for ``data_grace_s`` (trailing ``Cap:`` lines join
+      the answer). An ``ok`` in that window is the command's own, which makes the first a stale one (a late
+      acknowledgement of an earlier line, the order a firmware that answers first would give): it is consumed,
+      never left to acknowledge the next command early.
+
+    The ``M105`` probe is recognised by its temperatures in the same three places: an ``ok`` that carries them,
+    an ``ok`` that follows them, or an ``ok`` that they follow (then a second ``ok`` may come right behind, and is
+    the probe's). A numbered ``ok`` (ADVANCED_OK ``ok N12``, Repetier ``ok 12``) names the line it acknowledges.
     """
 
     def __init__(self, client: GcodeClient, number: int, response: Response, deadline_s: float, expect):
@@ -487,7 +515,12 @@ class _Exchange:
         self.resend_at = 0.0
         self.resend_counts: dict[int, int] = {}
         self.seen_expected = expect is None
+        self.gave_up = False  # the deadline passed after the ok, without the expected answer
+        self.trailing_until: float | None = None  # an answer came after its ok: the end of its quiet window
         self.heard_own_ok = False
+        self.own_ok_tentative = False  # the line's ok came while a probe was out: it may have been the probe's
+        self.probe_answered = False  # the latest probe's temperatures came before any ok: the next ok is its own
+        self.oks_since_probe = 0  # oks taken since the latest probe was sent
         self.retransmits = 0
 
     # ------------------------------------------------------------ helpers
@@ -515,6 +548,22 @@ class _Exchange:
             if self.outstanding.pop(0) == self.number and direct and k == self.number:
                 self.heard_own_ok = True
 
+    def on_wire(self) -> bool:
+        return bool(self.outstanding or self.replay)
+
+    def finished(self) -> bool:
+        return (not self.on_wire() and (self.seen_expected or self.gave_up) and self.trailing_until is None)
+
+    def after_ack(self, now: float) -> None:
+        if self.replay and not self.outstanding:
+            self.send(self.replay.pop(0))
+        elif not self.on_wire() and not self.finished():
+            self.c.state = State.AWAITING_DATA
+
+    def latest_probe_out(self) -> int | None:
+        probe = self.probe_lines[-1] if self.probe_lines else None
+        return probe if probe is not None and probe in self.outstanding else None
+
     def serve_resend(self, r: int) -> None:
         last = self.last()
         self.ack_through(r - 1, direct=False)  # the firmware has everything before r
@@ -525,7 +574,7 @@ class _Exchange:
 
     # ------------------------------------------------------------ the loop
     def run(self) -> None:
-        while self.outstanding or self.replay:
+        while not self.finished():
             text = self.c._read_line()
             now = self.clock.monotonic()
             if text is None:
@@ -545,7 +594,17 @@ class _Exchange:
             target, self.resend_to = self.resend_to, None
             self.serve_resend(target)
             return
+        if self.trailing_until is not None and now >= self.trailing_until:
+            self.trailing_until = None  # the answer that followed the ok is complete
+            return
         if now < self.deadline:
+            return
+        if not self.on_wire():
+            # Every line is acknowledged but the answer has not come: no probe can bring it. The caller sees a
+            # response without it (ZStage.position asks again).
+            self.gave_up = True
+            log.warning("%s was acknowledged, but its answer did not come within %.1f s", self.what(),
+                        now - self.start)
             return
         if c.resend_on_timeout:
             self.retransmit(now)
@@ -562,6 +621,7 @@ class _Exchange:
         c.stats.probes += 1
         probe = self.new_line("M105")
         self.probe_lines.append(probe)
+        self.probe_answered, self.oks_since_probe = False, 0
         log.warning("no reply to %s within %.1f s; probing with M105 (N%d)", self.what(), now - self.start, probe)
         if self.replay:
             self.replay.append(probe)
@@ -594,27 +654,37 @@ class _Exchange:
             return
         if not self.outstanding:
             c.stats.stale_oks += 1
+            if self.trailing_until is not None:
+                # an ok right behind an answer that followed an ok: this one was the line's own (or the probe's)
+                # and the first a late one
+                self.trailing_until = None
+                if self.own_ok_tentative:
+                    self.heard_own_ok = True
+                log.debug("an ok behind the answer to %s: the ok before it was a stale one", self.what())
             return
-        numbered = reply.line is not None and reply.data.startswith("N")
+        numbered = reply.line is not None
         if numbered and reply.line < self.outstanding[0]:
-            c.stats.stale_oks += 1  # ADVANCED_OK names the line: a late ok of an older one
+            c.stats.stale_oks += 1  # ADVANCED_OK and Repetier name the line: a late ok of an older one
             return
+        probe = self.latest_probe_out()
+        own = False
         if numbered:
+            own = self.number in self.outstanding and reply.line == self.number
             self.ack_through(reply.line)
-        elif "T:" in reply.data and self.probe_lines and self.probe_lines[-1] in self.outstanding:
-            self.ack_through(self.probe_lines[-1], direct=False)  # M105's answer: all before the probe is done
-            c.temperature = reply.data
-        elif self.outstanding[0] == self.number and not self.seen_expected:
-            c.stats.stale_oks += 1
-            log.warning("an ok before the expected reply to %s: taken as a stale ok", self.what())
-            return
+        elif probe is not None and (gcode.parse_temperatures(reply.payload) or self.probe_answered):
+            self.ack_through(probe, direct=False)  # M105's answer: all before the probe is done
+            c.temperature = reply.payload or c.temperature
         else:
+            own = self.outstanding[0] == self.number
             self.ack_through(self.outstanding[0])
+            if probe is not None:
+                self.oks_since_probe += 1
+                self.own_ok_tentative = own
         if self.number not in self.outstanding and self.number not in self.replay and not self.response.ok:
             self.response.ok = text
-        if self.replay and not self.outstanding:
-            self.send(self.replay.pop(0))
-
+            if own and reply.payload:
+                self.on_data(reply, reply.payload, now)  # the answer on the ok line (ok C: X:... Z:...)
+        self.after_ack(now)
     def on_resend(self, reply: Reply, text: str, now: float) -> None:
         c = self.c
         n = reply.line
@@ -663,6 +733,19 @@ class _Exchange:
 
     def on_temperature(self, reply: Reply, text: str, now: float) -> None:
         self.c.temperature = text
+        probe = self.latest_probe_out()
+        if probe is None:
+            return  # an auto-report, or the answer of an M105 sent as a command, behind its ok
+        if not self.oks_since_probe:
+            self.probe_answered = True  # the answer before its ok (Repetier): the next ok is the probe's
+            return
+        # An ok, then the temperatures: that ok was the probe's, its answer behind it; or it was a late ok of
+        # the line and the probe's own follows at once. Either way all before the probe is done.
+        if self.own_ok_tentative:
+            self.heard_own_ok = False
+        self.ack_through(probe, direct=False)
+        self.trailing_until = now + self.c.data_grace_s
+        self.after_ack(now)
 
     def on_info(self, reply: Reply, text: str, now: float) -> None:
         log.info("firmware: %s", reply.data)
@@ -674,6 +757,10 @@ class _Exchange:
         self.response.lines.append(text)  # the command's output
         if not self.seen_expected and self.expect.search(text):
             self.seen_expected = True
+            if not self.on_wire() and reply.kind is not Kind.OK:
+                self.trailing_until = now + self.c.data_grace_s  # the answer came behind its ok
+        elif self.trailing_until is not None:
+            self.trailing_until = now + self.c.data_grace_s  # more of it (M115's Cap: lines)
 
     HANDLERS = {
         Kind.OK: on_ok, Kind.ERROR_AS_OK: on_ok, Kind.RESEND: on_resend, Kind.LINE_ERROR: on_line_error,

@@ -2,6 +2,13 @@
 
 Nothing here does I/O: :mod:`drivers.client` runs its state machine over these functions, and the tests check
 them against tables of lines taken from real firmware logs (see docs/printer-notes.md).
+
+A query's answer (its *payload*: ``M105``'s temperatures, ``M114``'s position, ``M115``'s name) may come on lines
+of its own before the ``ok`` (Marlin), on the ``ok`` line itself (``ok T:21.3 /0.0``, Smoothieware's
+``ok C: X:0.0000 ...``), or after the ``ok`` (Repetier answers ``M115`` that way). The parsers here read a
+payload wherever it stands: :attr:`Reply.payload` is what an ``ok`` line carries besides its flow-control fields,
+and :func:`parse_position`, :func:`parse_temperatures` and :func:`parse_capabilities` read a data line and an
+``ok`` line alike.
 """
 
 from __future__ import annotations
@@ -89,17 +96,23 @@ class Reply:
         ``ok 12``); for RESEND and LINE_ERROR, the line the firmware wants next.
     data : str
         What follows ``ok`` (``T:21.2 /0.0 ...``), or the message of an error, busy or info line.
+    payload : str
+        For OK, the data the ``ok`` line carries besides its flow-control fields (ADVANCED_OK's ``N12 P15 B3``,
+        Repetier's line number): ``T:21.3 /0.0 B:21.3 /0.0``, ``C: X:0.0000 Y:0.0000 Z:1.2500``; else ``""``.
     """
 
     kind: Kind
     text: str
     line: int | None = None
     data: str = ""
+    payload: str = ""
 
 
 _OK = re.compile(r"^ok(?:\s+(?P<rest>.*))?$")
 _OK_N = re.compile(r"^N(?P<n>\d+)\b")
 _OK_REPETIER = re.compile(r"^(?P<n>\d+)$")
+# ADVANCED_OK's fields: N<line>, P<planner slots free>, B<buffer slots free> (no colon, unlike B:<bed temp>)
+_OK_FLOW = re.compile(r"^(?:[NPB]\d+(?:\s+|$))+")
 _RESEND = re.compile(r"^(?:resend|rs)\s*:?\s*N?\s*(?P<n>\d+)", re.IGNORECASE)
 _LAST_LINE = re.compile(r"last\s*line\s*:?\s*(?P<n>\d+)", re.IGNORECASE)
 _EXPECTED = re.compile(r"expected\s+line\s+(?P<n>\d+)", re.IGNORECASE)
@@ -129,7 +142,8 @@ def parse_reply(raw: str | bytes) -> Reply:
         n = _OK_N.match(rest) or _OK_REPETIER.match(rest)
         if n:
             number = int(n.group("n"))
-        return Reply(Kind.OK, text, number, rest)
+        payload = "" if _OK_REPETIER.match(rest) else _OK_FLOW.sub("", rest, count=1).strip()
+        return Reply(Kind.OK, text, number, rest, payload)
 
     m = _RESEND.match(text)
     if m:
@@ -209,6 +223,26 @@ def parse_position(text: str) -> Position | None:
         return float(found[axis].group("value")) if axis in found else None
 
     return Position(value("X"), value("Y"), float(z.group("value")), len(z.group("frac") or ""))
+
+
+_SENSOR = re.compile(r"(?<![A-Za-z@])(?P<sensor>T\d*|B|C|P|A|R):\s*(?P<now>-?\d+(?:\.\d*)?)(?:\s*/\s*-?\d+(?:\.\d*)?)?")
+_HEATER = re.compile(r"(?<![A-Za-z@])(?:T\d*|B):\s*-?\d+(?:\.\d*)?\s*/\s*-?\d+(?:\.\d*)?")
+
+
+def parse_temperatures(text: str) -> dict[str, float]:
+    """The current temperatures in an ``M105`` answer or an auto-report, by sensor (``T``, ``T0``, ``B``...), in degC.
+
+    ``text`` may be an ``ok`` line (``ok T:21.3 /0.0 B:21.3 /0.0``), a line of its own (Repetier's
+    ``T:21.2 /0.0 B:22.9 /0.0``, Klipper's ``B:22.9 /0.0 T0:21.2 /0.0``), with Marlin's ``@:0 B@:0`` power fields.
+    A report needs at least one heater with its target (``T:21.3 /0.0``): a position (``C: X:0.0 ...``) or any
+    other line gives ``{}``.
+
+    >>> parse_temperatures("ok T:21.3 /0.0 B:21.3 /0.0")
+    {'T': 21.3, 'B': 21.3}
+    """
+    if not _HEATER.search(text):
+        return {}
+    return {m.group("sensor"): float(m.group("now")) for m in _SENSOR.finditer(text)}
 
 
 def parse_capabilities(lines: list[str]) -> dict[str, str]:

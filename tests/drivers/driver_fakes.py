@@ -32,12 +32,24 @@ class MiniMarlin:
     ``script`` maps a received-line counter (1-based count of lines received) or a command word to a fault:
     "drop" (the line is never seen), "lose_ok", "corrupt" (checksum error + resend + ok), "resend_no_ok",
     "busy:<n>" (n keep-alives before the ok), "reset", "halt", "silence" (nothing ever again).
+
+    Where an answer goes, ``order``: "before" its ok (Marlin: M114's position on a line of its own, M105's
+    temperatures on the ok line), "ok_line" (one-line answers on the ok line: ``ok X:.. Z:..``, ``ok T:..``) or
+    "after" (``ok`` first, then the answer). ``ok_style``: "plain", "advanced" (``ok N<n> P15 B3``) or "line"
+    (Repetier's ``ok <n>``, with M105's temperatures on a line of their own). A lost ok takes a payload on the ok
+    line with it; answers on lines of their own still come.
     """
 
-    def __init__(self, clock, script=None, advanced_ok=False, boot=True, z_decimals=2):
+    ORDERS = ("before", "ok_line", "after")
+    OK_STYLES = ("plain", "advanced", "line")
+
+    def __init__(self, clock, script=None, advanced_ok=False, boot=True, z_decimals=2, order="before",
+                 ok_style=None):
         self.clock = clock
         self.script = dict(script or {})
         self.advanced_ok = advanced_ok
+        self.ok_style = ok_style or ("advanced" if advanced_ok else "plain")
+        self.order = order
         self.z_decimals = z_decimals
         self.expected = 1
         self.z_mm = 0.0
@@ -115,15 +127,25 @@ class MiniMarlin:
             for i in range(k):
                 self.say("echo:busy: processing", delay=2.0 * (i + 1))
             duration = 0.5
-        if fault == "lose_ok":
-            self.say(*replies, delay=duration)
-            return
-        self.say(*replies, self.ok(n, cmd), delay=duration)
+        self.say(*self.answer(n, cmd, replies, lost_ok=fault == "lose_ok"), delay=duration)
+
+    def answer(self, n, cmd, replies, lost_ok=False):
+        """The lines that answer line ``n``, its ok placed by ``order`` (without the ok when it is lost)."""
+        ok = self.ok(n)
+        if cmd.startswith("M105"):
+            replies = ["T:21.0 /0.0 B:21.0 /0.0"]
+        on_ok = len(replies) == 1 and (self.order == "ok_line" or (
+            self.order == "before" and cmd.startswith("M105") and self.ok_style != "line"))
+        if on_ok:
+            return [] if lost_ok else [f"{ok} {replies[0]}"]
+        if lost_ok:
+            return replies
+        return [ok, *replies] if self.order == "after" else [*replies, ok]
 
     def ok(self, n, cmd=""):
-        if cmd.startswith("M105"):
-            return "ok T:21.0 /0.0 B:21.0 /0.0"
-        return f"ok N{n} P15 B3" if self.advanced_ok else "ok"
+        if self.ok_style == "advanced":
+            return f"ok N{n} P15 B3"
+        return f"ok {n}" if self.ok_style == "line" else "ok"
 
     def execute(self, cmd):
         word, *args = cmd.split()

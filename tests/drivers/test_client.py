@@ -9,7 +9,7 @@ from drivers.errors import BoardReset, PortError, PrinterError, PrinterHalted, P
 
 def connected(script=None, **kw):
     clock = FakeClock()
-    fw = MiniMarlin(clock, script=script, **{k: kw.pop(k) for k in ("advanced_ok",) if k in kw})
+    fw = MiniMarlin(clock, script=script, **{k: kw.pop(k) for k in ("advanced_ok", "order", "ok_style") if k in kw})
     port = FakePort(fw, disconnect_after_writes=kw.pop("disconnect_after_writes", None))
     client = GcodeClient(port, clock, **kw)
     client.connect()
@@ -238,3 +238,120 @@ def test_a_corrupted_handshake_is_resent_even_though_the_firmware_counts_old_lin
     assert [w for w in fw.raw if "M110" in w] == ["N0 M110 N0*125"] * 2
     assert fw.expected == 2  # M110 N0, then M115 as N1: next is 2
     client.command("G90")
+
+
+# ---------------------------------------------------------------- answers wherever the firmware puts them
+
+ORDERS_AND_STYLES = [(order, style) for order in MiniMarlin.ORDERS for style in MiniMarlin.OK_STYLES]
+
+
+def position_of(response):
+    from drivers.gcode import parse_position
+    found = [p for p in map(parse_position, response.lines) if p is not None]
+    assert len(found) == 1, response.lines  # the answer once, never a leftover of another command
+    return found[0]
+
+
+@pytest.mark.parametrize("order, ok_style", ORDERS_AND_STYLES)
+def test_the_handshake_reads_the_capabilities_with_one_m115_in_every_order(order, ok_style):
+    client, fw, port, clock = connected(order=order, ok_style=ok_style)
+    assert fw.received.count("M115") == 1
+    assert client.capabilities["FIRMWARE_NAME"].startswith("Marlin 2.1.2")
+    assert client.capabilities["EMERGENCY_PARSER"] == "1" and client.capabilities["BUSY_PROTOCOL"] == "1"
+    assert client.stats.probes == 0 and client.state is State.IDLE
+
+
+@pytest.mark.parametrize("order, ok_style", ORDERS_AND_STYLES)
+def test_m114_gives_its_position_in_every_order_without_a_probe(order, ok_style):
+    client, fw, port, clock = connected(order=order, ok_style=ok_style)
+    client.command("G28 Z", duration_s=5)
+    for z in ("1.000", "0.250"):
+        client.command(f"G1 Z{z} F60", duration_s=1)
+        client.command("M400", duration_s=1)
+        r = client.command("M114", expect=r"\bZ:\s*-?\d")
+        assert position_of(r).z_um == round(float(z) * 1000)
+    assert client.command("G90").lines == []  # the next command gets its own ok, and nothing left over
+    assert client.stats.probes == 0 and client.stats.stale_oks == 0 and fw.received.count("M114") == 2
+
+
+def test_a_position_on_the_ok_line_is_read_from_the_ok():
+    client, fw, port, clock = connected(order="ok_line")
+    client.command("G28 Z", duration_s=5)
+    client.command("G1 Z1.250 F60", duration_s=2)
+    client.command("M400", duration_s=2)
+    r = client.command("M114", expect=r"\bZ:")
+    assert r.ok == "ok X:0.00 Y:0.00 Z:1.25 E:0.00 Count X:0 Y:0 Z:500"
+    assert r.lines == ["X:0.00 Y:0.00 Z:1.25 E:0.00 Count X:0 Y:0 Z:500"]
+
+
+def test_data_after_the_ok_joins_its_command_not_the_next():
+    client, fw, port, clock = connected(order="after")
+    r = client.command("M114", expect=r"\bZ:")
+    assert r.ok == "ok" and r.lines == ["X:0.00 Y:0.00 Z:0.00 E:0.00 Count X:0 Y:0 Z:0"]
+    r = client.command("G90")
+    assert r.lines == []  # nothing of M114's answer left over
+
+
+def test_an_ok_behind_an_answer_that_followed_an_ok_is_the_commands_own():
+    """A stale ok, then the answer, then the command's own ok: the firmware put its answer before its ok, and
+    the first ok was late. The second must not acknowledge the next command before it ran."""
+    def stale_then_answer(fw, n, cmd):
+        fw.expected += 1
+        fw.received.append(cmd)
+        fw.say("ok", f"X:0.00 Y:0.00 Z:{fw.z_mm:.2f} E:0.00", "ok")
+        return True
+    client, fw, port, clock = connected({"M114": stale_then_answer})
+    r = client.command("M114", expect=r"\bZ:")
+    assert position_of(r).z_um == 0 and client.stats.stale_oks == 1
+    client.command("G28 Z", duration_s=5)  # it waits for G28's own ok: the stale one was consumed
+    assert clock.t >= fw.busy_until
+
+
+def test_an_answer_that_never_comes_ends_at_the_deadline_without_a_probe():
+    def ok_only(fw, n, cmd):
+        fw.expected += 1
+        fw.say("ok")
+        return True
+    client, fw, port, clock = connected({"M114": ok_only})
+    t0 = clock.t
+    r = client.command("M114", expect=r"\bZ:", timeout_s=2.0)
+    assert r.ok == "ok" and r.lines == [] and client.stats.probes == 0
+    assert 2.0 <= clock.t - t0 < 2.5 and client.state is State.IDLE
+
+
+@pytest.mark.parametrize("order, ok_style", ORDERS_AND_STYLES)
+def test_a_lost_ok_is_recovered_in_every_order_and_ok_style(order, ok_style):
+    client, fw, port, clock = connected({"M400": "lose_ok"}, order=order, ok_style=ok_style)
+    client.command("G28 Z", duration_s=5)
+    client.command("G1 Z2.000 F60", duration_s=2)
+    client.command("M400", duration_s=2)
+    assert client.stats.probes == 1 and client.stats.lost_oks_recovered == 1
+    assert fw.received.count("M400") == 1
+    r = client.command("M114", expect=r"\bZ:")  # in step again: its own answer, no stale ok, no probe
+    assert position_of(r).z_um == 2000 and client.stats.probes == 1
+
+
+@pytest.mark.parametrize("order, ok_style", ORDERS_AND_STYLES)
+def test_a_lost_ok_of_m114_still_gives_the_position_when_it_came_on_a_line_of_its_own(order, ok_style):
+    client, fw, port, clock = connected({"M114": "lose_ok"}, order=order, ok_style=ok_style)
+    client.command("G28 Z", duration_s=5)
+    r = client.command("M114", expect=r"\bZ:")
+    if order == "ok_line":  # the position was on the lost ok: the response says so by having none
+        assert r.lines == []
+    else:
+        assert position_of(r).z_um == 0
+    assert client.state is State.IDLE and fw.received.count("M114") == 1
+    client.command("G1 Z1.000 F60", duration_s=1)
+    client.command("M400", duration_s=1)
+    assert position_of(client.command("M114", expect=r"\bZ:")).z_um == 1000
+
+
+@pytest.mark.parametrize("order", MiniMarlin.ORDERS)
+def test_a_late_ok_and_the_probe_answer_are_told_apart_in_every_order(order):
+    """The ok comes after the deadline and the probe: both oks arrive, and neither may be left over."""
+    client, fw, port, clock = connected(order=order, margin_s=1.0, probe_timeout_s=3.0)
+    r = client.command("G4 P4000", duration_s=0.5)  # takes 4 s, expected 1.5 s: a probe goes out, then both oks
+    assert client.stats.probes == 1 and client.stats.lost_oks_recovered == 0
+    client.command("G28 Z", duration_s=5)
+    assert clock.t >= fw.busy_until  # G28's own ok, not a leftover
+    assert r.ok.startswith("ok")

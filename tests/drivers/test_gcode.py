@@ -2,7 +2,8 @@
 
 import pytest
 
-from drivers.gcode import Kind, checksum, format_line, parse_capabilities, parse_position, parse_reply
+from drivers.gcode import (Kind, checksum, format_line, parse_capabilities, parse_position, parse_reply,
+                           parse_temperatures)
 
 
 @pytest.mark.parametrize("number, command, line", [
@@ -105,3 +106,48 @@ def test_parse_capabilities():
                                "Cap:EMERGENCY_PARSER:1", "Cap:BUSY_PROTOCOL:1", "ok"])
     assert caps["FIRMWARE_NAME"] == "Marlin 2.1.2 (Github)"
     assert caps["EMERGENCY_PARSER"] == "1" and caps["BUSY_PROTOCOL"] == "1"
+
+
+@pytest.mark.parametrize("text, line, payload", [
+    ("ok", None, ""),
+    ("ok N12 P15 B3", 12, ""),  # ADVANCED_OK: flow control only
+    ("ok P15 B3", None, ""),  # ADVANCED_OK of an unnumbered line
+    ("ok 137", 137, ""),  # Repetier's line number
+    ("ok T:21.3 /0.0 B:21.3 /0.0", None, "T:21.3 /0.0 B:21.3 /0.0"),  # Marlin's M105
+    ("ok T:21.3 /0.0 @0 B:21.3 /0.0 @0", None, "T:21.3 /0.0 @0 B:21.3 /0.0 @0"),  # Smoothieware's M105
+    ("ok B:22.9 /0.0 T0:21.2 /0.0", None, "B:22.9 /0.0 T0:21.2 /0.0"),  # Klipper's M105
+    ("ok C: X:0.0000 Y:0.0000 Z:1.2500 E:0.0000", None, "C: X:0.0000 Y:0.0000 Z:1.2500 E:0.0000"),  # Smoothieware
+    ("ok X:0.0 Y:0.0 Z:0 E:0.0 Count: X:0 Y:0 Z:0", None, "X:0.0 Y:0.0 Z:0 E:0.0 Count: X:0 Y:0 Z:0"),
+    ("ok N7 T:21.0 /0.0", 7, "T:21.0 /0.0"),
+    ("Resend: 5", 5, ""),  # only an ok carries a payload
+])
+def test_the_payload_of_an_ok_line_is_what_it_carries_besides_flow_control(text, line, payload):
+    reply = parse_reply(text)
+    assert reply.line == line and reply.payload == payload
+
+
+@pytest.mark.parametrize("text, z_um, decimals", [
+    ("C: X:0.0000 Y:0.0000 Z:1.2500 E:0.0000", 1250, 4),  # Smoothieware's M114 payload
+    ("X:0.0 Y:0.0 Z:0 E:0.0 Count: X:0 Y:0 Z:0", 0, 0),  # on the ok line, Count with a colon
+    ("X:0.0 Y:0.0 Z:3 E:0.0 Count: X:0 Y:0 Z:1200", 3000, 0),
+])
+def test_position_from_an_ok_payload(text, z_um, decimals):
+    pos = parse_position(parse_reply("ok " + text).payload)
+    assert pos.z_um == z_um and pos.z_decimals == decimals
+
+
+@pytest.mark.parametrize("text, temperatures", [
+    ("ok T:21.3 /0.0 B:21.3 /0.0", {"T": 21.3, "B": 21.3}),
+    ("T:21.2 /0.0 B:22.9 /0.0", {"T": 21.2, "B": 22.9}),  # Repetier, a line of its own
+    ("B:22.9 /0.0 T0:21.2 /0.0", {"B": 22.9, "T0": 21.2}),  # Klipper
+    (" T:203.47 /200.00 B:60.1 /60.0 @:0 B@:0", {"T": 203.47, "B": 60.1}),  # Marlin's auto-report
+    ("ok T:21.3 /0.0 @0 B:21.3 /0.0 @0", {"T": 21.3, "B": 21.3}),  # Smoothieware
+    ("T0:-12.5 /0.0", {"T0": -12.5}),
+    ("ok", {}),
+    ("ok C: X:0.0000 Y:0.0000 Z:1.2500", {}),  # a position is no temperature report
+    ("X:0.00 Y:0.00 Z:0.05 E:0.00 Count X:0 Y:0 Z:20", {}),
+    ("FIRMWARE_NAME:Marlin 2.1.2 PROTOCOL_VERSION:1.0", {}),
+    ("T:21.0", {}),  # no target: not an M105 answer
+])
+def test_parse_temperatures(text, temperatures):
+    assert parse_temperatures(text) == temperatures
