@@ -13,6 +13,7 @@ import signal
 import sys
 
 from sim.clock import RealClock
+from sim.dialects import DIALECTS
 from sim.errors import SimError
 from sim.firmware import config_from_strings
 from sim.pty import PtyServer
@@ -22,7 +23,7 @@ from sim.simulator import Simulator
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m sim", description="A simulated Marlin-like resin printer board.")
     p.add_argument("--pty", action="store_true", required=True, help="serve on a pty pair (the only mode)")
-    p.add_argument("--dialect", default="marlin", help="marlin, marlin-advanced-ok, repetier, reprap, klipper")
+    p.add_argument("--dialect", default="marlin", help=", ".join(DIALECTS))
     p.add_argument("--advanced-ok", action="store_true", help="Marlin's ADVANCED_OK replies")
     p.add_argument("--faults", default="", help="fault spec, e.g. 'checksum:0.05,reset@120' (docs/sim.md)")
     p.add_argument("--seed", type=int, default=0, help="seed of the random faults")

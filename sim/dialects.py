@@ -10,7 +10,9 @@ from dataclasses import dataclass
 
 from sim.errors import SimError
 
-__all__ = ["Dialect", "DIALECTS", "dialect_named"]
+__all__ = ["Dialect", "DIALECTS", "dialect_named", "ANSWER_PLACES"]
+
+ANSWER_PLACES = ("before", "ok_line", "after")
 
 
 @dataclass(frozen=True)
@@ -20,6 +22,11 @@ class Dialect:
     ``line_check``: "marlin" (line numbers and checksums, errors answered with a resend and ``ok``),
     "checksum_drop" (a line with a bad checksum is dropped silently; line numbers not enforced), "none"
     (``N`` and ``*`` are stripped and ignored).
+
+    Where a query's answer goes, for ``M105`` (``temps_at``), ``M114`` (``position_at``) and ``M115``
+    (``info_at``): "before" the ``ok`` on lines of its own, on the "ok_line" (``ok T:21.3 /0.0``; an answer of
+    several lines still goes before it), or "after" the ``ok``. An empty error template sends the resend
+    request alone.
     """
 
     name: str
@@ -42,6 +49,14 @@ class Dialect:
     m115: tuple[str, ...]
     temps: str
     m114: str  # format with {z} (mm) and {count}
+    temps_at: str = "ok_line"
+    position_at: str = "before"
+    info_at: str = "before"
+
+    def __post_init__(self):
+        for name in ("temps_at", "position_at", "info_at"):
+            if getattr(self, name) not in ANSWER_PLACES:
+                raise SimError(f"Dialect.{name} must be one of {', '.join(ANSWER_PLACES)}, got {getattr(self, name)!r}")
 
 
 _MARLIN_BANNER = ("start", "echo:Marlin 2.1.2.1 (sim4d)", "echo: Last Updated: 2026-12-01 | Author: (fab4d sim)",
@@ -89,6 +104,7 @@ REPETIER = Dialect(
           "Cap:EMERGENCY_PARSER:1", "Cap:BUSY_PROTOCOL:1"),
     temps="T:21.2 /0.0 B:22.9 /0.0",
     m114="X:0.00 Y:0.00 Z:{z:.3f} E:0.0000",
+    temps_at="before",
 )
 
 REPRAP = Dialect(
@@ -122,7 +138,34 @@ KLIPPER = Dialect(
     m114="X:0.000 Y:0.000 Z:{z:.3f} E:0.000",
 )
 
-DIALECTS = {d.name: d for d in (MARLIN, MARLIN_ADVANCED_OK, REPETIER, REPRAP, KLIPPER)}
+# Smoothieware's answers on the ok line (ok T:.. for M105, ok C: X:.. for M114), its bare "rs N<n>" resend
+# request with no error line and no ok, "!!" while halted; "wait" when idle.
+SMOOTHIE = Dialect(
+    name="smoothie", line_check="marlin", ok_style="plain",
+    err_checksum="", err_line="", err_no_checksum="", err_no_line="",
+    resend="rs N{n}", resend_ok=False,
+    killed=("!! Emergency Stop Requested - reset or M999 required to exit HALT state",),
+    fatal=("!! Heater fault: bed, HALTED - reset or M999 required to exit HALT state",),
+    stopped="!!", unknown="error:Unsupported command - {cmd}", home_first="!! Must home Z first",
+    busy=None, idle_wait_s=1.0,
+    banner=("Smoothie",),
+    m115=("FIRMWARE_NAME:Smoothieware, FIRMWARE_URL:http%3A//smoothieware.org, X-FIRMWARE_VERSION:edge-sim4d, "
+          "X-SYSTEM_CLOCK:120MHz, X-AXES:3",),
+    temps="T:21.3 /0.0 @0 B:21.3 /0.0 @0",
+    m114="C: X:0.0000 Y:0.0000 Z:{z:.4f} E:0.0000",
+    temps_at="ok_line", position_at="ok_line", info_at="before",
+)
+
+# A Marlin-like board that acknowledges first and answers after its ok (as Repetier answers M115): every
+# query's answer comes behind its ok.
+OK_FIRST = MARLIN.__class__(**{
+    **MARLIN.__dict__, "name": "ok-first",
+    "banner": ("start", "echo:ok-first 1.0 (sim4d)"),
+    "m115": ("FIRMWARE_NAME:ok-first 1.0 (sim4d) PROTOCOL_VERSION:1.0 MACHINE_TYPE:fab4d-sim EXTRUDER_COUNT:0",
+             "Cap:EMERGENCY_PARSER:1", "Cap:BUSY_PROTOCOL:1", "Cap:AUTOREPORT_TEMP:1"),
+    "temps_at": "after", "position_at": "after", "info_at": "after"})
+
+DIALECTS = {d.name: d for d in (MARLIN, MARLIN_ADVANCED_OK, REPETIER, REPRAP, KLIPPER, SMOOTHIE, OK_FIRST)}
 
 
 def dialect_named(name: str, advanced_ok: bool = False) -> Dialect:

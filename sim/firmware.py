@@ -105,11 +105,13 @@ class _Move:
 
 @dataclass
 class _Result:
-    """How a command finishes: at ``done_at`` (None: now), ``report()`` gives lines to send before the ok,
-    ``ok_data`` is appended to the ok line (M105's temperatures), ``ok=False`` sends no ok at all."""
+    """How a command finishes: at ``done_at`` (None: now), ``report()`` gives its answer, sent where ``report_at``
+    says ("before" the ok, on the "ok_line" when it is one line, else before it, or "after" the ok),
+    ``ok_data`` is appended to the ok line, ``ok=False`` sends no ok at all (nor an answer on the ok line)."""
 
     done_at: float | None = None
     report: Callable[[], list[str]] | None = None
+    report_at: str = "before"
     ok_data: str = ""
     ok: bool = True
     finish: Callable[[], None] | None = None
@@ -372,7 +374,8 @@ class Firmware:
 
     def _line_error(self, template: str, env, resend_ok: bool = True) -> None:
         d = self.dialect
-        self._emit(template.format(last=self.last_n, expected=self.last_n + 1, got=env.number))
+        if template:  # Smoothieware asks for the line with its resend request alone
+            self._emit(template.format(last=self.last_n, expected=self.last_n + 1, got=env.number))
         self._emit(d.resend.format(n=self.last_n + 1))
         if resend_ok and d.resend_ok:
             self._emit(self._ok_line(None))
@@ -446,11 +449,18 @@ class Firmware:
         self._cancel_keepalive()
         if res.finish:
             res.finish()
-        if res.report:
-            for line in res.report():
+        answer = res.report() if res.report else []
+        ok_data = res.ok_data
+        if res.report_at == "ok_line" and len(answer) == 1:
+            ok_data, answer = answer[0], []
+        if res.report_at != "after":
+            for line in answer:
                 self._emit(line)
         if res.ok:
-            self._emit(self._ok_line(n, res.ok_data))
+            self._emit(self._ok_line(n, ok_data))
+        if res.report_at == "after":
+            for line in answer:
+                self._emit(line)
         self._done()
 
     def _ok_line(self, n: int | None, data: str = "") -> str:
@@ -558,12 +568,10 @@ class Firmware:
         def report():
             z = self.belief_z_mm
             return [self.dialect.m114.format(z=z + 0.0, count=int(round(z * self.config.steps_per_mm)))]
-        return _Result(done_at=self._planner_end(), report=report)
+        return _Result(done_at=self._planner_end(), report=report, report_at=self.dialect.position_at)
 
     def _cmd_m105(self, w) -> _Result:
-        if self.dialect.ok_style == "line":
-            return _Result(lines_before=[self.dialect.temps])
-        return _Result(ok_data=self.dialect.temps)
+        return _Result(report=lambda: [self.dialect.temps], report_at=self.dialect.temps_at)
 
     def _cmd_light_on(self, w) -> _Result:
         s = w.get("S")
@@ -603,7 +611,7 @@ class Firmware:
         return _Result()
 
     def _cmd_m115(self, w) -> _Result:
-        return _Result(lines_before=list(self.dialect.m115))
+        return _Result(report=lambda: list(self.dialect.m115), report_at=self.dialect.info_at)
 
     def _cmd_m999(self, w) -> _Result:
         if self.state in ("killed", "stopped"):

@@ -5,6 +5,7 @@ where it stopped."""
 import pytest
 
 sim = pytest.importorskip("sim")
+import sim.dialects  # noqa: E402
 
 import hashlib  # noqa: E402
 import json  # noqa: E402
@@ -22,7 +23,9 @@ from driver_jobs import make_job  # noqa: E402
 
 RATIO_KINDS = ["checksum", "lost_ok", "resend_no_ok", "busy"]
 AT_KINDS = ["checksum", "lost_ok", "resend_no_ok", "busy", "stall", "reset", "disconnect", "fatal"]
-DIALECTS = ["marlin", "marlin", "marlin-advanced-ok", "repetier", "reprap", "klipper"]
+# every dialect the simulator has (answers before, on and after the ok; plain, ADVANCED_OK and Repetier oks;
+# Marlin's, Smoothieware's, RepRapFirmware's and Klipper's line checks), Marlin twice as often
+DIALECTS = ["marlin", *sim.dialects.DIALECTS]
 TIMED_KINDS = ["stall", "reset", "disconnect", "fatal"]  # the kinds that may also be timed in seconds
 
 
@@ -40,12 +43,14 @@ def fault_specs(draw):
     return ",".join(items)
 
 
-def dry_run(job_dir, run_dir, faults, seed, dialect="marlin"):
+def dry_run(job_dir, run_dir, faults, seed, dialect="marlin", summary=None):
     printer = sim.Simulator(faults=faults, seed=seed, dialect=dialect)
     url = sim.open_url(printer)
     try:
-        print_job(job_dir, port_url=url, projector_spec="record:@run", clock=printer.clock, run_dir=run_dir,
-                  yes=True)
+        _, result = print_job(job_dir, port_url=url, projector_spec="record:@run", clock=printer.clock,
+                              run_dir=run_dir, yes=True)
+        if summary is not None:
+            summary.update(result)
         error = None
     except PrinterError as exc:
         error = exc
@@ -119,11 +124,42 @@ def test_fatal_faults_stop_safely(job_dir, tmp_path, faults, error):
     check_outcome(printer, exc, tmp_path / "run")
 
 
-@pytest.mark.parametrize("dialect", ["marlin-advanced-ok", "repetier", "reprap", "klipper"])
+@pytest.mark.parametrize("dialect", sorted(set(DIALECTS) - {"marlin"}))
 def test_dialects_complete_with_checksum_noise(job_dir, tmp_path, dialect):
     printer, error = dry_run(job_dir, tmp_path / "run", "checksum:0.1", seed=4, dialect=dialect)
     assert error is None, error
     assert check_outcome(printer, error, tmp_path / "run") == "completed"
+
+
+@pytest.mark.parametrize("dialect", sorted(set(DIALECTS)))
+def test_a_lost_ok_is_recovered_on_every_dialect(job_dir, tmp_path, dialect):
+    """Lost oks spread over the handshake, homing, moves, barriers, position checks and light commands: each is
+    recovered by the M105 probe, whatever the firmware's ok and answer look like, and the print completes."""
+    summary = {}
+    printer, error = dry_run(job_dir, tmp_path / "run", "lost_ok@2,5,9,14,20,27,35,44", seed=1, dialect=dialect,
+                             summary=summary)
+    assert error is None, error
+    assert check_outcome(printer, error, tmp_path / "run") == "completed"
+    stats = summary["stats"]
+    if dialect == "reprap":  # a firmware that drops lines unseen: a timed-out line is sent again, no probe
+        assert stats["probes"] == 0
+    else:
+        assert stats["lost_oks_recovered"] == 8 and stats["probes"] == 8
+    assert printer.ledger.emergency_stops() == []
+
+
+@pytest.mark.parametrize("dialect", sorted(set(DIALECTS)))
+def test_every_dialect_prints_without_probes_or_stale_oks(job_dir, tmp_path, dialect):
+    """No faults: every answer is found where the dialect puts it, at once (no probe, no retried M115/M114)."""
+    summary = {}
+    printer, error = dry_run(job_dir, tmp_path / "run", "", seed=0, dialect=dialect, summary=summary)
+    assert error is None, error
+    assert check_outcome(printer, error, tmp_path / "run") == "completed"
+    stats = summary["stats"]
+    assert stats["probes"] == 0 and stats["stale_oks"] == 0 and stats["resends"] == 0
+    host = printer.host_lines()
+    assert sum("M115" in line for line in host) == 1
+    assert sum("M114" in line for line in host) == 2 * 6 + 2  # before and after each exposure, after each homing
 
 
 def test_a_late_ok_for_the_light_on_does_not_pass_for_the_rescue_light_off(job_dir, tmp_path):

@@ -83,3 +83,79 @@ def test_unknown_dialect():
         sim.Simulator(dialect="marlinn")
     with pytest.raises(sim.SimError, match="Marlin option"):
         sim.Simulator(dialect="klipper", advanced_ok=True)
+
+
+def rest(host):
+    """The lines that follow, until the board goes quiet (an idle ``wait`` is not an answer)."""
+    out = []
+    while (line := host.readline(0.1)) is not None:
+        if line != "wait":
+            out.append(line)
+    return out
+
+
+def test_smoothie_answers_on_the_ok_line(make):
+    printer, port, host = make(dialect="smoothie", config=sim.FirmwareConfig(start_z_mm=5.0))
+    assert host.readline(0.1) == "Smoothie"
+    drain(host)
+    assert host.handshake() == ["ok"]
+    assert host.send("M105") == ["ok T:21.3 /0.0 @0 B:21.3 /0.0 @0"]
+    assert host.send("M114") == ["ok C: X:0.0000 Y:0.0000 Z:0.0000 E:0.0000"]  # unhomed: it believes Z 0
+    assert host.send("G28", timeout_s=30) == ["ok"]
+    host.send("G1 Z1.25 F600")
+    assert host.send("M114") == ["ok C: X:0.0000 Y:0.0000 Z:1.2500 E:0.0000"]
+    reply = host.send("M115")
+    assert reply[0].startswith("FIRMWARE_NAME:Smoothieware,") and reply[1:] == ["ok"]  # several words: before
+
+
+def test_smoothie_asks_for_a_bad_line_with_rs_alone(make):
+    printer, port, host = make(dialect="smoothie")
+    drain(host)
+    host.handshake()
+    host.raw("N1 M105*0")
+    assert rest(host) == ["rs N1"]  # no error line, no ok
+    host.raw(numbered(5, "M105"))
+    assert rest(host) == ["rs N1"]
+    host.raw(numbered(1, "M105"))
+    assert rest(host) == ["ok T:21.3 /0.0 @0 B:21.3 /0.0 @0"]
+    host.raw("M112")
+    assert host.readline(0.1).startswith("!!")
+
+
+def test_smoothie_says_wait_when_idle(make):
+    printer, port, host = make(dialect="smoothie")
+    drain(host)
+    printer.clock.sleep(2.5)
+    assert [host.readline(0.01) for _ in range(3)][:2] == ["wait"] * 2
+
+
+def test_ok_first_answers_behind_its_ok(make):
+    printer, port, host = make(dialect="ok-first", config=sim.FirmwareConfig(start_z_mm=5.0))
+    assert host.readline(0.1) == "start"
+    drain(host)
+    assert host.handshake() == ["ok"]
+    assert host.send("M105") == ["ok"] and rest(host) == ["T:21.2 /0.0 B:22.9 /0.0"]
+    assert host.send("M115") == ["ok"]
+    info = rest(host)
+    assert info[0].startswith("FIRMWARE_NAME:ok-first") and "Cap:EMERGENCY_PARSER:1" in info[1:]
+    assert host.send("G28", timeout_s=30) == ["ok"] and rest(host) == []  # a command without an answer
+    host.send("G1 Z2.5 F600")
+    assert host.send("M114") == ["ok"] and rest(host) == ["X:0.00 Y:0.00 Z:2.50 E:0.00 Count X:0 Y:0 Z:1000"]
+
+
+@pytest.mark.parametrize("dialect, answer", [
+    ("ok-first", ["X:0.00 Y:0.00 Z:0.00 E:0.00 Count X:0 Y:0 Z:0"]),  # the answer still comes behind
+    ("smoothie", []),  # the answer was on the ok line: lost with it
+    ("marlin", ["X:0.00 Y:0.00 Z:0.00 E:0.00 Count X:0 Y:0 Z:0"]),  # before it
+])
+def test_a_lost_ok_takes_only_an_answer_on_the_ok_line_with_it(make, dialect, answer):
+    printer, port, host = make(dialect=dialect, faults="lost_ok@2")
+    drain(host)
+    host.handshake()
+    host.raw(numbered(1, "M114"))
+    assert rest(host) == answer
+
+
+def test_a_dialect_refuses_an_unknown_answer_place():
+    with pytest.raises(sim.SimError, match="position_at must be one of before, ok_line, after"):
+        sim.dialects.Dialect(**{**sim.dialects.MARLIN.__dict__, "position_at": "beside"})
