@@ -242,7 +242,7 @@ class GcodeClient:
 
         Opening the port resets many boards: the banner (``start``, ``echo:...``) is read and dropped until the
         line goes quiet for ``settle_s`` (at most ``max_wait_s``); with no banner at all, ``boot_wait_s`` of
-        silence is enough.
+        silence is enough. An idle board's ``wait`` lines count as silence.
 
         Returns
         -------
@@ -263,6 +263,8 @@ class GcodeClient:
             now = self.clock.monotonic()
             if text is not None:
                 reply = gcode.parse_reply(text)
+                if reply.kind is Kind.WAIT:
+                    continue  # an idle board's keep-alive (Repetier, Smoothieware): silence, not banner
                 self.banner.append(text)
                 if reply.kind is Kind.START:
                     self.booted = True
@@ -565,6 +567,13 @@ class _Exchange:
         return probe if probe is not None and probe in self.outstanding else None
 
     def serve_resend(self, r: int) -> None:
+        if r < self.number - 1:
+            # Lines before the previous one were acknowledged and ran: asking for them again means the firmware
+            # lost its line count, as a board that reset without saying 'start' does. Replaying them would run
+            # them twice.
+            raise BoardReset(f"the firmware asked for line {r} again while waiting for {self.what()}: it lost "
+                             "its line count (a reset without 'start'?); its position and state are lost; the job "
+                             "cannot continue")
         last = self.last()
         self.ack_through(r - 1, direct=False)  # the firmware has everything before r
         self.outstanding.clear()

@@ -5,6 +5,7 @@ import pytest
 from driver_fakes import FakeClock, FakePort, MiniMarlin
 from drivers.client import GcodeClient, State
 from drivers.errors import BoardReset, PortError, PrinterError, PrinterHalted, PrinterTimeout, ResendLoop
+from drivers.gcode import format_line
 
 
 def connected(script=None, **kw):
@@ -355,3 +356,29 @@ def test_a_late_ok_and_the_probe_answer_are_told_apart_in_every_order(order):
     client.command("G28 Z", duration_s=5)
     assert clock.t >= fw.busy_until  # G28's own ok, not a leftover
     assert r.ok.startswith("ok")
+
+
+def test_idle_wait_lines_count_as_silence_while_connecting():
+    clock = FakeClock()
+    fw = MiniMarlin(clock, boot=False)
+    fw.outbox.extend([(clock.t + 0.9, "wait"), (clock.t + 1.8, "wait")])  # an idle board's keep-alives
+    t0 = clock.t
+    client = GcodeClient(FakePort(fw), clock)
+    client.connect(boot_wait_s=2.0, max_wait_s=10.0)
+    assert fw.raw[0] == "N0 M110 N0*125" and client.banner == []
+    assert client.capabilities["FIRMWARE_NAME"].startswith("Marlin")
+    assert fw.raw and clock.t - t0 < 2.5  # 2 s of silence from the start: the waits did not restart it
+
+
+def test_a_resend_of_a_line_acknowledged_long_ago_is_a_board_reset_not_a_replay():
+    def silent_reset(fw, n, cmd):
+        fw.expected = 1  # the board rebooted without a word: its line counter is back at 0
+        return True
+    client, fw, port, clock = connected({"G4": silent_reset})
+    for command in ("G90", "G28 Z", "M400"):
+        client.command(command, duration_s=5)
+    executed = list(fw.received)
+    with pytest.raises(BoardReset, match="asked for line 1 again .* lost its line count"):
+        client.command("G4 P100", duration_s=1)
+    assert fw.received == executed  # nothing of the job ran again
+    assert port.writes[-2:] == [format_line(5, "G4 P100"), format_line(6, "M105")]  # the line, the probe; no replay

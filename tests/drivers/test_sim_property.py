@@ -23,9 +23,9 @@ from driver_jobs import make_job  # noqa: E402
 
 RATIO_KINDS = ["checksum", "lost_ok", "resend_no_ok", "busy"]
 AT_KINDS = ["checksum", "lost_ok", "resend_no_ok", "busy", "stall", "reset", "disconnect", "fatal"]
-# every dialect the simulator has (answers before, on and after the ok; plain, ADVANCED_OK and Repetier oks;
-# Marlin's, Smoothieware's, RepRapFirmware's and Klipper's line checks), Marlin twice as often
-DIALECTS = ["marlin", *sim.dialects.DIALECTS]
+# every dialect the simulator has: answers before, on and after the ok; plain, ADVANCED_OK and Repetier oks;
+# Marlin's, Smoothieware's, RepRapFirmware's and Klipper's line checks
+DIALECTS = sorted(sim.dialects.DIALECTS)
 TIMED_KINDS = ["stall", "reset", "disconnect", "fatal"]  # the kinds that may also be timed in seconds
 
 
@@ -67,6 +67,12 @@ def job_dir(tmp_path_factory):
 def check_outcome(printer, error, run_dir):
     journal = read_journal(run_dir / "journal.jsonl")
     frames = read_record(run_dir / "frames")
+    job = load_job(job_dir_of(run_dir), check_masks=False)
+    received = doses(printer.ledger.light_intervals(), frames)
+    # nothing ran twice: every light pulse lit a mask (none behind black), and the board homed only when asked
+    lights = printer.ledger.light_intervals()
+    assert len(lights) - len(received) <= (0 if error is None else 1), (error, lights, received)
+    assert homing_phases(printer.ledger) <= sum(layer.home_before for layer in job.layers), error
     if error is None:
         assert journal[-1]["event"] == "completed"
         assert ledger_problems(run_dir, printer.ledger) == []
@@ -80,9 +86,7 @@ def check_outcome(printer, error, run_dir):
     # the layer being exposed when it stopped got at most a part of one; nothing else got any
     done = [r["layer"] for r in journal if r["event"] == "layer_done"]
     assert done == list(range(len(done)))
-    received = doses(printer.ledger.light_intervals(), frames)
     assert len(received) in (len(done), len(done) + 1), (received, done)
-    job = load_job(job_dir_of(run_dir), check_masks=False)
     for layer, dose in zip(job.layers, received):
         assert dose["sha256"] == hashlib.sha256(job.load_mask(layer).tobytes()).hexdigest()
         assert dose["z_um"] == layer.z_um and not dose["moved"]
@@ -93,16 +97,31 @@ def check_outcome(printer, error, run_dir):
     return type(error).__name__
 
 
+def homing_phases(ledger) -> int:
+    """Homings with a move between them: a G28 sent again after a timeout (RepRapFirmware's silent drops) homes
+    twice in place, which is one homing of the job."""
+    phases, moved = 0, True
+    for e in ledger.events:
+        if e.kind == "homed":
+            phases += moved
+            moved = False
+        elif e.kind == "z":
+            moved = True
+    return phases
+
+
 def job_dir_of(run_dir):
     return json.loads((run_dir / "run.json").read_text())["job_dir"]
 
 
-EXAMPLES = int(os.environ.get("FAB_PROPERTY_EXAMPLES", "100"))
+EXAMPLES = int(os.environ.get("FAB_PROPERTY_EXAMPLES", "100"))  # in all, shared evenly by the dialects
 
 
-@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(faults=fault_specs(), seed=st.integers(0, 2**16), dialect=st.sampled_from(DIALECTS))
-def test_any_fault_sequence_completes_exactly_or_stops_safely(job_dir, tmp_path_factory, faults, seed, dialect):
+@pytest.mark.parametrize("dialect", DIALECTS)
+@settings(max_examples=max(10, EXAMPLES // len(DIALECTS)), deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(faults=fault_specs(), seed=st.integers(0, 2**16))
+def test_any_fault_sequence_completes_exactly_or_stops_safely(job_dir, tmp_path_factory, dialect, faults, seed):
     run_dir = tmp_path_factory.mktemp("run") / "run"
     printer, error = dry_run(job_dir, run_dir, faults, seed, dialect)
     event(f"{dialect}: {check_outcome(printer, error, run_dir)}")
@@ -124,14 +143,14 @@ def test_fatal_faults_stop_safely(job_dir, tmp_path, faults, error):
     check_outcome(printer, exc, tmp_path / "run")
 
 
-@pytest.mark.parametrize("dialect", sorted(set(DIALECTS) - {"marlin"}))
+@pytest.mark.parametrize("dialect", [d for d in DIALECTS if d != "marlin"])
 def test_dialects_complete_with_checksum_noise(job_dir, tmp_path, dialect):
     printer, error = dry_run(job_dir, tmp_path / "run", "checksum:0.1", seed=4, dialect=dialect)
     assert error is None, error
     assert check_outcome(printer, error, tmp_path / "run") == "completed"
 
 
-@pytest.mark.parametrize("dialect", sorted(set(DIALECTS)))
+@pytest.mark.parametrize("dialect", DIALECTS)
 def test_a_lost_ok_is_recovered_on_every_dialect(job_dir, tmp_path, dialect):
     """Lost oks spread over the handshake, homing, moves, barriers, position checks and light commands: each is
     recovered by the M105 probe, whatever the firmware's ok and answer look like, and the print completes."""
@@ -148,7 +167,7 @@ def test_a_lost_ok_is_recovered_on_every_dialect(job_dir, tmp_path, dialect):
     assert printer.ledger.emergency_stops() == []
 
 
-@pytest.mark.parametrize("dialect", sorted(set(DIALECTS)))
+@pytest.mark.parametrize("dialect", DIALECTS)
 def test_every_dialect_prints_without_probes_or_stale_oks(job_dir, tmp_path, dialect):
     """No faults: every answer is found where the dialect puts it, at once (no probe, no retried M115/M114)."""
     summary = {}
@@ -170,3 +189,12 @@ def test_a_late_ok_for_the_light_on_does_not_pass_for_the_rescue_light_off(job_d
     assert type(exc).__name__ == "PortError", exc
     check_outcome(printer, exc, tmp_path / "run")
     assert not printer.ledger.light_is_on()
+
+
+def test_a_reset_without_start_stops_instead_of_replaying_the_job(job_dir, tmp_path):
+    """Found by the property test on the smoothie dialect, whose board says no 'start' when it resets: it then
+    asked for line 1 again, and the client replayed 36 lines from its history (homing, moves, light pulses)."""
+    printer, exc = dry_run(job_dir, tmp_path / "run", "reset@38", seed=0, dialect="smoothie")
+    assert type(exc).__name__ == "BoardReset" and "line count" in str(exc), exc
+    check_outcome(printer, exc, tmp_path / "run")
+    assert sum("G28" in line for line in printer.host_lines()) == 2  # the job's two homings, none replayed
