@@ -267,6 +267,7 @@ class WindowProjector(Projector):
     """
 
     def __init__(self, display: int = 0, clock=None, settle_s: float = 0.05):
+        os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")  # pygame greets on stdout, where results go
         try:
             import pygame
         except ImportError:

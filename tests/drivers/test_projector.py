@@ -163,3 +163,17 @@ def test_drivers_do_not_import_pygame_unless_a_window_is_opened():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          env={**os.environ, "PYTHONPATH": os.getcwd()})
     assert out.stdout.strip() == "False", out.stderr
+
+
+def test_opening_a_window_writes_nothing_on_stdout():
+    """``fab print`` writes its results on stdout: pygame's greeting at import must not land there."""
+    pytest.importorskip("pygame")
+    import subprocess
+    import sys
+    code = ("from drivers.projector import open_projector; from drivers.clock import RealClock; "
+            "p = open_projector('window:0', clock=RealClock()); p.close()")
+    env = {k: v for k, v in os.environ.items() if k != "PYGAME_HIDE_SUPPORT_PROMPT"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={**env, "PYTHONPATH": os.getcwd(), "SDL_VIDEODRIVER": "dummy"})
+    assert out.returncode == 0, out.stderr
+    assert out.stdout == ""
