@@ -246,7 +246,10 @@ def parse_temperatures(text: str) -> dict[str, float]:
 
 
 def parse_capabilities(lines: list[str]) -> dict[str, str]:
-    """``M115`` output as a dict: ``FIRMWARE_NAME`` etc. from the first line, then ``Cap:NAME:VALUE`` lines."""
+    """``M115`` output as a dict: ``FIRMWARE_NAME`` etc. from the first line, then ``Cap:NAME:VALUE`` lines.
+
+    The first line may stand on an ``ok`` line, and its pairs may be apart by commas (Smoothieware).
+    """
     caps: dict[str, str] = {}
     for line in lines:
         line = line.strip()
@@ -254,6 +257,7 @@ def parse_capabilities(lines: list[str]) -> dict[str, str]:
             parts = line[4:].split(":", 1)
             caps[parts[0]] = parts[1] if len(parts) > 1 else ""
         elif "FIRMWARE_NAME:" in line:
-            for m in re.finditer(r"([A-Z_]+):(.*?)(?=\s+[A-Z_]+:|$)", line):
+            # KEY:value pairs apart by spaces (Marlin) or by commas (Smoothieware, with X- keys)
+            for m in re.finditer(r"([A-Z][A-Z0-9_-]*):(.*?)(?=,?\s+[A-Z][A-Z0-9_-]*:|,?$)", line):
                 caps[m.group(1)] = m.group(2).strip()
     return caps

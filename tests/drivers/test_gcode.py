@@ -151,3 +151,17 @@ def test_position_from_an_ok_payload(text, z_um, decimals):
 ])
 def test_parse_temperatures(text, temperatures):
     assert parse_temperatures(text) == temperatures
+
+
+@pytest.mark.parametrize("line, expected", [
+    ("FIRMWARE_NAME:Smoothieware, FIRMWARE_URL:http%3A//smoothieware.org, X-FIRMWARE_VERSION:edge-1a2b, X-AXES:3",
+     {"FIRMWARE_NAME": "Smoothieware", "FIRMWARE_URL": "http%3A//smoothieware.org", "X-FIRMWARE_VERSION": "edge-1a2b",
+      "X-AXES": "3"}),
+    ("FIRMWARE_NAME: RepRapFirmware for Duet 3 FIRMWARE_VERSION: 3.4.6 ELECTRONICS: Duet 3",
+     {"FIRMWARE_NAME": "RepRapFirmware for Duet 3", "FIRMWARE_VERSION": "3.4.6", "ELECTRONICS": "Duet 3"}),
+    ("ok FIRMWARE_NAME:Klipper FIRMWARE_VERSION:v0.12.0", {"FIRMWARE_NAME": "Klipper", "FIRMWARE_VERSION": "v0.12.0"}),
+    ("FIRMWARE_NAME:Marlin 2.1.2 (Github) SOURCE_CODE_URL:https://github.com/MarlinFirmware/Marlin",
+     {"FIRMWARE_NAME": "Marlin 2.1.2 (Github)", "SOURCE_CODE_URL": "https://github.com/MarlinFirmware/Marlin"}),
+])
+def test_parse_capabilities_of_other_firmwares(line, expected):
+    assert parse_capabilities([line]) == expected
