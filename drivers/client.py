@@ -383,6 +383,9 @@ class GcodeClient:
             return True
         if self.state in (State.FAILED, State.DISCONNECTED, State.CONNECTING):
             return False
+        if self.state is State.AWAITING_DATA:
+            self.state = State.IDLE  # the line was acknowledged; only its answer was still coming
+            return True
         deadline = self.clock.monotonic() + timeout_s
         try:
             while self.clock.monotonic() < deadline:
@@ -694,6 +697,7 @@ class _Exchange:
             if own and reply.payload:
                 self.on_data(reply, reply.payload, now)  # the answer on the ok line (ok C: X:... Z:...)
         self.after_ack(now)
+
     def on_resend(self, reply: Reply, text: str, now: float) -> None:
         c = self.c
         n = reply.line

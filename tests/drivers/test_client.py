@@ -382,3 +382,25 @@ def test_a_resend_of_a_line_acknowledged_long_ago_is_a_board_reset_not_a_replay(
         client.command("G4 P100", duration_s=1)
     assert fw.received == executed  # nothing of the job ran again
     assert port.writes[-2:] == [format_line(5, "G4 P100"), format_line(6, "M105")]  # the line, the probe; no replay
+
+
+def test_ctrl_c_while_an_answer_is_still_coming_settles_at_once():
+    client, fw, port, clock = connected(order="after")
+    readline = port.readline
+    heard = []
+
+    def interrupted():
+        line = readline()
+        if heard == ["ok"]:
+            raise KeyboardInterrupt  # Ctrl-C between M114's ok and its position
+        if line:
+            heard.append(line.decode().strip())
+        return line
+    port.readline = interrupted
+    with pytest.raises(KeyboardInterrupt):
+        client.command("M114", expect=r"\bZ:")
+    assert client.state is State.AWAITING_DATA
+    port.readline = readline
+    t0 = clock.t
+    assert client.settle() and client.state is State.IDLE and clock.t == t0
+    assert client.command("G90").ok == "ok"  # the position left over is a data line, never an acknowledgement
