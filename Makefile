@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
-# test: pytest and hypothesis; window: pygame, for --projector window:N and its tests (which skip without Xvfb)
+# test: pytest, hypothesis, playwright; window: pygame, for --projector window:N and its tests (which skip without Xvfb)
 EXTRAS ?= test,window
 
 .PHONY: demo test bench clean
