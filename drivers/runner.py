@@ -365,7 +365,7 @@ class Safety:
         emergency = False
         done["motion_stopped"] = not (r.zstage.moving or r.phase in ("homing", "moving"))
         dwell_left = None
-        if r.sequence is not None and not r.sequence.finished and client.state is not State.FAILED:
+        if r.sequence is not None and not r.sequence.complete and client.state is not State.FAILED:
             # A board-bounded exposure is in flight: the board switches the light off when its dwell ends. Wait
             # for that when it is near (the link stays usable); otherwise stop the board now.
             dwell_left = max(0.0, r.sequence_ends_s - r.clock.monotonic())
@@ -402,7 +402,7 @@ class Safety:
             # may be running (waiting for it keeps the position, so a resume stays possible). Should nothing
             # acknowledge them, rescue() sends M112.
             commands = ([r.light.off_gcode] if r.light.mode == "gcode" else []) + (["M400"] if moving else [])
-            if r.sequence is not None and not r.sequence.finished:
+            if r.sequence is not None and not r.sequence.complete:
                 # The board may be dwelling with the light on: a light-off would wait behind the dwell, and the
                 # link may drop again meanwhile. M112 acts on arrival (and an interrupted exposure cannot be
                 # resumed anyway).
