@@ -30,6 +30,7 @@ import scipy.sparse as sp
 
 from design.angle_sums import corner_angles
 from design.cholesky import factor_again
+from design.damping import StepDamping, Trial, damped_step
 from design.frames import vertex_areas
 from design.topology import topology
 
@@ -235,6 +236,27 @@ def _glued_edge_pairs(F: np.ndarray, n: int, glue: np.ndarray) -> np.ndarray:
     return np.column_stack([a[e1], b[e1], a[e2], b[e2]]).astype(np.int64)
 
 
+class _ProjectionStep:
+    """One Gauss-Newton step of the projection at X: dX = -W^-1 J^T (J W^-1 J^T + mu s I)^-1 c, s the mean
+    diagonal of J W^-1 J^T; a try is accepted when it lowers the residual norm."""
+
+    def __init__(self, cons: AngleSumConstraints, X: np.ndarray, c: np.ndarray, J: sp.csr_matrix,
+                 winv: np.ndarray):
+        self.cons, self.X, self.c = cons, X, c
+        self.JW = J.multiply(winv[None, :]).tocsr()
+        self.A = (self.JW @ J.T).tocsr()
+        self.scale = float(self.A.diagonal().mean()) if self.A.shape[0] else 1.0
+        self.norm0 = float(np.linalg.norm(c))
+        self.factor = None  # one symbolic analysis for every try of the step
+
+    def attempt(self, mu: float) -> Trial[np.ndarray]:
+        H = self.A + sp.identity(self.A.shape[0]) * (mu * self.scale)
+        self.factor = factor_again(self.factor, H)
+        y = self.factor.solve(self.c)
+        Xn = self.X - (self.JW.T @ y).reshape(len(self.X), 3)
+        return Trial(Xn, accepted=bool(np.linalg.norm(self.cons.values(Xn)) < self.norm0))
+
+
 def project_developable(X0: np.ndarray, F: np.ndarray, holes: list[np.ndarray] | None = None,
                         tol_rad: float = 1e-11, max_iterations: int = 40, progress=None,
                         stagnation_steps: int = 3, glue: np.ndarray | None = None) -> ProjectionResult:
@@ -268,8 +290,9 @@ def project_developable(X0: np.ndarray, F: np.ndarray, holes: list[np.ndarray] |
     it = 0
     # the first step's damping (relative to the matrix's mean diagonal): from 1e-8 the first step failed six times
     # on the mediapipe face (each failure a factorization), and from 1e-4 the saddle and the petal strip take
-    # their full steps all the same
-    damping = 1e-4
+    # their full steps all the same. Levenberg-Marquardt on the constraint residual: the damping is divided by 4
+    # after a step that lowers the residual norm, multiplied by 8 after one that does not
+    damping = StepDamping(mu=1e-4, shrink=4.0, grow=8.0)
     history = []
     for it in range(1, max_iterations + 1):
         cmax = float(np.abs(c).max()) if len(c) else 0.0
@@ -281,23 +304,9 @@ def project_developable(X0: np.ndarray, F: np.ndarray, holes: list[np.ndarray] |
         if len(history) > k and min(history[-k:]) > 0.9 * min(history[:-k]):
             log.info("developable projection stagnates at max defect %.3g rad", cmax)
             break  # a local minimum of the residual: design.isometric_fold finishes from here
-        JW = J.multiply(winv[None, :]).tocsr()
-        A = (JW @ J.T).tocsr()
-        scale = float(A.diagonal().mean()) if A.shape[0] else 1.0
-        norm0 = float(np.linalg.norm(c))
-        # Levenberg-Marquardt on the constraint residual: damping grows on a failed step, shrinks on success
-        factor = None
-        for _ in range(12):
-            H = A + sp.identity(A.shape[0]) * (damping * scale)
-            factor = factor_again(factor, H)
-            y = factor.solve(c)
-            Xn = X - (JW.T @ y).reshape(n, 3)
-            cn = cons.values(Xn)
-            if np.linalg.norm(cn) < norm0:
-                damping = max(damping / 4, 1e-12)
-                break
-            damping *= 8
-        else:
+        step = _ProjectionStep(cons, X, c, J, winv)
+        Xn = damped_step(step.attempt, damping, max_tries=12)
+        if Xn is None:
             log.warning("developable projection stalled at max defect %.3g rad", cmax)
             break
         X = Xn

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from design.cholesky import SparseCholesky, UpperBlockAssembly, factor_again
+from design.damping import StepDamping, Trial, damped_step
 from design.frames import vertex_areas
 from design.topology import topology
 
@@ -70,7 +71,9 @@ def isometric_fold(X0: np.ndarray, P: np.ndarray, F: np.ndarray, tol: float = 1e
     n, E, L2, Wd, asm = sysm.n, sysm.E, sysm.L2, sysm.Wd, sysm.asm
     X = np.asarray(X0, dtype=np.float64).copy()
     g, d = _residual(X, E, L2)
-    mu = 1e-3
+    # Levenberg-Marquardt: the damping is divided by 5 after a step that lowers the residual, multiplied by 10
+    # after one that does not
+    damping = StepDamping(mu=1e-3, shrink=5.0, grow=10.0)
     i0, j0 = E[:, 0], E[:, 1]
     rel = lambda g_: float(np.abs(np.sqrt(np.maximum(g_ + 1.0, 0.0)) - 1.0).max())  # noqa: E731
     history = []
@@ -91,19 +94,19 @@ def isometric_fold(X0: np.ndarray, P: np.ndarray, F: np.ndarray, tol: float = 1e
         grad = grad.ravel()
         f0 = float(g @ g)
         scale = 2.0 * float((c * c).sum()) / (3 * n)  # the mean diagonal of G^T G
-        for _ in range(16):
+
+        def attempt(mu, X=X, C=C, grad=grad, scale=scale, f0=f0):
             H = asm.matrix(C, mu * scale * Wd)
             sysm.factor = factor_again(sysm.factor, H, upper_csc=True)
-            step = sysm.factor.solve(-grad)
-            Xn = X + step.reshape(n, 3)
+            Xn = X + sysm.factor.solve(-grad).reshape(n, 3)
             gn, dn = _residual(Xn, E, L2)
-            if float(gn @ gn) < f0:
-                mu = max(mu / 5, 1e-12)
-                break
-            mu *= 10
-        else:
+            return Trial((Xn, gn, dn), accepted=float(gn @ gn) < f0)
+
+        taken = damped_step(attempt, damping, max_tries=16)
+        if taken is None:
             log.info("isometric fold stalled at relative edge error %.3g", err)
             break
+        Xn, gn, dn = taken
         X, g, d = Xn, gn, dn
         if progress and it % 5 == 0:
             progress("isometry", None, f"fold to the pattern, step {it}: largest edge error {rel(g):.2e}")

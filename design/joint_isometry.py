@@ -59,18 +59,25 @@ import numpy as np
 
 from design.angle_sums import corner_angles
 from design.cholesky import RowGramAssembly, factor_again
+from design.damping import NielsenDamping, Trial, damped_step
 from design.flatten import representatives
 from design.metrics import signed_areas_2d
+from design.throttle import Throttled
 from design.topology import topology
 
 log = logging.getLogger(__name__)
 
 # faces with a pattern corner below this get an area row too (module docstring)
 THIN_FACE_DEG = 10.0
-# progress every fifth step, and whenever this long has passed without a report: on the 202k-face mountain a step
-# with its refused tries took minutes, and nothing was reported for 23 of them
-REPORT_EVERY_S = 10.0
+# progress every fifth step, and whenever design.throttle.REPORT_EVERY_S has passed without a report: on the
+# 202k-face mountain a step with its refused tries took minutes
 _clock = time.perf_counter
+
+
+class _FactorSlot:
+    """The factorization kept from one step to the next (refactored on the same pattern)."""
+
+    factor = None
 
 
 @dataclass(frozen=True)
@@ -153,18 +160,15 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
     def rel(dx, dp):
         return float(np.abs(np.sqrt((dx * dx).sum(1) / np.maximum((dp * dp).sum(1), 1e-300)) - 1.0).max())
 
-    last_report = _clock()
+    throttled = Throttled(progress, "isometry", clock=lambda: _clock())
 
     def report(detail: str, due: bool = False) -> None:
-        nonlocal last_report
-        if progress and (due or _clock() - last_report >= REPORT_EVERY_S):
-            progress("isometry", None, f"fold and pattern together, {detail}")
-            last_report = _clock()
+        throttled(f"fold and pattern together, {detail}", due=due)
 
     g, dx, dp, faces = residual(X, P)
     err = rel(dx, dp)
-    mu, nu = 1e-4, 2.0
-    factor = None
+    damping = NielsenDamping(mu=1e-4)
+    solver = _FactorSlot()
     norms, errs = [], []
     it = 0
     for it in range(1, max_iterations + 1):
@@ -185,11 +189,14 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
         diag = np.concatenate([np.repeat(diag[:3 * n].reshape(n, 3).mean(1), 3),
                                np.repeat(diag[3 * n:].reshape(k, 2).mean(1), 2)])
         floor = 1e-9 * float(diag.mean())
-        for _ in range(12):
+        f0 = norms[-1]
+
+        def attempt(mu, X=X, P=P, g=g, C=C, diag=diag, floor=floor, f0=f0):
             dinv = 1.0 / (mu * diag + floor)
             # factored anew at every step: QDLDL at any size (design.cholesky docstring)
-            factor = factor_again(factor, asm.matrix(C, dinv, ones), upper_csc=True, backend="qdldl")
-            y = factor.solve(g)
+            solver.factor = factor_again(solver.factor, asm.matrix(C, dinv, ones), upper_csc=True,
+                                         backend="qdldl")
+            y = solver.factor.solve(g)
             s = -dinv * np.bincount(stored, weights=(C * y[:, None])[valid], minlength=size)
             Xn = X + s[:3 * n].reshape(n, 3)
             Pn = P + s[3 * n:].reshape(k, 2)
@@ -206,21 +213,23 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
                     Xa = X + frac * s[:3 * n].reshape(n, 3)
                     ga, dxa, dpa, facesa = residual(Xa, Pa)
                     fa = float(ga @ ga)
-                    if fa < norms[-1]:
+                    if fa < f0:
                         Xn, Pn, gn, dxn, dpn, facesn, fn = Xa, Pa, ga, dxa, dpa, facesa, fa
                         s = frac * s
                     break
-            if fn < norms[-1]:
-                # Nielsen's update: the damping follows how well the linear model predicted the decrease
-                predicted = norms[-1] - float(((g + (C * s[cols]).sum(1)) ** 2).sum())
-                rho = (norms[-1] - fn) / max(predicted, 1e-300)
-                mu, nu = max(mu * max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), 1e-12), 2.0
-                break
-            mu, nu = mu * nu, 2.0 * nu
-            report(f"step {it}: a step refused, damping raised to {mu:.1e} (largest edge error {err:.2e})")
-        else:
+            if not fn < f0:
+                return Trial(None, accepted=False)
+            # Nielsen's update: the damping follows how well the linear model predicted the decrease
+            predicted = f0 - float(((g + (C * s[cols]).sum(1)) ** 2).sum())
+            return Trial((Xn, Pn, gn, dxn, dpn, facesn), accepted=True,
+                         gain_ratio=(f0 - fn) / max(predicted, 1e-300))
+
+        taken = damped_step(attempt, damping, max_tries=12, on_refused=lambda mu, it=it, err=err: report(
+            f"step {it}: a step refused, damping raised to {mu:.1e} (largest edge error {err:.2e})"))
+        if taken is None:
             log.info("joint isometry stalled at relative edge error %.3g", err)
             break
+        Xn, Pn, gn, dxn, dpn, facesn = taken
         X, P, g, dx, dp, faces = Xn, Pn, gn, dxn, dpn, facesn
         err = rel(dx, dp)
         report(f"step {it}: largest edge error {err:.2e}", due=it % 5 == 0)

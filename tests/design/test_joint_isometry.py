@@ -3,6 +3,7 @@
 import numpy as np
 
 from design.joint_isometry import joint_isometry
+from design.throttle import REPORT_EVERY_S
 from design.metrics import flipped_faces, isometry_error
 from tests.conftest import grid_mesh
 
@@ -99,8 +100,8 @@ def test_shortened_flipping_steps_keep_the_pattern_flip_free():
 
 
 def test_slow_steps_are_reported_between_the_fifth_ones(monkeypatch):
-    """Progress every fifth step, and at any step (or refused try) that comes 10 s or more after the last report:
-    on a 202k-face mesh steps took minutes and nothing was shown for 23 of them."""
+    """Progress every fifth step, and at any step (or refused try) that comes design.throttle.REPORT_EVERY_S or
+    more after the last report: on a 202k-face mesh steps took minutes."""
     import design.joint_isometry as J
 
     X, P, F, Xp, Pp, h = _perturbed_pair(5)
@@ -109,8 +110,8 @@ def test_slow_steps_are_reported_between_the_fifth_ones(monkeypatch):
     assert msgs and all(int(m.split("step ")[1].split(":")[0]) % 5 == 0 for m in msgs)
     t = [0.0]
 
-    def slow_clock():  # every reading 11 s later than the last
-        t[0] += 11.0
+    def slow_clock():  # every reading a report interval later than the last
+        t[0] += REPORT_EVERY_S
         return t[0]
 
     monkeypatch.setattr(J, "_clock", slow_clock)
