@@ -26,9 +26,9 @@ that flips none, and taken if that lowers the residual. Cut rounds leave a few c
 degrees, none in the input) that nearly every full step flips; refusing those steps raised the damping without
 end, and face rounds stalled at 8e-3 to 3e-2. From one such pair the shortened steps reach 5e-4 in 20 steps
 where refusing had stalled at 8.2e-3 in 11. But they are no better in general: on the uncut face's M^(1) they
-end at 0.49 where refusing reaches 6.5e-4 in 40 steps. So design.optimize.exactify runs the finisher without
+end at 0.49 where refusing reaches 6.5e-4 in 40 steps. So design.exactify.exactify runs the finisher without
 them, and again with them from the same start only when that fails; cut rounds, which leave the caps, use them
-from the start (DesignParameters.joint_shorten_flips, set by design.kirigami).
+from the start (SolveOptions.shorten_flips, set by design.cut_round).
 
 Thin faces also get an area row, (signed pattern area - folded area) / (|p_b - p_a|^2 + |p_c - p_a|^2), zero
 exactly when the face is congruent and not flipped, so it changes no solution. Edge lengths barely see a sliver's

@@ -7,7 +7,7 @@ import numpy as np
 from design.bundle import read_obj, write_obj
 from fab.cli import main
 from tests.conftest import DATA
-from tests.design.test_cuts import dome
+from tests.conftest import dome_grid as dome
 
 
 def test_hybrid_bundle_lists_cuts_and_stages(tmp_path, capsys):

@@ -9,7 +9,7 @@ from design.kirigami import CutParameters, design_kirigami, parse_length
 from design.mesh import Mesh
 from design.metrics import flipped_faces, isometry_error
 from design.topology import topology
-from tests.design.test_cuts import dome
+from tests.conftest import dome_grid as dome
 
 FAST = CutParameters(mode="hybrid", tolerance=1e-6, max_rounds=1, cuts_per_round=3)
 

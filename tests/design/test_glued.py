@@ -14,7 +14,8 @@ from design.flatten import Flattener
 from design.joint_isometry import joint_isometry
 from design.lscm import lscm
 from design.metrics import flipped_faces, isometry_error
-from design.optimize import DesignParameters, exactify, inner_loop
+from design.exactify import SolveOptions, exactify
+from design.optimize import DesignParameters, inner_loop
 from design.overlap import pattern_overlaps
 from tests.conftest import grid_mesh
 
@@ -85,7 +86,8 @@ def test_a_glued_slit_is_made_exact_closed_in_the_pattern_and_open_in_the_fold()
     params = DesignParameters(max_inner_iterations=8)
     P1, _ = Flattener(Vc, cm.F, glue).run(lscm(Vc, cm.F), params.flatten_iterations)
     _, X, P, _ = inner_loop(Vc, cm.F, Vc, P1, params, glue=glue)
-    Pn, Xn, info = exactify(P, X, cm.F, ClosestPoint(V, F), params, glue=glue, flow=False)
+    out = exactify(P, X, cm.F, ClosestPoint(V, F), params, options=SolveOptions(flow=False, glue=glue))
+    Pn, Xn = out.P, out.X
     copies = np.flatnonzero(np.arange(cm.n_vertices) >= len(V))
     assert np.array_equal(Pn[copies], Pn[cm.parent[copies]])  # closed in the pattern
     assert isometry_error(Xn, Pn, cm.F)[1] < 1e-6

@@ -57,7 +57,7 @@ def test_projection_makes_angle_sums_two_pi():
     mesh, _ = load_mesh(DATA / "cut_sphere_cap.obj")
     P = Flattener(mesh.V, mesh.F).run(lscm(mesh.V, mesh.F), 50)[0]
     X = mesh.V
-    for lam in (10.0, 100.0, 1000.0, 10000.0):  # the continuation of design.optimize.exactify
+    for lam in (10.0, 100.0, 1000.0, 10000.0):  # the continuation of design.exactify.exactify
         P = Flattener(X, mesh.F).run(P, 50)[0]
         X, _ = Folder(P, mesh.F, mesh.V, lam=lam).run(X, 100)
     res = project_developable(X, mesh.F)
@@ -101,7 +101,7 @@ def _dome():
 
 
 def _count_fallbacks(monkeypatch):
-    import design.optimize as opt
+    import design.exactify as opt
 
     calls = []
     for name in ("isometric_fold", "isometric_flow"):
@@ -112,7 +112,7 @@ def _count_fallbacks(monkeypatch):
 
 def test_exactify_skips_its_fallbacks_only_when_an_exact_design_is_at_hand(monkeypatch):
     from design.closest_point import ClosestPoint
-    from design.optimize import exactify
+    from design.exactify import ExactMethod, SolveOptions, exactify
 
     P, X, F = _dome()
     tree = ClosestPoint(X, F)
@@ -122,48 +122,53 @@ def test_exactify_skips_its_fallbacks_only_when_an_exact_design_is_at_hand(monke
                               finish_iterations=2)
     calls = _count_fallbacks(monkeypatch)
     asked = []
-    _, _, info = exactify(P, X, F, tree, params, exact_elsewhere=lambda: asked.append(1) or True)
-    assert info["joint_max_error"] > params.isometry_accept_tol
-    assert asked == [1] and calls == []
-    assert info["method"] not in ("fold to the continuation's pattern", "isometric flow from the flat pattern")
+    out = exactify(P, X, F, tree, params, exact_elsewhere=lambda: asked.append(1) or True)
+    assert out.joint_max_error > params.isometry_accept_tol
+    assert asked == [1] and calls == [] and out.fallbacks_skipped
+    assert out.method not in (ExactMethod.CONTINUATION_FOLD, ExactMethod.FLOW)
     # with nothing exact elsewhere (or no one asked), they run as before
-    _, _, info = exactify(P, X, F, tree, params, exact_elsewhere=lambda: False)
-    assert "isometric_fold" in calls and "isometric_flow" in calls and not info["fallbacks_skipped"]
+    out = exactify(P, X, F, tree, params, exact_elsewhere=lambda: False)
+    assert "isometric_fold" in calls and "isometric_flow" in calls and not out.fallbacks_skipped
     assert len(calls) >= 2
     calls.clear()
     # asked again before each fallback: an answer that comes true meanwhile (the optimum made exact beside
     # M^(1)'s exactification, in the forked child) stops the rest
     asked.clear()
-    _, _, info = exactify(P, X, F, tree, params, exact_elsewhere=lambda: asked.append(1) or len(calls) > 0)
-    assert len(calls) == 1 and info["fallbacks_skipped"] and len(asked) >= 2
+    out = exactify(P, X, F, tree, params, exact_elsewhere=lambda: asked.append(1) or len(calls) > 0)
+    assert len(calls) == 1 and out.fallbacks_skipped and len(asked) >= 2
     calls.clear()
-    exactify(P, X, F, tree, params, flow=False)
+    exactify(P, X, F, tree, params, options=SolveOptions(flow=False))
     assert "isometric_fold" in calls and "isometric_flow" not in calls
+    calls.clear()
+    # no fallbacks asked for (a cut round from an exact design): none runs, as with an exact design at hand
+    out = exactify(P, X, F, tree, params, options=SolveOptions(fallbacks=False))
+    assert calls == [] and out.fallbacks_skipped
 
 
 def test_exactify_does_not_ask_when_the_joint_finisher_succeeds():
     from design.closest_point import ClosestPoint
-    from design.optimize import exactify
+    from design.exactify import exactify
 
     V, X, F = bent_sheet()
     tree = ClosestPoint(X, F)
     asked = []
-    P, Xe, info = exactify(V[:, :2], X, F, tree, DesignParameters(), exact_elsewhere=lambda: asked.append(1))
-    assert asked == [] and isometry_error(Xe, P, F)[1] <= 1e-3
+    out = exactify(V[:, :2], X, F, tree, DesignParameters(), exact_elsewhere=lambda: asked.append(1))
+    assert asked == [] and isometry_error(out.X, out.P, F)[1] <= 1e-3 and out.foldable(F, 1e-3)
 
 
 def test_a_foldable_design_ranks_before_a_closer_unfoldable_one():
     from design.optimize import design_rank
+    from tests.conftest import figures
 
     p = DesignParameters()
-    foldable = dict(iso_rel_max=6.5e-4, flipped_faces=0, hausdorff_mean=1.5e-3)
-    closer = dict(iso_rel_max=5e-2, flipped_faces=0, hausdorff_mean=0.5e-3)
-    flipped = dict(iso_rel_max=1e-9, flipped_faces=1, hausdorff_mean=0.1e-3)
+    foldable = figures(iso_rel_max=6.5e-4, flipped_faces=0, hausdorff_mean=1.5e-3)
+    closer = figures(iso_rel_max=5e-2, flipped_faces=0, hausdorff_mean=0.5e-3)
+    flipped = figures(iso_rel_max=1e-9, flipped_faces=1, hausdorff_mean=0.1e-3)
     assert sorted([closer, flipped, foldable], key=lambda m: design_rank(m, p))[0] is foldable
-    better = dict(foldable, hausdorff_mean=1.4e-3)
+    better = figures(iso_rel_max=6.5e-4, hausdorff_mean=1.4e-3)
     assert design_rank(better, p) < design_rank(foldable, p)
     # two unfoldable ones: the closer to isometric first
-    assert design_rank(dict(closer, iso_rel_max=2e-2, hausdorff_mean=0.9e-3), p) < design_rank(closer, p)
+    assert design_rank(figures(iso_rel_max=2e-2, hausdorff_mean=0.9e-3), p) < design_rank(closer, p)
 
 
 def test_the_first_fold_gets_its_full_budget_and_later_rounds_theirs(monkeypatch):
