@@ -12,7 +12,10 @@ from __future__ import annotations
 import multiprocessing
 import os
 import sys
+import time
 import traceback
+
+from design.throttle import REPORT_EVERY_S
 
 
 def _child(conn, fn, args, kwargs):  # pragma: no cover - runs in the forked child (coverage does not follow)
@@ -31,10 +34,13 @@ def _child(conn, fn, args, kwargs):  # pragma: no cover - runs in the forked chi
 class Background:
     """``Background(fn, *args, **kwargs).result()`` is ``fn(*args, **kwargs)``, computed in a forked child.
 
-    ``result()`` may be asked for more than once: the value is kept."""
+    ``result()`` may be asked for more than once: the value is kept. ``in_caller``: more keyword arguments for
+    ``fn`` when it runs in the caller instead (serial, or the child lost), such as a progress callback, which a
+    child must not have (its lines would interleave with the caller's)."""
 
-    def __init__(self, fn, *args, **kwargs):
+    def __init__(self, fn, *args, in_caller: dict | None = None, **kwargs):
         self.fn, self.args, self.kwargs = fn, args, kwargs
+        self.in_caller = in_caller or {}
         self._proc = self._conn = None
         self._done = False
         self._value = None
@@ -51,10 +57,11 @@ class Background:
         child_conn.close()
         self.forked = True
 
-    def result(self):
+    def result(self, on_wait=None, every_s: float = REPORT_EVERY_S):
+        """The value; while waiting for the child, ``on_wait(seconds waited)`` is called every ``every_s``."""
         if not self._done:
             try:
-                self._value = ("ok", self._compute())
+                self._value = ("ok", self._compute(on_wait, every_s))
             except Exception as exc:  # kept too: asking again raises it again, it does not run fn a second time
                 self._value = ("error", exc)
             self._done = True
@@ -63,10 +70,16 @@ class Background:
             raise value
         return value
 
-    def _compute(self):
+    def _here(self):
+        return self.fn(*self.args, **self.kwargs, **self.in_caller)
+
+    def _compute(self, on_wait, every_s):
         if self._proc is None:
-            return self.fn(*self.args, **self.kwargs)
+            return self._here()
         try:
+            t0 = time.perf_counter()
+            while on_wait is not None and not self._conn.poll(every_s):
+                on_wait(time.perf_counter() - t0)
             status, value = self._conn.recv()
         except (EOFError, OSError):  # the child died (killed, out of memory): do the work here
             status, value = "lost", None
@@ -78,7 +91,7 @@ class Background:
             return value
         if status == "error":
             raise value
-        return self.fn(*self.args, **self.kwargs)
+        return self._here()
 
     def cancel(self) -> None:
         """Stop the child if it still runs (the caller failed or was interrupted)."""

@@ -15,6 +15,7 @@ regions, where the edge lengths say nothing to first order, damped.
 from __future__ import annotations
 
 import logging
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,9 +23,14 @@ import numpy as np
 from design.cholesky import SparseCholesky, UpperBlockAssembly, factor_again
 from design.damping import StepDamping, Trial, damped_step
 from design.frames import vertex_areas
+from design.throttle import Throttled
 from design.topology import topology
 
 log = logging.getLogger(__name__)
+
+_clock = time.perf_counter  # the progress lines' clock (tests give their own)
+# the isometric flow gives up after this many failed restores in a row (isometric_flow)
+GIVE_UP_AFTER = 3
 
 
 @dataclass(frozen=True)
@@ -61,11 +67,13 @@ class _EdgeSystem:
 
 
 def isometric_fold(X0: np.ndarray, P: np.ndarray, F: np.ndarray, tol: float = 1e-10, max_iterations: int = 200,
-                   progress=None, system: _EdgeSystem | None = None) -> IsometricFoldResult:
+                   progress=None, system: _EdgeSystem | None = None, report_every: int = 5) -> IsometricFoldResult:
     """Nearest shape to X0 (by damped Gauss-Newton steps) whose edges have the lengths of pattern P (n, 2).
 
     Stops when the largest relative edge error is below ``tol``, or when it has not improved by 10 % over eight
-    steps (a local minimum: see :func:`isometric_flow`). ``system`` reuses the pattern's edge set-up.
+    steps (a local minimum: see :func:`isometric_flow`). ``system`` reuses the pattern's edge set-up. Progress:
+    every ``report_every``-th step (0: none), and whenever design.throttle.REPORT_EVERY_S has passed without a
+    line (a refused try included).
     """
     sysm = system or _EdgeSystem(P, F)
     n, E, L2, Wd, asm = sysm.n, sysm.E, sysm.L2, sysm.Wd, sysm.asm
@@ -77,6 +85,7 @@ def isometric_fold(X0: np.ndarray, P: np.ndarray, F: np.ndarray, tol: float = 1e
     i0, j0 = E[:, 0], E[:, 1]
     rel = lambda g_: float(np.abs(np.sqrt(np.maximum(g_ + 1.0, 0.0)) - 1.0).max())  # noqa: E731
     history = []
+    report = Throttled(progress, "isometry", clock=lambda: _clock())
     it = 0
     for it in range(1, max_iterations + 1):
         err = rel(g)
@@ -102,21 +111,24 @@ def isometric_fold(X0: np.ndarray, P: np.ndarray, F: np.ndarray, tol: float = 1e
             gn, dn = _residual(Xn, E, L2)
             return Trial((Xn, gn, dn), accepted=float(gn @ gn) < f0)
 
-        taken = damped_step(attempt, damping, max_tries=16)
+        taken = damped_step(attempt, damping, max_tries=16, on_refused=lambda mu, it=it, err=err: report(
+            f"fold to the pattern, step {it}: a step refused, damping raised to {mu:.1e} (largest edge error "
+            f"{err:.2e})"))
         if taken is None:
             log.info("isometric fold stalled at relative edge error %.3g", err)
             break
         Xn, gn, dn = taken
         X, g, d = Xn, gn, dn
-        if progress and it % 5 == 0:
-            progress("isometry", None, f"fold to the pattern, step {it}: largest edge error {rel(g):.2e}")
+        if progress:
+            report(f"fold to the pattern, step {it}: largest edge error {rel(g):.2e}",
+                   due=bool(report_every) and it % report_every == 0)
     err = rel(g)
     return IsometricFoldResult(X=X, iterations=it, max_rel_error=err, converged=err <= 10 * tol)
 
 
 def isometric_flow(P: np.ndarray, F: np.ndarray, X_goal: np.ndarray, steps: int = 30, alpha: float = 0.3,
                    tol: float = 1e-10, step_tol: float = 1e-7, progress=None,
-                   alpha_start: float = 0.05) -> IsometricFoldResult:
+                   alpha_start: float = 0.05, give_up_after: int = GIVE_UP_AFTER) -> IsometricFoldResult:
     """Fold the flat pattern toward X_goal while staying isometric at every step.
 
     Starts from the pattern itself (exactly isometric), then repeats: move a fraction ``alpha`` of the way toward
@@ -127,6 +139,13 @@ def isometric_flow(P: np.ndarray, F: np.ndarray, X_goal: np.ndarray, steps: int 
     Every restore starts close to the constraint set, so it cannot be asked to leap across infeasible shapes;
     the flow ends at an isometric shape that approaches X_goal as far as the pattern allows. The fallback when
     folding X_goal's neighbourhood directly stalls in a local minimum.
+
+    It gives up when ``give_up_after`` restores in a row have failed (or the fraction falls below 1e-3): its step
+    is then an eighth of the last one that worked (of ``alpha_start`` from the flat sheet), a flow whose steps
+    shrink so does not get closer to X_goal, and on a big mesh each further failed restore costs its whole
+    budget (on a 110k-face bust the fallback that ended in the flat sheet ran 87 s: issue 23). Every try reports
+    progress: a step taken at once; a refused one, and the restores' own steps, whenever
+    design.throttle.REPORT_EVERY_S has passed without a line.
     """
     n = len(P)
     alpha_max, alpha = alpha, min(alpha_start, alpha)
@@ -141,18 +160,37 @@ def isometric_flow(P: np.ndarray, F: np.ndarray, X_goal: np.ndarray, steps: int 
     X = (P3 - c0) @ (Vt.T @ D @ U.T).T + cg
     res = IsometricFoldResult(X=X, iterations=0, max_rel_error=0.0, converged=True)
     system = _EdgeSystem(P, F)
+    report = Throttled(progress, "isometry", clock=lambda: _clock())
+    refused = 0
     for k in range(1, steps + 1):
         proposal = X + alpha * (goal - X)
         # the steps on the way need only stay near the constraint set; the last restore below reaches tol
-        r = isometric_fold(proposal, P, F, tol=max(tol, step_tol), max_iterations=25, system=system)
+        r = isometric_fold(proposal, P, F, tol=max(tol, step_tol), max_iterations=25, system=system,
+                           progress=_prefixed(progress, report, f"isometric flow step {k}: restoring, "),
+                           report_every=0)
         if r.max_rel_error > 1e-6 and r.max_rel_error > res.max_rel_error:
             alpha *= 0.5  # too long a step: restore from closer
-            if alpha < 1e-3:
+            refused += 1
+            if refused >= give_up_after or alpha < 1e-3:
+                log.info("isometric flow gives up after %d failed restores in a row (step fraction %.2g)",
+                         refused, alpha)
+                report(f"isometric flow step {k}: {refused} restores in a row failed; it cannot get closer, "
+                       f"it stops", due=True)
                 break
+            report(f"isometric flow step {k}: restore failed (edge error {r.max_rel_error:.1e}), step fraction "
+                   f"halved to {alpha:.3g}")
             continue
-        X, res = r.X, r
+        X, res, refused = r.X, r, 0
         alpha = min(1.5 * alpha, alpha_max)  # a step that restores well: try a longer one next
-        if progress:
-            progress("isometry", k / steps, f"isometric flow step {k}: edge error {r.max_rel_error:.1e}")
-    final = isometric_fold(X, P, F, tol=tol, max_iterations=40, system=system)
+        report(f"isometric flow step {k}: edge error {r.max_rel_error:.1e}", due=True, fraction=k / steps)
+    final = isometric_fold(X, P, F, tol=tol, max_iterations=40, system=system,
+                           progress=_prefixed(progress, report, "isometric flow, last restore: "), report_every=0)
     return final if final.max_rel_error <= res.max_rel_error or res.iterations == 0 else res
+
+
+def _prefixed(progress, report: Throttled, prefix: str):
+    """A progress callback that passes its lines on through ``report`` (throttled), after ``prefix``; None
+    without ``progress``."""
+    if not progress:
+        return None
+    return lambda stage, fraction, detail: report(prefix + detail)

@@ -175,30 +175,41 @@ def _design_surface(mesh: Mesh, params: DesignParameters, progress) -> Design:
     timings["flatten_s"] = time.perf_counter() - t
 
     # M^(1) is made exact in a forked child (design.background) while the inner loop and the final
-    # exactification run here; its progress is not shown. Each side's fallbacks stop once the other side is
-    # exact (exactify's exact_elsewhere): here by waiting for the child's result, there by this flag in shared
-    # memory, which the child sees as soon as the optimum is exact. On sub_mountain_loop1 at 50k faces the
-    # optimum was exact after 49 s while M^(1)'s fallbacks ran on to the isometric flow, 437 s in all, and the
-    # run waited 391 s for them
+    # exactification run here; the child shows no progress, but waiting for it does (every few seconds), and
+    # where it runs here (serial) its lines are shown, marked M(1). Each side's fallbacks stop once the other side
+    # is exact (exactify's exact_elsewhere): here by waiting for the child's result, there by this flag in shared
+    # memory, which the child sees as soon as the optimum is exact (without it, a run on sub_mountain_loop1 at
+    # 50k faces waited 391 s for M^(1)'s fallbacks after the optimum was exact: commit 84e7463)
     optimum_exact = multiprocessing.RawValue("b", 0)
     m1_job = []
+
+    def m1_progress(stage, fraction, detail):  # M^(1)'s exactification where it runs here (serial)
+        progress(stage, fraction, f"M(1): {detail}")
+
+    def waiting(seconds):  # ... and where it runs beside: the optimum waits for it
+        progress("isometry", None, f"waiting for M(1)'s exact design, made beside ({seconds:.0f} s)")
+
+    def m1_result():
+        return m1_job[0].result(on_wait=waiting if progress else None)
+
     t = time.perf_counter()
     try:
         M1_weak, X_best, P_best, rounds = inner_loop(
             V, F, V, P0, params, progress,
-            on_first=lambda X1w: m1_job.append(Background(_timed_exactify, P0, X1w, F, tree, params,
-                                                          exact_elsewhere=lambda: bool(optimum_exact.value))))
+            on_first=lambda X1w: m1_job.append(Background(
+                _timed_exactify, P0, X1w, F, tree, params, exact_elsewhere=lambda: bool(optimum_exact.value),
+                in_caller=dict(progress=m1_progress if progress else None))))
         timings["inner_loop_s"] = time.perf_counter() - t
         t = time.perf_counter()
         # where the optimum's joint finisher fails, M^(1)'s exact design (waited for then: it is needed anyway)
         # makes the optimum's fallbacks moot
         accept = params.isometry_accept_tol
         final = exactify(P_best, X_best, F, tree, params, progress=progress,
-                         exact_elsewhere=lambda: m1_job[0].result()[0].foldable(F, accept))
+                         exact_elsewhere=lambda: m1_result()[0].foldable(F, accept))
         optimum_exact.value = int(final.foldable(F, accept))
         timings["exact_final_s"] = time.perf_counter() - t
         t = time.perf_counter()
-        one_step, timings["exact_M1_s"] = m1_job[0].result()
+        one_step, timings["exact_M1_s"] = m1_result()
         timings["exact_M1_wait_s"] = time.perf_counter() - t
     except BaseException:
         for job in m1_job:
@@ -211,8 +222,10 @@ def _design_surface(mesh: Mesh, params: DesignParameters, progress) -> Design:
 
     t = time.perf_counter()
     if progress:
-        progress("measuring", None, "Hausdorff, isometry, overlap")
+        progress("measuring", None, "M(1): Hausdorff, isometry, overlap")
     m1 = pair_metrics(one_step.P, one_step.X, F, mesh, source, tree, params.hausdorff_samples)
+    if progress:
+        progress("measuring", None, "the optimum: Hausdorff, isometry, overlap")
     mf = pair_metrics(final.P, final.X, F, mesh, source, tree, params.hausdorff_samples)
     weak = pair_metrics(P0, M1_weak, F, mesh, source, tree, params.hausdorff_samples, overlaps=False)
     chose, kept = "optimized", final

@@ -15,10 +15,10 @@ from fab.progress import Progress
 log = logging.getLogger(__name__)
 
 # more faces than this are simplified first (design/simplify.py says why); --max-faces 0 keeps them all. Measured
-# on sub_mountain_loop1 (202k faces; benchmarks/results_design.md): simplified to 35k it designs in 36 s wall
-# (0.174 % against the mesh given, session 10), to 50k in 49 s (0.150 %): 35k keeps the whole run under a
-# minute with room for this machine's swings in speed (up to 1.8x between runs), and the largest mesh the cut
-# benchmarks use (face_mask_bff, 34k) as it is
+# on sub_mountain_loop1 (202k faces; benchmarks/results_design.md, 2026-12-15, commit 9d3560b): simplified to 35k
+# it designs in 36 s wall (0.174 % against the mesh given), to 50k in 49 s (0.150 %): 35k keeps the whole run
+# under a minute with room for this machine's swings in speed (up to 1.8x between runs), and the largest mesh the
+# cut benchmarks use (face_mask_bff, 34k) as it is
 DEFAULT_MAX_FACES = 35_000
 
 
@@ -37,6 +37,9 @@ def add_parser(sub) -> None:
                    help="simplify a mesh with more faces than this first (design.simplify; the report measures "
                         f"what it cost); 0 keeps every face (default {DEFAULT_MAX_FACES})")
     p.add_argument("--json", action="store_true", help="print the final figures as JSON on stdout")
+    p.add_argument("--accept-flat", action="store_true",
+                   help="write the bundle even when the design failed to fold (its folded shape collapsed to the "
+                        "flat sheet while the surface is curved); without it that is an error, exit 1")
     # cut insertion (kirigami, paper section 4)
     p.add_argument("--cuts", choices=("none", "interior", "hybrid", "boundary"), default="none",
                    help="cut insertion: none, interior (routine A), hybrid (A then B), boundary (boundary cuts "
@@ -147,6 +150,7 @@ def run(args) -> int:
         simplified["metrics_vs_input"] = {
             key: hausdorff(X, F, original.V, original.F, samples=args.samples, tree_b=given_tree).as_dict()
             for key, (X, F) in shapes.items()}
+    _check_folds(design, args)
     report = build_report(design, intake, args.unit_mm, time.perf_counter() - t0, simplified)
     progress("writing", None, str(args.out))
     write_bundle(args.out, design, report, unit_mm=args.unit_mm)
@@ -161,6 +165,25 @@ def run(args) -> int:
             print(line)
         print(f"bundle written to {args.out}")
     return 0
+
+
+def _check_folds(design, args) -> None:
+    """A design whose folded shape collapsed to the flat sheet (design.flatness) is an error, unless the user
+    accepts it (``--accept-flat``: a warning then)."""
+    from design.errors import DesignError
+    from design.flatness import flatness
+
+    flat = flatness(design.X, design.input.V, design.hinges.angle_rad)
+    if not flat.collapsed:
+        return
+    f = design.figures["final"]
+    what = (f"the design failed to fold: its folded shape is flat (depth {100 * flat.depth_rel:.2f} % of the "
+            f"diagonal against the surface's {100 * flat.input_depth_rel:.2f} %, largest fold "
+            f"{math.degrees(flat.max_fold_rad):.1f} deg), {100 * f.hausdorff_mean_rel:.1f} % from the surface")
+    hint = "cut the surface (--cuts hybrid or --cuts boundary; with cuts, a smaller --tolerance cuts more)"
+    if not args.accept_flat:
+        raise DesignError(f"{args.mesh}: {what}; {hint}; --accept-flat writes it anyway")
+    log.warning("%s: %s (written anyway: --accept-flat)", args.mesh, what)
 
 
 def _design_with_cuts(mesh, params, args, progress, simplified: bool = False):

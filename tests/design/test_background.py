@@ -92,3 +92,29 @@ def test_a_flag_set_after_the_fork_reaches_the_child():
     job = Background(wait_for_flag)
     flag.value = 1
     assert job.result() is True
+
+
+def test_waiting_for_the_child_is_reported_and_a_caller_run_gets_its_own_arguments(monkeypatch):
+    """While the caller waits, ``on_wait`` is called (the progress line of a long wait); where the function runs
+    in the caller instead, it gets ``in_caller`` too (a progress callback a child must not have)."""
+    import multiprocessing
+
+    flag = multiprocessing.RawValue("b", 0)
+
+    def wait_for_flag(**extra):
+        t = time.monotonic()
+        while not flag.value and time.monotonic() - t < 20:
+            time.sleep(0.005)
+        return bool(flag.value), extra
+
+    waits = []
+    job = Background(wait_for_flag, in_caller=dict(progress="caller's"))
+
+    def on_wait(seconds):  # the child cannot finish before the caller has reported waiting once
+        waits.append(seconds)
+        flag.value = 1
+
+    assert job.result(on_wait=on_wait, every_s=0.01) == (True, {}) and waits and waits[0] >= 0
+    monkeypatch.setenv("FAB_SERIAL", "1")
+    serial = Background(wait_for_flag, in_caller=dict(progress="caller's"))
+    assert serial.result(on_wait=on_wait) == (True, {"progress": "caller's"})
