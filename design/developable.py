@@ -17,7 +17,7 @@ pattern vertex, and the angle sum constrained is theirs together: the corners of
 vertex close up to 2 pi, as they do in the pattern. And the two sides of each glued edge keep one length, the
 pattern's: a row (|d_1|^2 - |d_2|^2) / (2 L^2) for each pair, L their length at the start. Without those rows the
 sides of a slit drift apart in length, and the layout (one pattern edge for both) breaks there: on the face one
-slit's layout was 0.78 off, all of it on the slit.
+slit's layout was 0.78 off, all of it on the slit (commit 3d1d504, 2026-12-14).
 """
 
 from __future__ import annotations

@@ -170,8 +170,9 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     glue = options.glue
     t0 = time.perf_counter()
     # many small steps of lambda, each fold short, rather than a few long folds: the continuation follows a path,
-    # and the stiff folds converge slowly (local/global steps crawl where panels only bend); see
-    # benchmarks/results_design.md (2026-12-14) for what ten doublings gained over three long folds
+    # and the stiff folds converge slowly (local/global steps crawl where panels only bend): ten doublings took the
+    # exact designs closer to their inputs than three long folds of the same steps (benchmarks/results_design.md,
+    # commit 5ba0543)
     flat = fold = None
     for lam in params.continuation_lams:
         flat = Flattener(X, F, glue, reuse=flat)
@@ -197,7 +198,7 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
     # both sides move (design.joint_isometry): from the closer of the layout and the continuation's pair. It
     # polishes a layout already within isometry_accept_tol too, and stops on its own where it stagnates below
     # joint_good_enough. It comes before any fold to the layout, which keeps the pattern and is much slower on
-    # big meshes (benchmarks/results_design.md, 2026-12-14)
+    # big meshes (benchmarks/results_design.md, commit 14cd062)
     if err > params.isometry_tol:
         start = (Xn, Pn) if err < foldability_error(X, P, F) else (X, P)
 
@@ -209,7 +210,7 @@ def exactify(P: np.ndarray, X: np.ndarray, F: np.ndarray, tree: ClosestPoint, pa
         jt = joint(options.shorten_flips)
         # the fallbacks are for a pair that must be made exact; with an exact design at hand they only compete
         # with it, and lose (on the uncut face they took most of the exactification and ended far above the
-        # exact M^(1))
+        # exact M^(1): benchmarks/results_design.md, commit 739bf81)
         if jt.max_rel_error > accept and not gate.closed(err) and not options.shorten_flips:
             # flipping steps shortened instead of refused: what a pair with caps needs, and only then
             # (design.joint_isometry docstring)

@@ -1,6 +1,6 @@
 """Fold a given pattern exactly: the folded shape nearest a start whose every edge has the pattern's length.
 
-The robust half of the exactification (design.optimize): where the folded shape is too far from developable for
+The robust half of the exactification (design.exactify): where the folded shape is too far from developable for
 the angle-sum projection (collapsed panels, spikes), the pattern is kept and the fold is made to match it.
 Levenberg-Marquardt on g_e(X) = |x_i - x_j|^2 / L_e^2 - 1 over all edges, in vertex space:
 

@@ -1,6 +1,6 @@
 """Make a near-isometric (pattern, folded shape) pair exactly isometric by moving both at once.
 
-The other finishers of design.optimize hold one side fixed: the angle-sum projection moves the folded shape only
+The other finishers of design.exactify hold one side fixed: the angle-sum projection moves the folded shape only
 (its constraints are of second order at nearly flat vertices, so Gauss-Newton crawls there), and the edge-length
 fold keeps the pattern (a flat pattern folds in only B - 3 ways, B its boundary vertices, so an isometric fold
 near a curved target is rare). Here the unknowns are the folded shape X (n, 3) and the pattern P (n, 2) together,
@@ -18,7 +18,8 @@ see only to second order, had almost no damping; its long steps raised the resid
 all steps, and mu stayed high. mu follows Nielsen's rule (scaled by how well the linear model predicted the
 decrease, doubled-and-doubling on a refusal), which refuses fewer steps than dividing by 5 and multiplying by
 10. On a cut round of the face (17k vertices) the two together took the largest mismatch from 1e-1 below 1e-3
-in 17 steps and to 1.3e-4 in 40 (28 s); before, 40 steps ended at 9.0e-4 (43 s).
+in 17 steps and to 1.3e-4 in 40 (28 s), where per-coordinate scaling with that schedule ended at 9.0e-4 after 40
+steps (43 s; commit 14cd062, 2026-12-14).
 
 The pattern stays flip-free: a step that would flip a pattern triangle is refused like one that raises the
 residual. With ``shorten_flips`` it is first cut to the longest of its halves, quarters, eighths and sixteenths
@@ -26,23 +27,25 @@ that flips none, and taken if that lowers the residual. Cut rounds leave a few c
 degrees, none in the input) that nearly every full step flips; refusing those steps raised the damping without
 end, and face rounds stalled at 8e-3 to 3e-2. From one such pair the shortened steps reach 5e-4 in 20 steps
 where refusing had stalled at 8.2e-3 in 11. But they are no better in general: on the uncut face's M^(1) they
-end at 0.49 where refusing reaches 6.5e-4 in 40 steps. So design.exactify.exactify runs the finisher without
-them, and again with them from the same start only when that fails; cut rounds, which leave the caps, use them
-from the start (SolveOptions.shorten_flips, set by design.cut_round).
+end at 0.49 where refusing reaches 6.5e-4 in 40 steps (commit def7efe, 2026-12-14). So design.exactify.exactify
+runs the finisher without them, and again with them from the same start only when that fails; cut rounds, which
+leave the caps, use them from the start (SolveOptions.shorten_flips, set by design.cut_round).
 
 Thin faces also get an area row, (signed pattern area - folded area) / (|p_b - p_a|^2 + |p_c - p_a|^2), zero
 exactly when the face is congruent and not flipped, so it changes no solution. Edge lengths barely see a sliver's
 orientation (its mirror image has the same edges to second order), so without the row the steps push a sliver
 flat, every step that lowers the residual would flip it, and the damping grows without end: on the face with
 eight boundary cuts one sliver (area 3e-9 of the median) held the finisher at 7.05e-3 for 100 steps. With area
-rows on the faces with a corner below 10 degrees (7 % of them) it goes on to 6.8e-4 in 40 steps.
+rows on the faces with a corner below 10 degrees (7 % of them) it goes on to 6.8e-4 in 40 steps (commit e886a93,
+2026-12-14).
 
 The step is solved in edge space: with D = mu diag(J^T J) + floor, (J^T J + D) s = -J^T g is the same as
 s = -D^-1 J^T y, (J D^-1 J^T + I) y = g. That system has one row per edge and per thin face (about 3.2n) where
 J^T J has 5n, and fewer nonzeros per row (the rows that share a vertex). On the face with four boundary cuts (86k
-unknowns, 51k edges) it factors in 0.5 s where J^T J took 2 s (benchmarks/results_design.md). It is assembled on
+unknowns, 51k edges) it factors in 0.5 s where J^T J took 2 s (commit 8797b20, 2026-12-14). It is assembled on
 its fixed pattern (design.cholesky.RowGramAssembly) and factored by QDLDL, refactored on that pattern at each
-step (design.cholesky: 0.23-0.27 s a step on the face's 54k rows, where cholespy's CHOLMOD took 0.70-0.9 s).
+step (design.cholesky: 0.23-0.27 s a step on the face's 54k rows, where cholespy's CHOLMOD took 0.70-0.9 s;
+commit 8efd402, 2026-12-14).
 
 With ``glue`` the pattern has fewer vertices than the folded shape (design.flatten: a slit closed in the pattern,
 open in the fold). The residuals are the same, over the pattern's own vertices: both sides of a glued slit edge

@@ -31,7 +31,7 @@ the slit opens in the fold: the gap adds to the length of every circle around th
 hyperbolic surface has more of. Its two sides are then one set of pattern vertices (design.flatten's ``glue``),
 and pattern.obj gives both sides the same positions; the cut records of those say ``closed_in_pattern``. It is
 off by default: measured on the face and the saddle it relieved no more per length than boundary cuts, and the
-exactification of closed slits was fragile (benchmarks/results_cuts.md, 2026-12-15, commit 7b503dd).
+exactification of closed slits was fragile (benchmarks/results_cuts.md, commits d7100b0 and 7b503dd).
 
 Safety. After each round the whole pattern is checked for overlap (design.overlap), flipped faces and isometry; a
 round that fails, or makes the Hausdorff mean worse, is undone (design.rounds.pair_verdict).

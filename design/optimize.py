@@ -45,9 +45,9 @@ class DesignParameters:
     flatten_iterations: int = 100           # local/global iterations per flattening, at most
     fold_iterations: int = 100              # local/global iterations of the first fold (M^(1)), at most
     # ... of each later round's fold, at most: a round's fold starts from the last and needs few steps, but some
-    # crawl (mediapipe: rounds 4 and 5 used all 100); with 30, measured by check_design on every open mesh, the
-    # saddle went from 0.726 to 0.677 % and the others moved by 0.006 % or less, the saddle's inner loop
-    # 0.23 -> 0.15 s, the mountain's fab design (35k faces) 52 -> 36 s wall
+    # crawl (mediapipe: rounds 4 and 5 used all 100); with 30 the designs of every open mesh moved by 0.05 % of
+    # the diagonal or less and the mountain's fab design (35k faces) took 36 s instead of 52 (commit 1f1eef8,
+    # 2026-12-15)
     round_fold_iterations: int = 30
     step_rel_tol: float = 1e-6              # stop a flattening or fold when its energy drops less than this
     # the continuation (exactify): lambda doubled from 20 to 10240, a short fold at each (see exactify)

@@ -7,7 +7,7 @@ the input geometry, a short inner loop (design.optimize.inner_loop) and the exac
 With ``SolveOptions.screen`` the inner loop's patterns are checked for overlap as they come: the solve stops at
 the first whose overlap has not shrunk since the one before, and returns that weak pair unexactified when it still
 overlaps (the exactification is the costliest step, and an exact pattern overlapped exactly where the weak one
-did in every round measured: benchmarks/results_cuts.md, 2026-12-14).
+did in every round measured: benchmarks/results_cuts.md, commit 445390d).
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ class _OverlapScreen:
     """inner_loop's ``stop``: True at the first pattern that overlaps in no fewer face pairs than the one before
     (a screened round ends there). Of 99 screened rounds on the face, the saddle and the head, none whose overlap
     stopped shrinking was free of it at the end, while three on the saddle whose overlap shrank were
-    (benchmarks/results_cuts.md, 2026-12-15)."""
+    (benchmarks/results_cuts.md, commit d23039c)."""
 
     def __init__(self, F: np.ndarray):
         self.F = F

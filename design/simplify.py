@@ -5,12 +5,13 @@ hinges (1-3 mm wide, calibration-notes.md) leave no panel to print, and the fold
 below the fold law's intercept (0.46 rad), the smallest fold a hinge makes. It is also where the exactification
 stops working: on sub_mountain_loop1 (202k faces, one Loop subdivision, nearly flat at most vertices) the
 angle-sum projection stagnates at 5e-3 rad and no finisher reaches 1e-3 (benchmarks/results_design.md), while the
-same surface simplified to 25k or 35k faces is made exact (isometry below 1e-9) in 61 or 89 s.
+same surface simplified to 25k or 35k faces is made exact (isometry below 1e-9) in 61 or 89 s (commit
+b082fc7, 2026-12-14).
 
 libigl's ``decimate`` (libigl is already a dependency for closest points) collapses the shortest edge to its
 midpoint until the face budget is met. Its triangles stay well shaped (on the mountain at 25k faces: smallest
 corner 0.8 degrees, 1st percentile 27 degrees), where quadric error collapse (``igl.qslim``) leaves slivers
-(1st percentile 9 degrees) that the finishers of design.optimize pay for. The result goes through the same checks
+(1st percentile 9 degrees) that the finishers of design.exactify pay for. The result goes through the same checks
 as any input (design.intake.clean), and its Hausdorff distance to the original is measured, so the report says
 what the simplification cost.
 """

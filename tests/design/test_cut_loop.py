@@ -6,7 +6,6 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-import design.kirigami as K
 import design.resolve as R
 from design.cut_policy import CutProposal
 from design.cut_round import CutRounds, CutState, culprits

@@ -126,7 +126,8 @@ def test_every_fallback_reports_whenever_a_report_interval_has_passed(monkeypatc
     out, lines = run(finish_iterations=2, layout_fold_max_error=1e-6)
     cont = steps(lines, "fallback: fold to the continuation's pattern")
     assert cont == list(range(1, len(cont) + 1)) and len(cont) >= 2
-    for phase in ("fallback: isometric flow from the flat pattern", "isometric flow step 1: restore failed", "isometric flow step 3: 3 restores in a row failed"):
+    for phase in ("fallback: isometric flow from the flat pattern", "isometric flow step 1: restore failed",
+                  "isometric flow step 3: 3 restores in a row failed"):
         assert any(line.startswith(phase) for line in lines), phase
     # and the flow's flat sheet is what exactify keeps: exact, and flat
     assert isometry_error(out.X, out.P, F)[1] < 1e-9 and flatness(out.X, X, np.zeros(1)).collapsed
