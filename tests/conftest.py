@@ -50,3 +50,8 @@ def figures(**values):
                 E_flt=0.0, E_iso=0.0, E_rgd=0.0, E_apx=0.0, flipped_faces=0, overlap_area=0.0, overlap_ratio=0.0,
                 overlapping_face_pairs=np.zeros((0, 2), dtype=np.int64))
     return PairMetrics(**dict(base, **values))
+
+
+def svg_line_ends(e) -> np.ndarray:
+    """(2, 2) the ends of an SVG ``<line>`` element (xml.etree)."""
+    return np.array([[float(e.get("x1")), float(e.get("y1"))], [float(e.get("x2")), float(e.get("y2"))]])
