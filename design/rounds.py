@@ -35,10 +35,14 @@ until :class:`StopRules` say so, the target is met, nothing is proposed or the p
 of the last round kept with why it stopped (:class:`RoutineResult`). Kept rounds and rejected rounds in a row are
 counted by :class:`Tally`; the stop rules are pure (:func:`stop_reason`).
 
-A second client plugs in by writing those five methods: for instance a proposal of hinges to make rigid, an
-``attempt`` that adds the hinges' constraints, re-solves from ``state`` and returns :func:`pair_verdict`'s
-verdict, a ``decide`` that bans the blamed hinges and retries the rest (:func:`retry_without_culprits`), and
-``run_rounds(state, client, StopRules(max_rounds, max_failures))``.
+A second client plugs in by writing those five methods. For a proposal of hinges to make rigid, say: ``propose``
+picks the hinges; ``attempt`` adds their constraints, re-solves warm-started from ``state`` (design.resolve's
+Resolver does that for the cut loop; its solve would take the extra constraints), measures
+(``Resolver.measure``) and judges: :func:`pair_verdict` undoes any round that moves the design away from its
+input, so a client that accepts a bounded loss judges with its own tolerance; ``decide`` is
+``retry_without_culprits(tries, retry=...)`` or a policy of its own that retries smaller subsets; ``follow``
+records the bans and returns the subset; then ``run_rounds(state, client, StopRules(max_rounds, max_failures))``.
+The engine itself never needs to change for it.
 """
 
 from __future__ import annotations
