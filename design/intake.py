@@ -77,9 +77,14 @@ def read_mesh_arrays(path) -> tuple[np.ndarray, np.ndarray]:
         raise DesignError(f"{path}: unsupported format {path.suffix!r}; expected one of {', '.join(FORMATS)}")
     if not path.exists():
         raise DesignError(f"{path}: no such file")
+    if not path.is_file():
+        raise DesignError(f"{path}: is a {'directory' if path.is_dir() else 'special file'}, expected a mesh file")
     if path.stat().st_size == 0:
         raise DesignError(f"{path}: the file is empty")
-    _check_text_format(path)
+    try:
+        _check_text_format(path)
+    except OSError as exc:
+        raise DesignError(f"{path}: cannot read the mesh ({exc.strerror})") from None
     polys = _polygon_faces(path)
     if polys:
         raise DesignError(f"{path}: {polys} faces are not triangles; triangulate the mesh first")
@@ -92,6 +97,29 @@ def read_mesh_arrays(path) -> tuple[np.ndarray, np.ndarray]:
     if len(V) == 0 or len(F) == 0:
         raise DesignError(f"{path}: the mesh has no triangles")
     return V, F
+
+
+# A mesh wider than this many of its median edges has a stray vertex (an exporter's sentinel, a typo): against
+# its bounding box every real face looks degenerate, and the solver's float64 arithmetic loses the shape. The
+# 202k-face mesh of the benchmarks spans 430 median edges; 10^6 leaves room for any real surface.
+MAX_EXTENT_IN_EDGES = 1e6
+
+
+def _check_extent(V: np.ndarray, F: np.ndarray, source: str) -> None:
+    """Refuse a mesh whose bounding-box diagonal exceeds :data:`MAX_EXTENT_IN_EDGES` median edge lengths,
+    naming the vertex farthest from the median point."""
+    E = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    lengths = np.linalg.norm(V[E[:, 0]] - V[E[:, 1]], axis=1)
+    lengths = lengths[lengths > 0]
+    if not len(lengths):
+        return
+    edge = float(np.median(lengths))
+    extent = float(np.linalg.norm(V.max(0) - V.min(0)))
+    if extent > MAX_EXTENT_IN_EDGES * edge:
+        far = int(np.argmax(np.linalg.norm(V - np.median(V, axis=0), axis=1)))
+        raise DesignError(f"{source}: vertex {far} at ({', '.join(f'{x:.6g}' for x in V[far])}) makes the mesh "
+                          f"{extent:.3g} wide, {extent / edge:.2g} times its median edge ({edge:.3g}); "
+                          f"a stray vertex? remove it or fix its coordinates")
 
 
 def clean(V: np.ndarray, F: np.ndarray, source: str = "mesh") -> tuple[Mesh, IntakeReport]:
@@ -113,6 +141,7 @@ def clean(V: np.ndarray, F: np.ndarray, source: str = "mesh") -> tuple[Mesh, Int
                           f"first at vertex {int(np.flatnonzero(bad)[0])}")
     if F.min() < 0 or F.max() >= len(V):
         raise DesignError(f"{source}: a face refers to a vertex that does not exist")
+    _check_extent(V, F, source)
     # merge exact duplicates, keeping the first occurrence's position in the order
     _, first, inv = np.unique(V, axis=0, return_index=True, return_inverse=True)
     rep = first[inv.ravel()]  # representative (first occurrence) of every vertex
@@ -125,6 +154,9 @@ def clean(V: np.ndarray, F: np.ndarray, source: str = "mesh") -> tuple[Mesh, Int
     F = F[~degenerate]
     if len(F) == 0:
         raise DesignError(f"{source}: every face is degenerate")
+    if len(F) < 2:
+        raise DesignError(f"{source}: one triangle has no hinge to fold; a design needs at least two faces "
+                          f"that share an edge")
     used = np.zeros(len(V), dtype=bool)
     used[F.ravel()] = True
     keep = np.flatnonzero(used)
