@@ -48,11 +48,38 @@ def add_parser(sub):
     p.add_argument("--run-dir", metavar="DIR", help="the run folder (default ./runs/<job>-<utc time>)")
     p.add_argument("--resume", metavar="RUN_DIR", help="continue a stopped run, when that is safe")
     p.add_argument("--sim", action="store_true", help="dry run against the simulated printer (virtual clock)")
-    p.add_argument("--faults", default="", metavar="SPEC", help="simulated faults, e.g. 'checksum:0.05' (--sim)")
+    p.add_argument("--faults", default="", type=_fault_spec, metavar="SPEC", help="simulated faults, e.g. 'checksum:0.05' (--sim)")
     p.add_argument("--seed", type=int, default=0, help="seed of the simulated faults (--sim)")
-    p.add_argument("--dialect", default="marlin", help="simulated firmware dialect (--sim)")
+    p.add_argument("--dialect", default="marlin", type=_dialect_name, help="simulated firmware dialect (--sim)")
     p.set_defaults(run=run)
     return p
+
+
+def _fault_spec(text: str) -> str:
+    """``--faults``: the spec as given, once :func:`sim.parse_faults` has read it (a bad one is a usage error)."""
+    import argparse
+
+    import sim
+
+    try:
+        sim.parse_faults(text)
+    except sim.SimError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
+def _dialect_name(text: str) -> str:
+    """``--dialect``: the name as given, once the simulator knows it (an unknown one is a usage error)."""
+    import argparse
+
+    import sim
+    from sim.dialects import dialect_named
+
+    try:
+        dialect_named(text)
+    except sim.SimError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
 
 
 class UsageError(Exception):
