@@ -6,13 +6,21 @@ The pattern is returned in millimetres (``report.json`` ``units.model_unit_mm``)
 from __future__ import annotations
 
 import csv
+import io
 import json
+import logging
+import math
 import pathlib
 from dataclasses import dataclass
 
 import numpy as np
 
 from fab.errors import FabError
+
+log = logging.getLogger(__name__)
+
+# the columns of hinges.csv (docs/bundle-format.md); length is written for people and not read
+HINGE_COLUMNS = ("v0", "v1", "angle_rad", "length")
 
 
 @dataclass(frozen=True)
@@ -48,11 +56,10 @@ def read_obj(path) -> tuple[np.ndarray, np.ndarray]:
     FabError
         If the file is missing or malformed.
     """
+    from fab.text_files import read_text
+
     path = pathlib.Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise FabError(f"cannot read {path}: {exc.strerror}") from exc
+    text = read_text(path, "mesh")
     verts, faces = [], []
     for lineno, line in enumerate(text.splitlines(), 1):
         parts = line.split()
@@ -93,15 +100,14 @@ def read_bundle(path) -> Bundle:
     path = pathlib.Path(path)
     if not path.is_dir():
         raise FabError(f"design bundle {path} is not a directory")
-    try:
-        report = json.loads((path / "report.json").read_text())
-    except OSError as exc:
-        raise FabError(f"cannot read {path / 'report.json'}: {exc.strerror}") from exc
-    except json.JSONDecodeError as exc:
-        raise FabError(f"{path / 'report.json'}: not valid JSON: {exc}") from exc
-    unit = float(report.get("units", {}).get("model_unit_mm", 1.0))
-    if not unit > 0:
-        raise FabError(f"{path / 'report.json'}: units.model_unit_mm must be positive, got {unit}")
+    from fab.text_files import load_json_object
+
+    report = load_json_object(path / "report.json", "bundle report")
+    units = report.get("units", {})
+    unit = units.get("model_unit_mm", 1.0) if isinstance(units, dict) else None
+    if isinstance(unit, bool) or not isinstance(unit, (int, float)) or not 0 < unit < math.inf:
+        raise FabError(f"{path / 'report.json'}: units.model_unit_mm must be a positive number, got {unit!r}")
+    unit = float(unit)
     P, F = read_obj(path / "pattern.obj")
     Vf, Ff = read_obj(path / "folded.obj")
     if len(F) == 0:
@@ -121,20 +127,22 @@ def read_bundle(path) -> Bundle:
 
 
 def _read_hinges(path, n_vertices) -> tuple[np.ndarray, np.ndarray]:
-    try:
-        with open(path, newline="") as fh:
-            reader = csv.DictReader(fh)
-            missing = {"v0", "v1", "angle_rad"} - set(reader.fieldnames or ())
-            if missing:
-                raise FabError(f"{path}: header lacks {', '.join(sorted(missing))} (need v0,v1,angle_rad,length)")
-            rows = []
-            for lineno, row in enumerate(reader, 2):
-                try:
-                    rows.append((int(row["v0"]), int(row["v1"]), float(row["angle_rad"])))
-                except (TypeError, ValueError) as exc:
-                    raise FabError(f"{path}:{lineno}: malformed row {row}") from exc
-    except OSError as exc:
-        raise FabError(f"cannot read {path}: {exc.strerror}") from exc
+    from fab.text_files import read_text
+
+    reader = csv.DictReader(io.StringIO(read_text(path, "hinge table"), newline=""))
+    missing = {"v0", "v1", "angle_rad"} - set(reader.fieldnames or ())
+    if missing:
+        raise FabError(f"{path}: header lacks {', '.join(sorted(missing))} (need v0,v1,angle_rad,length)")
+    unread = [c for c in reader.fieldnames if c not in HINGE_COLUMNS]
+    if unread:
+        log.warning("%s: column(s) %s are not read (fab reads %s)", path, ", ".join(repr(c) for c in unread),
+                    ", ".join(HINGE_COLUMNS))
+    rows = []
+    for lineno, row in enumerate(reader, 2):
+        try:
+            rows.append((int(row["v0"]), int(row["v1"]), float(row["angle_rad"])))
+        except (TypeError, ValueError) as exc:
+            raise FabError(f"{path}:{lineno}: malformed row {row}") from exc
     hv = np.array([r[:2] for r in rows], dtype=np.int64).reshape(-1, 2)
     ha = np.array([r[2] for r in rows], dtype=np.float64)
     if len(hv) and (hv.min() < 0 or hv.max() >= n_vertices):

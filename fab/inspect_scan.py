@@ -63,7 +63,7 @@ def load_scan(path, unit_mm: float = 1.0) -> Scan:
 
     path = pathlib.Path(path)
     if not path.is_file():
-        raise FabError(f"scan {path} does not exist")
+        raise FabError(f"scan {path} is a folder, not a mesh file" if path.is_dir() else f"scan {path} does not exist")
     if path.suffix.lower() not in SCAN_SUFFIXES:
         raise FabError(f"scan {path}: unknown format {path.suffix!r}; use a PLY, OBJ or STL file")
     try:

@@ -8,10 +8,9 @@ did-you-mean, Klipper style ("unknown key 'expsoure_s' in printer.yaml: stack.bo
 from __future__ import annotations
 
 import difflib
+import math
 import pathlib
 from dataclasses import dataclass, field
-
-import yaml
 
 from fab.errors import FabError
 
@@ -128,8 +127,9 @@ def _value(v, typ, lo, hi, path, source):
         if not isinstance(v, str):
             raise FabError(f"{source}: {path} must be a string, got {v!r}")
         return v
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or (typ is int and float(v) != int(v)):
-        raise FabError(f"{source}: {path} must be {'an integer' if typ is int else 'a number'}, got {v!r}")
+    if (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
+            or (typ is int and float(v) != int(v))):
+        raise FabError(f"{source}: {path} must be {'an integer' if typ is int else 'a finite number'}, got {v!r}")
     v = typ(v)
     if not (lo <= v <= hi):
         raise FabError(f"{source}: {path} = {v} is out of range [{lo}, {hi}]")
@@ -235,11 +235,8 @@ def load_profile(path) -> PrinterProfile:
     FabError
         If the file cannot be read or parsed, or fails the schema (see :func:`profile_from_dict`).
     """
+    from fab.text_files import load_yaml
+
     path = pathlib.Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise FabError(f"cannot read printer profile {path}: {exc.strerror}") from exc
-    except yaml.YAMLError as exc:
-        raise FabError(f"{path}: not valid YAML: {exc}") from exc
+    data = load_yaml(path, "printer profile")
     return profile_from_dict(data or {}, source=str(path))

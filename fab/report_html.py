@@ -86,13 +86,10 @@ def _scale_bar(img: Image.Image, x: int, y: int, vmax: float, label: str) -> Non
 
 # ---------------------------------------------------------------------------------------------- inputs
 
-def _read_json(path: pathlib.Path) -> dict:
-    try:
-        return json.loads(path.read_text())
-    except OSError as exc:
-        raise FabError(f"cannot read {path}: {exc.strerror}") from exc
-    except json.JSONDecodeError as exc:
-        raise FabError(f"{path}: not valid JSON: {exc}") from exc
+def _read_json(path: pathlib.Path, what: str = "report") -> dict:
+    from fab.text_files import load_json_object
+
+    return load_json_object(path, what)
 
 
 def read_journal_summary(run_dir) -> dict:
@@ -102,6 +99,9 @@ def read_journal_summary(run_dir) -> dict:
     torn last line (a crash mid-write) is counted, not fatal.
     """
     run_dir = pathlib.Path(run_dir)
+    if not run_dir.is_dir():
+        raise FabError(f"print run {run_dir} " + ("is a file; give the run's folder (fab print --run-dir)"
+                                                   if run_dir.exists() else "does not exist"))
     out = {"run_dir": str(run_dir), "present": False}
     jpath = run_dir / "journal.jsonl"
     if not jpath.is_file():
@@ -111,8 +111,12 @@ def read_journal_summary(run_dir) -> dict:
     for line in jpath.read_text(errors="replace").splitlines():
         if line.strip():
             try:
-                events.append(json.loads(line))
-            except json.JSONDecodeError:
+                event = json.loads(line)
+            except (json.JSONDecodeError, RecursionError):
+                event = None
+            if isinstance(event, dict):
+                events.append(event)
+            else:
                 bad += 1
     out.update(present=True, events=len(events), unreadable_lines=bad)
     start = next((e for e in events if e.get("event") == "run_start"), {})
@@ -141,27 +145,25 @@ def read_journal_summary(run_dir) -> dict:
     else:
         out["outcome"] = "unfinished (no completed or stopped record: the host died, or the run is going on)"
     rj = run_dir / "run.json"
-    if rj.is_file():
-        try:
-            info = json.loads(rj.read_text())
-            out["simulated"] = bool(info.get("config", {}).get("sim", False))
-            out["job_dir"] = info.get("job_dir")
-        except json.JSONDecodeError:
-            pass
+    if rj.exists():
+        info = _read_json(rj, "run description")
+        config = info.get("config")
+        out["simulated"] = bool(config.get("sim", False)) if isinstance(config, dict) else None
+        out["job_dir"] = info.get("job_dir")
     return out
 
 
 def _read_job_hinges(job_dir: pathlib.Path) -> list[dict] | None:
-    import yaml
+    from fab.text_files import load_yaml
 
     path = job_dir / "job.yaml"
     if not path.is_file():
         return None
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise FabError(f"{path}: not valid YAML: {exc}") from exc
-    return list(doc.get("hinges") or [])
+    doc = load_yaml(path, "job")
+    hinges = (doc.get("hinges") or []) if isinstance(doc, dict) else None
+    if not isinstance(hinges, list) or not all(isinstance(h, dict) for h in hinges):
+        raise FabError(f"job {path}: expected a mapping with a list of hinges; is it a job.yaml written by `fab plan`?")
+    return hinges
 
 
 # ---------------------------------------------------------------------------------------------- sections
@@ -339,7 +341,7 @@ def build_report(design_dir, job_dir=None, run_dir=None, hinge_rows: int = 40, s
             summary["absent"].append("masks")
         section("Masks", f'<div class="masks">{imgs}</div><p class="note">white = cure; scaled down for the '
                          f'page</p>')
-        jr = _read_json(job_dir / "report.json") if (job_dir / "report.json").is_file() else {}
+        jr = _read_json(job_dir / "report.json", "job report") if (job_dir / "report.json").is_file() else {}
         p = jr.get("predicted")
         if p:
             summary["predicted"] = {k: p.get(k) for k in ("hausdorff_max_mm", "hausdorff_mean_mm")}
