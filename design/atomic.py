@@ -1,4 +1,4 @@
-"""Atomic output: a directory or file appears whole or not at all."""
+"""Atomic output: a directory appears whole or not at all, and never in place of something the user made."""
 
 from __future__ import annotations
 
@@ -7,17 +7,99 @@ import os
 import pathlib
 import shutil
 import tempfile
+from typing import Callable, Iterable
+
+from design.errors import DesignError
+
+
+def check_replaceable(target, *, force: bool, is_own: Callable[[pathlib.Path], bool], what: str,
+                      keep: Iterable = (), error: type[Exception] = DesignError) -> None:
+    """Refuse to write an output directory at ``target`` where that would destroy a file the user has.
+
+    ``target`` may be missing or an empty directory. An existing output of the same kind (``is_own(target)``:
+    its marker file and no file of anyone else) is replaced only with ``force``. Anything else, a file or a
+    folder holding other files, is never replaced; nor is a folder holding one of the paths in ``keep`` (the
+    command's inputs, read before the output replaces the folder).
+
+    Parameters
+    ----------
+    target : path-like
+        The output directory.
+    force : bool
+        The command's ``--force``: an output of the same kind may go.
+    is_own : callable
+        ``is_own(directory) -> bool``: the directory is one this command wrote, holding nothing else.
+    what : str
+        The output's name in messages, e.g. "a design bundle".
+    keep : iterable of path-like
+        Inputs that must survive.
+    error : exception type
+        Raised with the one-line reason (the calling package's error type).
+
+    Raises
+    ------
+    error
+        If writing ``target`` would replace a file, a foreign folder, an input, or (without ``force``) an
+        output of the same kind.
+    """
+    target = pathlib.Path(target)
+    if not os.path.lexists(target):
+        _check_creatable(target, error)
+        return
+    if not target.is_dir():
+        raise error(f"{target} exists and is not a directory; choose another output folder")
+    real = target.resolve()
+    for path in keep:
+        p = pathlib.Path(path).resolve()
+        if p == real or real in p.parents:
+            raise error(f"{target} holds {path}, an input of this command; choose another output folder")
+    if not any(target.iterdir()):
+        return
+    if not is_own(target):
+        raise error(f"{target} is not empty and is not {what}; it is never replaced: choose another output folder")
+    if not force:
+        raise error(f"{target} holds {what} already; pass --force to replace it")
+
+
+def _check_creatable(target: pathlib.Path, error: type[Exception]) -> None:
+    """Refuse early (before minutes of work) a target whose nearest existing folder is a file or read-only."""
+    for parent in target.absolute().parents:
+        if os.path.lexists(parent):
+            if not parent.is_dir():
+                raise error(f"cannot write {target}: {parent} is a file, not a folder")
+            if not os.access(parent, os.W_OK | os.X_OK):
+                raise error(f"cannot write {target}: {parent} is not writable")
+            return
+
+
+def unwritable_reason(target, exc: OSError) -> str:
+    """Why ``target`` cannot be made, in words: a file in the place of one of its folders, or the OS's reason."""
+    for parent in pathlib.Path(target).parents:
+        if parent.exists():
+            if not parent.is_dir():
+                return f"{parent} is a file, not a folder"
+            break
+    return f"{exc.strerror or type(exc).__name__} ({exc.filename or target})"
 
 
 @contextlib.contextmanager
 def atomic_directory(target):
     """Yield a temporary directory beside ``target``; on success it replaces ``target`` in one rename.
 
-    On any exception the temporary directory is removed and ``target`` is left as it was.
+    On any exception the temporary directory is removed and ``target`` is left as it was. Whether ``target``
+    may be replaced is the caller's question (:func:`check_replaceable`).
+
+    Raises
+    ------
+    DesignError
+        If the temporary directory cannot be made there (a file in the way, a read-only place).
     """
     target = pathlib.Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = pathlib.Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp = pathlib.Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+    except OSError as exc:
+        raise DesignError(f"cannot write {target}: {unwritable_reason(target, exc)}") from None
     try:
         yield tmp
         os.chmod(tmp, 0o755)  # mkdtemp makes it private (0700); the output is an ordinary directory

@@ -8,8 +8,13 @@ import pathlib
 
 import numpy as np
 
-from design.atomic import atomic_directory
+from design.atomic import atomic_directory, check_replaceable
 from design.render import render_pattern_svg, render_preview_png
+
+# every file of a bundle (docs/bundle-format.md); a folder holding anything else is not one, and is never replaced
+BUNDLE_FILES = ("input.obj", "folded.obj", "pattern.obj", "hinges.csv", "report.json", "pattern.svg", "preview.png")
+# keys of report.json that every bundle written by write_bundle has (fab.cmd_design.build_report)
+_REPORT_KEYS = ("software_version", "units", "vertex_source", "metrics", "parameters")
 
 
 def write_obj(path, V: np.ndarray, F: np.ndarray, header: str = "") -> None:
@@ -51,9 +56,45 @@ def _jsonable(obj):
     return obj
 
 
-def write_bundle(out_dir, design, report: dict, unit_mm: float = 1.0) -> pathlib.Path:
-    """Write every file of the bundle for ``design`` (a design.optimize.Design) atomically into ``out_dir``."""
+def is_design_bundle(path) -> bool:
+    """Whether ``path`` is a folder written by :func:`write_bundle`: its report.json, and no other files."""
+    path = pathlib.Path(path)
+    try:
+        names = {p.name for p in path.iterdir()}
+        report = json.loads((path / "report.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError):
+        return False
+    return (isinstance(report, dict) and all(k in report for k in _REPORT_KEYS)
+            and names <= set(BUNDLE_FILES))
+
+
+def check_bundle_target(out_dir, *, force: bool = False, keep=()) -> None:
+    """Refuse ``out_dir`` unless it is missing, empty, or (with ``force``) a design bundle; see
+    :func:`design.atomic.check_replaceable`. ``keep``: the input files, never inside ``out_dir``.
+
+    Raises
+    ------
+    DesignError
+        If writing the bundle there would replace a file, a foreign folder, an input, or (without ``force``)
+        a bundle.
+    """
+    check_replaceable(out_dir, force=force, is_own=is_design_bundle, what="a design bundle", keep=keep)
+
+
+def write_bundle(out_dir, design, report: dict, unit_mm: float = 1.0, *, force: bool = False,
+                 keep=()) -> pathlib.Path:
+    """Write every file of the bundle for ``design`` (a design.optimize.Design) atomically into ``out_dir``.
+
+    An existing bundle there is replaced only with ``force``; anything else is never replaced
+    (:func:`check_bundle_target`, ``keep``: the input files).
+
+    Raises
+    ------
+    DesignError
+        If ``out_dir`` may not be replaced, or cannot be written.
+    """
     out_dir = pathlib.Path(out_dir)
+    check_bundle_target(out_dir, force=force, keep=keep)
     with atomic_directory(out_dir) as tmp:
         write_obj(tmp / "input.obj", design.input.V, design.input.F, "cleaned input used by the solver")
         write_obj(tmp / "folded.obj", design.X, design.F, "folded shape made by the rigid panels")

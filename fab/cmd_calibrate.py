@@ -12,6 +12,8 @@ import logging
 import math
 import sys
 
+from fab.arg_types import finite_float
+
 log = logging.getLogger(__name__)
 
 
@@ -28,11 +30,11 @@ def add_parser(subparsers) -> None:
     sp = common(sub.add_parser("plan", help="design a coupon and its run file"))
     sp.add_argument("--widths-mm", required=True, help="designed hinge widths, comma separated, e.g. 0.5,1,1.5,2")
     sp.add_argument("--replicates", type=int, default=3, help="copies of each width and direction (default 3)")
-    sp.add_argument("--film-mm", type=float, required=True, help="h: film (active layer) thickness, mm")
-    sp.add_argument("--resin-mm", type=float, required=True, help="d: resin (passive layer) thickness, mm")
+    sp.add_argument("--film-mm", type=finite_float, required=True, help="h: film (active layer) thickness, mm")
+    sp.add_argument("--resin-mm", type=finite_float, required=True, help="d: resin (passive layer) thickness, mm")
     sp.add_argument("--directions", default="valley,mountain", help="fold directions (default both)")
-    sp.add_argument("--marker-mm", type=float, default=20.0, help="ArUco marker side, mm (default 20)")
-    sp.add_argument("--panel-mm", type=float, default=None, help="panel side, mm (default: fits the marker)")
+    sp.add_argument("--marker-mm", type=finite_float, default=20.0, help="ArUco marker side, mm (default 20)")
+    sp.add_argument("--panel-mm", type=finite_float, default=None, help="panel side, mm (default: fits the marker)")
     sp.add_argument("--seed", type=int, default=0, help="seed of the shuffled flap positions")
     sp.add_argument("--calibration", default=None,
                     help="calibration for the nominal angles of folded.obj (default: the paper's a, b)")
@@ -48,10 +50,10 @@ def add_parser(subparsers) -> None:
     sp.add_argument("run_file", metavar="RUN")
     sp.add_argument("--hinge", type=int)
     g = sp.add_mutually_exclusive_group()
-    g.add_argument("--angle-deg", type=float)
-    g.add_argument("--angle-rad", type=float)
+    g.add_argument("--angle-deg", type=finite_float)
+    g.add_argument("--angle-rad", type=finite_float)
     g.add_argument("--angle", help=argparse.SUPPRESS)  # a unit is required: answer with a clear error
-    sp.add_argument("--width-mm", type=float, help="measured printed width of the hinge, mm")
+    sp.add_argument("--width-mm", type=finite_float, help="measured printed width of the hinge, mm")
     sp.add_argument("--note")
     sp.add_argument("--csv", metavar="FILE", help="many records: columns hinge, angle_deg|angle_rad[, width_mm, note]")
     sp.set_defaults(run=_record)
@@ -68,8 +70,8 @@ def add_parser(subparsers) -> None:
     sp.add_argument("photos", nargs="*", metavar="PHOTO")
     sp.add_argument("-o", "--output", metavar="CAMERA.yaml", help="the camera file to write (needs photos)")
     sp.add_argument("--squares", default="7x5", help="board squares, COLSxROWS (default 7x5)")
-    sp.add_argument("--square-mm", type=float, default=30.0)
-    sp.add_argument("--marker-mm", type=float, default=22.0)
+    sp.add_argument("--square-mm", type=finite_float, default=30.0)
+    sp.add_argument("--marker-mm", type=finite_float, default=22.0)
     sp.add_argument("--dictionary", default="DICT_5X5_100", help="the board's ArUco dictionary")
     sp.add_argument("--board-png", metavar="PNG", help="also write the board to print (then photos may be empty)")
     sp.set_defaults(run=_camera)
@@ -79,18 +81,18 @@ def add_parser(subparsers) -> None:
     sp.add_argument("-o", "--output", required=True, metavar="CAL.yaml")
     sp.add_argument("--plot", metavar="PNG", help="plot of data, fit and residuals (default CAL.png)")
     sp.add_argument("--keep-outliers", action="store_true", help="flag outliers but keep them in the fit")
-    sp.add_argument("--outlier-sigma", type=float, default=3.5)
-    sp.add_argument("--rigid-below-deg", type=float, default=3.0)
+    sp.add_argument("--outlier-sigma", type=finite_float, default=3.5)
+    sp.add_argument("--rigid-below-deg", type=finite_float, default=3.0)
     sp.add_argument("--label", default="")
     sp.set_defaults(run=_fit)
 
     sp = common(sub.add_parser("width", help="the hinge width for a fold angle"))
     sp.add_argument("--calibration", required=True, metavar="CAL.yaml", help="a calibration file, or 'paper'")
     g = sp.add_mutually_exclusive_group(required=True)
-    g.add_argument("--angle-deg", type=float)
-    g.add_argument("--angle-rad", type=float)
+    g.add_argument("--angle-deg", type=finite_float)
+    g.add_argument("--angle-rad", type=finite_float)
     sp.add_argument("--policy", default="error", choices=["error", "snap", "rigid", "clamp"])
-    sp.add_argument("--pitch-um", type=float, help="projector pixel pitch, um: also the width in whole pixels")
+    sp.add_argument("--pitch-um", type=finite_float, help="projector pixel pitch, um: also the width in whole pixels")
     sp.set_defaults(run=_width)
 
 

@@ -9,6 +9,7 @@ import platform
 import sys
 import time
 
+from fab.arg_types import finite_float
 from fab import __version__
 from fab.progress import Progress
 
@@ -27,10 +28,12 @@ def add_parser(sub) -> None:
                        description="Optimize MESH (STL, OBJ, PLY, OFF) into a flattenable surface and write the "
                                    "design bundle to DIR: pattern, folded shape, hinges, report, pictures.")
     p.add_argument("mesh", metavar="MESH")
-    p.add_argument("-o", "--out", metavar="DIR", required=True, help="bundle directory (replaced atomically)")
-    p.add_argument("--unit-mm", type=float, default=1.0, metavar="MM",
+    p.add_argument("-o", "--out", metavar="DIR", required=True,
+                   help="bundle directory: new, empty, or (with --force) a bundle to replace atomically")
+    p.add_argument("--force", action="store_true", help="replace the design bundle at DIR")
+    p.add_argument("--unit-mm", type=finite_float, default=1.0, metavar="MM",
                    help="size of one model unit in millimetres (default 1)")
-    p.add_argument("--lambda", dest="lam", type=float, default=10.0, help="rigidity weight of the fold (paper: 10)")
+    p.add_argument("--lambda", dest="lam", type=finite_float, default=10.0, help="rigidity weight of the fold (paper: 10)")
     p.add_argument("--max-rounds", type=int, default=20, help="flatten/fold rounds of the inner loop at most")
     p.add_argument("--samples", type=int, default=20000, help="Hausdorff samples per surface")
     p.add_argument("--max-faces", type=int, default=DEFAULT_MAX_FACES, metavar="N",
@@ -48,7 +51,7 @@ def add_parser(sub) -> None:
                    help="budget for the total length of the cuts (each leaves an artifact on the folded part): "
                         "model units, or a percentage of the bounding-box diagonal like 150%%; a cut that would "
                         "go past it is not tried (default: no budget)")
-    p.add_argument("--xi-deg", type=float, default=180.0 / 16, metavar="DEG",
+    p.add_argument("--xi-deg", type=finite_float, default=180.0 / 16, metavar="DEG",
                    help="angle-sum band around 360 deg left uncut (paper's xi, default 11.25 = pi/16)")
     p.add_argument("--constraints", metavar="FILE", help="YAML file of forbidden/preferred regions, edge weights "
                                                           "and hand-picked cuts (see design.constraints)")
@@ -110,7 +113,7 @@ def summary_lines(report: dict) -> list[str]:
 
 
 def run(args) -> int:
-    from design.bundle import write_bundle
+    from design.bundle import check_bundle_target, write_bundle
     from design.intake import load_mesh
     from design.optimize import DesignParameters, design_surface
     from design.errors import DesignError
@@ -120,6 +123,8 @@ def run(args) -> int:
 
     if args.unit_mm <= 0:
         raise DesignError(f"--unit-mm must be positive, got {args.unit_mm}")
+    inputs = [args.mesh] + ([args.constraints] if args.constraints else [])
+    check_bundle_target(args.out, force=args.force, keep=inputs)  # before the minutes of work, and again at the end
     t0 = time.perf_counter()
     progress = Progress(enabled=not args.quiet)
     if args.max_faces < 0:
@@ -149,7 +154,7 @@ def run(args) -> int:
             for key, (X, F) in shapes.items()}
     report = build_report(design, intake, args.unit_mm, time.perf_counter() - t0, simplified)
     progress("writing", None, str(args.out))
-    write_bundle(args.out, design, report, unit_mm=args.unit_mm)
+    write_bundle(args.out, design, report, unit_mm=args.unit_mm, force=args.force, keep=inputs)
     progress.done()
     if args.json:
         print(json.dumps({k: {kk: vv for kk, vv in v.items() if kk != "overlapping_face_pairs"}

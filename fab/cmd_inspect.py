@@ -11,28 +11,49 @@ import pathlib
 
 import numpy as np
 
+from fab.arg_types import finite_float
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("inspect", help="align a 3D scan of the folded part to the design and measure it",
                        description=__doc__.split("\n\n")[1])
     p.add_argument("scan", metavar="SCAN", help="the scan: a mesh or point cloud (PLY, OBJ, STL)")
     p.add_argument("design_dir", metavar="DESIGN_DIR", help="the design bundle the part was printed from")
-    p.add_argument("-o", "--out", metavar="OUT_DIR", help="write inspect.json, heatmap.png, aligned_scan.ply here")
-    p.add_argument("--scan-unit-mm", type=float, default=1.0, metavar="MM",
+    p.add_argument("-o", "--out", metavar="OUT_DIR", help="write inspect.json, heatmap.png, aligned_scan.ply here "
+                                                          "(a new or empty folder, or with --force an earlier one)")
+    p.add_argument("--force", action="store_true", help="replace the output of an earlier fab inspect at OUT_DIR")
+    p.add_argument("--scan-unit-mm", type=finite_float, default=1.0, metavar="MM",
                    help="size of one scan unit in millimetres (default 1: the scan is in mm)")
     p.add_argument("--samples", type=int, default=20000, help="design surface samples for the distances")
     p.add_argument("--json", action="store_true", help="print the figures as JSON on stdout")
     p.set_defaults(run=run)
 
 
-def inspect_to_dir(scan_path, design_dir, out=None, scan_unit_mm: float = 1.0, samples: int = 20000) -> dict:
-    """Everything ``fab inspect`` does; returns the report (and writes OUT_DIR when given).
+OUT_FILES = {"heatmap": "heatmap.png", "aligned_scan": "aligned_scan.ply", "report": "inspect.json"}
+
+
+def is_inspect_dir(path) -> bool:
+    """Whether ``path`` is a folder written by :func:`inspect_to_dir`: its inspect.json, and no other files."""
+    path = pathlib.Path(path)
+    try:
+        names = {p.name for p in path.iterdir()}
+        report = json.loads((path / "inspect.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError):
+        return False
+    return isinstance(report, dict) and "registration" in report and names <= set(OUT_FILES.values())
+
+
+def inspect_to_dir(scan_path, design_dir, out=None, scan_unit_mm: float = 1.0, samples: int = 20000,
+                   force: bool = False) -> dict:
+    """Everything ``fab inspect`` does; returns the report (and writes OUT_DIR when given, atomically: a
+    new or empty folder, or with ``force`` the output of an earlier inspect; nothing else is replaced).
 
     Raises
     ------
     FabError
-        A missing or unreadable scan or bundle, a non-positive unit.
+        A missing or unreadable scan or bundle, a non-positive unit, an OUT_DIR that may not be replaced.
     """
+    from design.atomic import atomic_directory, check_replaceable
     from fab.bundle_io import read_bundle
     from fab.errors import FabError
     from fab.inspect_scan import inspect, load_scan, write_heatmap_png
@@ -41,6 +62,9 @@ def inspect_to_dir(scan_path, design_dir, out=None, scan_unit_mm: float = 1.0, s
         raise FabError(f"--scan-unit-mm must be positive, got {scan_unit_mm}")
     if samples < 100:
         raise FabError(f"--samples must be at least 100, got {samples}")
+    if out:
+        check_replaceable(out, force=force, is_own=is_inspect_dir, what="the output of fab inspect",
+                          keep=[scan_path, design_dir], error=FabError)
     bundle = read_bundle(design_dir)
     scan = load_scan(scan_path, scan_unit_mm)
     Vd, Fd = bundle.folded_mm, bundle.faces
@@ -54,19 +78,18 @@ def inspect_to_dir(scan_path, design_dir, out=None, scan_unit_mm: float = 1.0, s
         import trimesh
 
         out = pathlib.Path(out)
-        out.mkdir(parents=True, exist_ok=True)
-        report["heatmap_max_mm"] = write_heatmap_png(out / "heatmap.png", Vd, Fd, d_face)
-        X = scan.points @ reg.R.T + reg.t
-        geom = trimesh.Trimesh(X, scan.faces, process=False) if scan.is_mesh else trimesh.PointCloud(X)
-        geom.export(str(out / "aligned_scan.ply"))
-        report["files"] = {"heatmap": str(out / "heatmap.png"), "aligned_scan": str(out / "aligned_scan.ply"),
-                           "report": str(out / "inspect.json")}
-        (out / "inspect.json").write_text(json.dumps(report, indent=1))
+        with atomic_directory(out) as tmp:
+            report["heatmap_max_mm"] = write_heatmap_png(tmp / OUT_FILES["heatmap"], Vd, Fd, d_face)
+            X = scan.points @ reg.R.T + reg.t
+            geom = trimesh.Trimesh(X, scan.faces, process=False) if scan.is_mesh else trimesh.PointCloud(X)
+            geom.export(str(tmp / OUT_FILES["aligned_scan"]))
+            report["files"] = {k: str(out / name) for k, name in OUT_FILES.items()}
+            (tmp / OUT_FILES["report"]).write_text(json.dumps(report, indent=1))
     return report
 
 
 def run(args) -> int:
-    r = inspect_to_dir(args.scan, args.design_dir, args.out, args.scan_unit_mm, args.samples)
+    r = inspect_to_dir(args.scan, args.design_dir, args.out, args.scan_unit_mm, args.samples, force=args.force)
     if args.json:
         print(json.dumps(r))
         return 0

@@ -17,6 +17,7 @@ import json
 import pathlib
 import sys
 
+from fab.arg_types import finite_float
 from fab.errors import FabError
 
 
@@ -39,13 +40,13 @@ def add_parser(sub) -> None:
     where.add_argument("--port", help="serial port of the printer (with --projector)")
     where.add_argument("--projector", metavar="SPEC", help="record:DIR, fb:/dev/fbN or window:N (with --port)")
     where.add_argument("--yes", action="store_true", help="answer every operator step with yes")
-    p.add_argument("--unit-mm", type=float, default=1.0, metavar="MM", help="size of one model unit in mm")
+    p.add_argument("--unit-mm", type=finite_float, default=1.0, metavar="MM", help="size of one model unit in mm")
     p.add_argument("--samples", type=int, default=20000, help="Hausdorff samples per surface (fab design)")
     p.add_argument("--calibration", metavar="CAL.yaml", help="angle-width calibration (default: the paper's fit)")
     p.add_argument("--policy", default="rigid", choices=("error", "snap", "rigid", "clamp"),
                    help="angles outside the calibrated range (default rigid here: most meshes have folds under "
                         "the paper's 26 degrees; the report shows the predicted as-printed error)")
-    p.add_argument("--force", action="store_true", help="reuse an OUT_DIR that is not empty")
+    p.add_argument("--force", action="store_true", help="replace the outputs of an earlier fab make in OUT_DIR")
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     p.set_defaults(run=run)
 
@@ -61,11 +62,40 @@ def _check(args) -> None:
     from fab.printer_profile import load_profile
 
     load_profile(args.printer)  # a bad profile is found before the design's minutes, not after
-    out = pathlib.Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise FabError(f"{out} exists and is not a directory")
-    if out.is_dir() and any(out.iterdir()) and not args.force:
-        raise FabError(f"{out} is not empty; pass --force to replace its outputs, or choose another -o")
+    from design.atomic import check_replaceable
+
+    inputs = [p for p in (args.mesh, args.printer, args.calibration) if p]
+    check_replaceable(args.out, force=args.force, is_own=is_make_dir, what="the outputs of fab make",
+                      keep=inputs, error=FabError)
+
+
+def is_make_dir(path) -> bool:
+    """Whether every entry of ``path`` is an output of fab make: the design bundle, the job, the run folder,
+    report.html and make.json (so a folder holding anything else is never replaced)."""
+    from design.bundle import is_design_bundle
+    from fab.job import is_job_dir
+
+    path = pathlib.Path(path)
+    own = {"design": is_design_bundle, "job": is_job_dir,
+           "run": lambda p: p.is_dir() and ((p / "run.json").exists() or (p / "journal.jsonl").exists()),
+           "report.html": pathlib.Path.is_file, "make.json": pathlib.Path.is_file}
+    try:
+        entries = list(path.iterdir())
+    except OSError:
+        return False
+    return all(e.name in own and own[e.name](e) for e in entries)
+
+
+def _remove_new(out: pathlib.Path, before: set[str] | None) -> None:
+    """Remove what this make created in ``out`` (all of it when ``out`` itself is new: ``before`` is None)."""
+    import shutil
+
+    if before is None:
+        shutil.rmtree(out, ignore_errors=True)
+        return
+    for entry in set(p.name for p in out.iterdir()) - before:
+        e = out / entry
+        shutil.rmtree(e, ignore_errors=True) if e.is_dir() and not e.is_symlink() else e.unlink(missing_ok=True)
 
 
 def _step(argv: list[str], quiet: bool) -> int:
@@ -85,16 +115,27 @@ def run(args) -> int:
 
     _check(args)
     out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    before = {p.name for p in out.iterdir()} if out.is_dir() else None
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        from design.atomic import unwritable_reason
+
+        raise FabError(f"cannot write {out}: {unwritable_reason(out, exc)}") from None
     d, j, r, html = out / "design", out / "job", out / "run", out / "report.html"
     q = bool(getattr(args, "quiet", False))
     summary = {"mesh": args.mesh, "out": str(out), "design": str(d), "job": str(j), "report": str(html),
                "run": None, "printed": False, "steps": []}
-    _step(["design", args.mesh, "-o", str(d), "--unit-mm", repr(args.unit_mm), "--samples", str(args.samples)], q)
-    summary["steps"].append("design")
-    plan = ["plan", str(d), "--printer", args.printer, "--policy", args.policy, "-o", str(j), "--force"]
-    _step(plan + (["--calibration", args.calibration] if args.calibration else []), q)
-    summary["steps"].append("plan")
+    try:  # until the printer is involved, a failure leaves nothing this make created
+        _step(["design", args.mesh, "-o", str(d), "--unit-mm", repr(args.unit_mm), "--samples", str(args.samples)]
+              + (["--force"] if d.exists() else []), q)  # _check found any bundle there replaceable
+        summary["steps"].append("design")
+        plan = ["plan", str(d), "--printer", args.printer, "--policy", args.policy, "-o", str(j), "--force"]
+        _step(plan + (["--calibration", args.calibration] if args.calibration else []), q)
+        summary["steps"].append("plan")
+    except BaseException:
+        _remove_new(out, before)
+        raise
     rc = 0
     printing = args.sim or args.port
     if printing and "print" not in COMMANDS:
@@ -112,7 +153,10 @@ def run(args) -> int:
             rc = _step(argv, q)
         except BaseException:
             if (r / "journal.jsonl").exists():  # the report then shows where the run stopped
-                write_report(d, html, job_dir=j, run_dir=r)
+                try:
+                    write_report(d, html, job_dir=j, run_dir=r)
+                except FabError as exc:  # the print's own error is the one to show
+                    print(f"fab make: the report could not be written: {exc}", file=sys.stderr)
             raise
         summary["steps"].append("print")
         summary["printed"] = rc == 0

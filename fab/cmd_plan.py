@@ -3,7 +3,8 @@
 Reads a design bundle, computes hinge widths, masks for every layer, the film cut file, the print job, the
 predicted shape and the .sl1 archives, and writes them to JOB_DIR atomically: everything is built in a temporary
 directory beside JOB_DIR and moved into place with ``os.replace`` at the end, so a failure leaves no partial
-JOB_DIR (an existing JOB_DIR is replaced only with ``--force``).
+JOB_DIR. An existing job there is replaced only with ``--force``; a folder holding anything else, or one of the
+inputs, never is.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import logging
 import pathlib
 import sys
 
-from design.atomic import atomic_directory
+from design.atomic import atomic_directory, check_replaceable
 from fab.errors import FabError
 from fab.hinge_widths import POLICIES
 
@@ -55,13 +56,13 @@ def plan_to_dir(design_dir, printer, out, cal=None, calibration_path=None, polic
         On any user-fixable problem; JOB_DIR is then left as it was.
     """
     from fab.bundle_io import read_bundle
-    from fab.job import write_job
+    from fab.job import is_job_dir, write_job
     from fab.plan import make_plan
     from fab.printer_profile import load_profile
 
     out = pathlib.Path(out)
-    if out.exists() and not force:
-        raise FabError(f"{out} exists; pass --force to replace it")
+    inputs = [p for p in (design_dir, printer, calibration_path) if p]
+    check_replaceable(out, force=force, is_own=is_job_dir, what="a print job", keep=inputs, error=FabError)
     profile = load_profile(printer)
     bundle = read_bundle(design_dir)
     cal = cal if cal is not None else load_calibration(calibration_path, profile)

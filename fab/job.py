@@ -129,6 +129,21 @@ def dump_job(doc: dict) -> str:
     return text + ("hinges:\n" + "\n".join(rows) + "\n" if rows else "hinges: []\n")
 
 
+def is_job_dir(path) -> bool:
+    """Whether ``path`` is a folder written by :func:`write_job`: job.yaml, and only the files its report.json
+    lists (so a folder holding anything else is never replaced)."""
+    path = pathlib.Path(path)
+    try:
+        names = {p.name for p in path.iterdir()}
+        report = json.loads((path / "report.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError):
+        return False
+    files = report.get("files") if isinstance(report, dict) else None
+    if not isinstance(files, list) or "job.yaml" not in names:
+        return False
+    return names <= {str(f).split("/")[0] for f in files}
+
+
 def write_job(plan, out_dir, name: str | None = None, now=None, progress=None) -> dict:
     """Write every job file into ``out_dir`` (an existing, empty directory). Returns the final report dict."""
     progress = progress or (lambda *a, **k: None)

@@ -25,7 +25,7 @@ def test_make_sim_end_to_end_json(tmp_path, capsys):
     assert '"event": "completed"' in (out / "run" / "journal.jsonl").read_text().splitlines()[-1]
     # again into the same folder: refused without --force
     assert make(out, "--sim", "--yes") == 1
-    assert "not empty" in capsys.readouterr().err
+    assert "pass --force" in capsys.readouterr().err
 
 
 def test_make_without_printer_stops_after_plan(tmp_path, capsys):
