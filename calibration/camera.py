@@ -17,7 +17,7 @@ import yaml
 
 from calibration.atomic_write import atomic_write
 from calibration.errors import CalibrationError
-from calibration.keys import check_keys, integer, number, text
+from calibration.keys import check_keys, integer, load_yaml, number, text
 
 log = logging.getLogger(__name__)
 
@@ -68,13 +68,7 @@ def load_camera(path: str | os.PathLike) -> Camera:
         Missing/unknown keys (did-you-mean), a camera_matrix that is not 3x3, sizes that are not positive integers.
     """
     path = pathlib.Path(path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as e:
-        raise CalibrationError(f"{path}: cannot read camera file ({e.strerror})") from None
-    except yaml.YAMLError as e:
-        raise CalibrationError(f"{path}: not valid YAML ({str(e).splitlines()[0]})") from None
-    d = check_keys(data, str(path), _REQUIRED, _OPTIONAL)
+    d = check_keys(load_yaml(path, "camera file"), str(path), _REQUIRED, _OPTIONAL)
     K = d["camera_matrix"]
     if not (isinstance(K, list) and len(K) == 3 and all(isinstance(r, list) and len(r) == 3 for r in K)):
         raise CalibrationError(f"{path}: camera_matrix: expected a 3x3 nested list, found {K!r}")
@@ -124,6 +118,11 @@ class CharucoSpec:
         number(marker_mm, "--marker-mm", lo=0, lo_open=True, hi=square_mm, what="a marker side in mm")
         if not hasattr(cv2.aruco, dictionary) or not dictionary.startswith("DICT_"):
             raise CalibrationError(f"--dictionary: unknown ArUco dictionary {dictionary!r} (e.g. DICT_5X5_100)")
+        # a ChArUco board has a marker in every other square, each a different one of the dictionary's
+        held = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, dictionary)).bytesList.shape[0]
+        if sx * sy // 2 > held:
+            raise CalibrationError(f"--squares {squares}: the board needs {sx * sy // 2} markers, and {dictionary} "
+                                   f"holds {held}; use fewer squares or a larger dictionary (e.g. DICT_5X5_1000)")
         return cls(sx, sy, float(square_mm), float(marker_mm), dictionary)
 
     def board(self):
@@ -135,8 +134,18 @@ class CharucoSpec:
                 "marker_mm": self.marker_mm, "dictionary": self.dictionary}
 
 
+# the largest board image written: 1.69 m a side at 300 dpi, beyond any printer's page (A0 is 841 x 1189 mm)
+MAX_BOARD_PX = 20000
+
+
 def write_board_png(path: str | os.PathLike, spec: CharucoSpec, dpi: int = 300) -> None:
-    """The board as a PNG at scale (``dpi`` recorded in the file) with a 1-square white margin."""
+    """The board as a PNG at scale (``dpi`` recorded in the file) with a 1-square white margin.
+
+    Raises
+    ------
+    CalibrationError
+        If the image would be more than :data:`MAX_BOARD_PX` pixels a side.
+    """
     from PIL import Image
     import io
 
@@ -144,6 +153,10 @@ def write_board_png(path: str | os.PathLike, spec: CharucoSpec, dpi: int = 300) 
     w = int(round(spec.squares_x * spec.square_mm * px_per_mm))
     h = int(round(spec.squares_y * spec.square_mm * px_per_mm))
     margin = int(round(spec.square_mm * px_per_mm))
+    if max(w, h) + 2 * margin > MAX_BOARD_PX:
+        raise CalibrationError(f"--board-png: a {spec.squares_x}x{spec.squares_y} board of {spec.square_mm:g} mm "
+                               f"squares is {(w + 2 * margin) / px_per_mm:.0f} x {(h + 2 * margin) / px_per_mm:.0f} mm, "
+                               f"more than {MAX_BOARD_PX} px a side at {dpi} dpi; use fewer or smaller squares")
     img = spec.board().generateImage((w + 2 * margin, h + 2 * margin), marginSize=margin, borderBits=1)
     buf = io.BytesIO()
     Image.fromarray(img).save(buf, format="PNG", dpi=(dpi, dpi))

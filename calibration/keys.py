@@ -1,15 +1,77 @@
 """Checked reading of YAML mappings: unknown keys are rejected with a did-you-mean, values are range-checked.
 
-Every message names the file and the key path, the value found and what was expected.
+Every message names the file and the key path, the value found and what was expected. The files themselves
+are read by :func:`read_text` and :func:`load_yaml`: UTF-8 (a leading byte-order mark, as Excel and Notepad
+write, is dropped); a folder, a binary file, UTF-16 text, or YAML nested too deeply is refused in one line.
 """
 
 from __future__ import annotations
 
+import codecs
 import difflib
 import math
+import os
+import pathlib
 from typing import Any, Iterable
 
 from calibration.errors import CalibrationError
+
+# checked longest first: a UTF-32 LE mark begins with the UTF-16 LE one
+_OTHER_BOMS = ((codecs.BOM_UTF32_LE, "UTF-32"), (codecs.BOM_UTF32_BE, "UTF-32"), (codecs.BOM_UTF16_LE, "UTF-16"),
+               (codecs.BOM_UTF16_BE, "UTF-16"))
+
+
+def read_text(path: str | os.PathLike, what: str) -> str:
+    """The UTF-8 text of the file ``path`` (a ``what``, e.g. "run file", for the messages).
+
+    Raises
+    ------
+    CalibrationError
+        If ``path`` is missing, a folder, unreadable, UTF-16/32 text, not UTF-8, or holds NUL bytes.
+    """
+    path = pathlib.Path(path)
+    if path.is_dir():
+        raise CalibrationError(f"{path}: is a folder, not a {what}")
+    try:
+        raw = path.read_bytes()
+    except OSError as e:
+        raise CalibrationError(f"{path}: cannot read {what} ({e.strerror})") from None
+    if raw.startswith(codecs.BOM_UTF8):
+        raw = raw[len(codecs.BOM_UTF8):]
+    for bom, name in _OTHER_BOMS:
+        if raw.startswith(bom):
+            raise CalibrationError(f"{path}: the {what} is {name} text; save it as UTF-8")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise CalibrationError(f"{path}: not UTF-8 text (byte 0x{raw[e.start]:02x} at offset {e.start}); "
+                               f"is it a binary file? save the {what} as UTF-8 text") from None
+    if "\x00" in text:
+        raise CalibrationError(f"{path}: holds NUL bytes: a binary file (or UTF-16 without a byte-order mark), "
+                               f"not a {what}")
+    return text
+
+
+def load_yaml(path: str | os.PathLike, what: str) -> Any:
+    """The YAML document in ``path`` (safe loader); None for an empty file.
+
+    Raises
+    ------
+    CalibrationError
+        As :func:`read_text`, and for invalid YAML or nesting too deep to read.
+    """
+    import yaml
+
+    text = read_text(path, what)
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark, problem = getattr(e, "problem_mark", None), getattr(e, "problem", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}: {problem}" if mark is not None and problem \
+            else " ".join(str(e).split())
+        raise CalibrationError(f"{path}: not valid YAML ({where})") from None
+    except RecursionError:
+        raise CalibrationError(f"{path}: nested too deeply to be a {what}") from None
 
 
 def check_keys(mapping: Any, where: str, required: Iterable[str], optional: Iterable[str] = ()) -> dict:

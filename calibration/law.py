@@ -22,7 +22,7 @@ import yaml
 
 from calibration.atomic_write import atomic_write
 from calibration.errors import CalibrationError
-from calibration.keys import check_keys, integer, number, text
+from calibration.keys import check_keys, integer, load_yaml, number, text
 
 log = logging.getLogger(__name__)
 
@@ -432,15 +432,7 @@ class Calibration:
             If the file is missing, not YAML, or not a valid calibration (the message names file and key).
         """
         path = pathlib.Path(path)
-        try:
-            raw = path.read_text(encoding="utf-8")
-        except OSError as e:
-            raise CalibrationError(f"{path}: cannot read calibration file ({e.strerror})") from None
-        try:
-            data = yaml.safe_load(raw)
-        except yaml.YAMLError as e:
-            raise CalibrationError(f"{path}: not valid YAML ({str(e).splitlines()[0]})") from None
-        return cls.from_dict(data, where=str(path))
+        return cls.from_dict(load_yaml(path, "calibration file"), where=str(path))
 
     def save(self, path: str | os.PathLike) -> None:
         """Write this calibration as YAML, atomically (a reader never sees a half-written file)."""

@@ -13,6 +13,7 @@ import csv
 import dataclasses
 import difflib
 import fcntl
+import io
 import logging
 import math
 import os
@@ -24,7 +25,7 @@ import yaml
 
 from calibration.atomic_write import atomic_write
 from calibration.errors import CalibrationError
-from calibration.keys import check_keys, integer, number, text
+from calibration.keys import check_keys, integer, load_yaml, number, read_text, text
 
 log = logging.getLogger(__name__)
 
@@ -172,14 +173,7 @@ def _parse(data, where: str) -> Run:
 
 
 def _read_raw(path: pathlib.Path):
-    try:
-        raw = path.read_text(encoding="utf-8")
-    except OSError as e:
-        raise CalibrationError(f"{path}: cannot read run file ({e.strerror})") from None
-    try:
-        return yaml.safe_load(raw)
-    except yaml.YAMLError as e:
-        raise CalibrationError(f"{path}: not valid YAML ({str(e).splitlines()[0]})") from None
+    return load_yaml(path, "run file")
 
 
 def load_run(path: str | os.PathLike) -> Run:
@@ -201,25 +195,83 @@ def _dump(doc: dict) -> str:
             + yaml.safe_dump(doc, sort_keys=False, allow_unicode=True))
 
 
+def check_new_run_target(path: str | os.PathLike, *, overwrite: bool = False) -> None:
+    """Refuse to plan a run at ``path`` where that would destroy something: any existing file without
+    ``overwrite``; with it, anything but a run file that holds no records yet (a run file that holds
+    records is never overwritten, by any command or flag).
+
+    Raises
+    ------
+    CalibrationError
+        Naming the file and why it stays.
+    """
+    path = pathlib.Path(path)
+    if not os.path.lexists(path):
+        return
+    if path.is_dir():
+        raise CalibrationError(f"{path}: is a folder; give the run file's name, e.g. {path / 'run1.yaml'}")
+    if not overwrite:
+        raise CalibrationError(f"{path}: run file exists; refusing to overwrite measurements (choose a new name)")
+    try:
+        run = load_run(path)
+    except CalibrationError:
+        raise CalibrationError(f"{path}: exists and is not a run file; --force replaces only a run file that "
+                               f"holds no records (choose a new name)") from None
+    if run.records:
+        raise CalibrationError(f"{path}: the run holds {len(run.records)} recorded angle(s); a run file with "
+                               f"records is never overwritten, not even with --force (choose a new name)")
+
+
 def write_new_run(path: str | os.PathLike, doc: dict, *, overwrite: bool = False) -> Run:
-    """Validate ``doc`` as a run file and write it atomically; refuses to overwrite a run holding records."""
+    """Validate ``doc`` as a run file and write it atomically; never overwrites a run holding records
+    (:func:`check_new_run_target`).
+
+    Raises
+    ------
+    CalibrationError
+        If ``doc`` is not a valid run, or ``path`` may not be overwritten.
+    """
     path = pathlib.Path(path)
     run = _parse(doc, str(path))
-    if path.exists() and not overwrite:
-        raise CalibrationError(f"{path}: run file exists; refusing to overwrite measurements (choose a new name)")
+    check_new_run_target(path, overwrite=overwrite)
     atomic_write(path, _dump(doc))
     return run
 
 
 @contextlib.contextmanager
 def _locked(path: pathlib.Path):
-    lock = path.with_name(path.name + ".lock")
-    fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+    """Hold an exclusive lock on the run file itself for the length of one read-check-replace.
+
+    No lock file is made: the lock is an flock on the file. A writer replaces the file (a new inode), so one
+    that waited on the old file finds, once it holds the lock, that ``path`` is another file now, and locks
+    that one instead. Closing the descriptor releases the lock, also when the process is killed.
+
+    Raises
+    ------
+    CalibrationError
+        If the run file does not exist or cannot be opened.
+    """
+    while True:
+        if path.is_dir():
+            raise CalibrationError(f"{path}: is a folder, not a run file")
+        try:
+            fd = os.open(path, os.O_RDONLY)
+        except OSError as e:
+            raise CalibrationError(f"{path}: cannot read run file ({e.strerror})") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            held, now = os.fstat(fd), os.stat(path)
+            if (held.st_dev, held.st_ino) == (now.st_dev, now.st_ino):
+                break
+        except FileNotFoundError:
+            pass  # replaced and not yet there again: try once more
+        except BaseException:
+            os.close(fd)
+            raise
+        os.close(fd)
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
         yield
     finally:
-        fcntl.flock(fd, fcntl.LOCK_UN)
         os.close(fd)
 
 
@@ -276,40 +328,51 @@ def read_records_csv(path: str | os.PathLike, *, source: str, time: str) -> list
     Raises
     ------
     CalibrationError
-        For a missing/unknown column (with a did-you-mean), a bare 'angle' column, or a bad value (naming the line).
+        For a file that is not UTF-8 text, a missing, unknown or repeated column (with a did-you-mean), a bare
+        'angle' column, a value in a column the header does not name (it would be dropped unread), or a bad
+        value (naming the line).
     """
     path = pathlib.Path(path)
+    reader = csv.reader(io.StringIO(read_text(path, "CSV file"), newline=""))
     try:
-        fh = path.open(newline="", encoding="utf-8")
-    except OSError as e:
-        raise CalibrationError(f"{path}: cannot read CSV ({e.strerror})") from None
-    with fh:
-        reader = csv.DictReader(fh)
-        cols = [c.strip() for c in (reader.fieldnames or [])]
-        if "angle" in cols:
-            raise CalibrationError(f"{path}: column 'angle' has no unit; name it angle_deg or angle_rad")
-        known = ["hinge", "angle_deg", "angle_rad", "width_mm", "note"]
-        for c in cols:
-            if c not in known:
-                hint = difflib.get_close_matches(c, known, n=1)
-                raise CalibrationError(f"{path}: unknown column '{c}'" + (f"; did you mean '{hint[0]}'?" if hint
-                                                                           else f"; expected {', '.join(known)}"))
-        if "hinge" not in cols or ("angle_deg" in cols) == ("angle_rad" in cols):
-            raise CalibrationError(f"{path}: expected columns hinge and one of angle_deg / angle_rad, found {cols}")
-        out = []
-        for lineno, row in enumerate(reader, start=2):
-            row = {k.strip(): (v.strip() if isinstance(v, str) else v) for k, v in row.items() if k is not None}
-            where = f"{path}:{lineno}"
-            d = {"hinge": _csv_num(row["hinge"], where, "hinge", int), "source": source, "time": time}
-            for k in ("angle_deg", "angle_rad", "width_mm"):
-                if k in row and row[k] not in ("", None):
-                    d[k] = _csv_num(row[k], where, k, float)
-            if row.get("note"):
-                d["note"] = row["note"]
-            out.append(parse_record(d, where))
-        if not out:
-            raise CalibrationError(f"{path}: no rows")
-        return out
+        rows = list(reader)
+    except csv.Error as e:
+        raise CalibrationError(f"{path}:{reader.line_num}: not a CSV file ({e})") from None
+    cols = [c.strip() for c in (rows[0] if rows else [])]
+    if "angle" in cols:
+        raise CalibrationError(f"{path}: column 'angle' has no unit; name it angle_deg or angle_rad")
+    known = ["hinge", "angle_deg", "angle_rad", "width_mm", "note"]
+    for c in cols:
+        if c and c not in known:
+            hint = difflib.get_close_matches(c, known, n=1)
+            raise CalibrationError(f"{path}: unknown column '{c}'" + (f"; did you mean '{hint[0]}'?" if hint
+                                                                       else f"; expected {', '.join(known)}"))
+    twice = sorted({c for c in cols if c and cols.count(c) > 1})
+    if twice:
+        raise CalibrationError(f"{path}: column '{twice[0]}' appears twice; keep one")
+    if "hinge" not in cols or ("angle_deg" in cols) == ("angle_rad" in cols):
+        raise CalibrationError(f"{path}: expected columns hinge and one of angle_deg / angle_rad, found {cols}")
+    out = []
+    for lineno, values in enumerate(rows[1:], start=2):
+        if not any(v.strip() for v in values):
+            continue  # a blank line, or a row of empty cells as spreadsheets leave
+        where = f"{path}:{lineno}"
+        # a value no column names (past the header's end, or under an unnamed column) would be dropped unread
+        stray = [i for i, v in enumerate(values) if v.strip() and (i >= len(cols) or not cols[i])]
+        if stray:
+            raise CalibrationError(f"{where}: value {values[stray[0]].strip()!r} in column {stray[0] + 1}, which "
+                                   f"the header does not name ({', '.join(c for c in cols if c)})")
+        row = {c: v.strip() for c, v in zip(cols, values) if c}
+        d = {"hinge": _csv_num(row.get("hinge", ""), where, "hinge", int), "source": source, "time": time}
+        for k in ("angle_deg", "angle_rad", "width_mm"):
+            if row.get(k, "") != "":
+                d[k] = _csv_num(row[k], where, k, float)
+        if row.get("note"):
+            d["note"] = row["note"]
+        out.append(parse_record(d, where))
+    if not out:
+        raise CalibrationError(f"{path}: no rows")
+    return out
 
 
 def _csv_num(s, where, key, kind):
