@@ -10,6 +10,8 @@ import os
 import pathlib
 import tempfile
 
+from calibration.errors import CalibrationError
+
 # Test hook: when set to N, the writer kills its own process (SIGKILL-like, no clean-up) after N bytes of the
 # temp file are on disk. Lets a test crash a write at an exact point instead of racing a timer.
 _CRASH_ENV = "FAB4D_CALIBRATION_CRASH_AFTER_BYTES"
@@ -24,11 +26,21 @@ def atomic_write(path: str | os.PathLike, data: bytes | str) -> None:
         The file to write; its directory must exist.
     data : bytes or str
         The whole new content (str is written as UTF-8).
+
+    Raises
+    ------
+    CalibrationError
+        If ``path`` is a folder or its directory cannot take a file (missing, a file, read-only).
     """
     path = pathlib.Path(path)
     if isinstance(data, str):
         data = data.encode("utf-8")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    if path.is_dir():
+        raise CalibrationError(f"{path}: is a folder; give a file name")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as e:
+        raise CalibrationError(f"{path}: cannot write ({e.strerror}: {path.parent})") from None
     try:
         os.fchmod(fd, _mode_for(path))
         crash_at = os.environ.get(_CRASH_ENV)

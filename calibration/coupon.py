@@ -121,13 +121,59 @@ def _svg(lay: CouponLayout, hinges: list[dict]) -> str:
     return "\n".join(out) + "\n"
 
 
+_FILES = ("pattern.obj", "folded.obj", "input.obj", "hinges.csv", "report.json", "pattern.svg")
+
+
+def is_coupon_bundle(directory: str | os.PathLike) -> bool:
+    """Whether ``directory`` holds a coupon written by :func:`write_bundle` and its marker sheets, nothing else."""
+    d = pathlib.Path(directory)
+    try:
+        names = [p.name for p in d.iterdir()]
+        report = json.loads((d / "report.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError):
+        return False
+    sheet = lambda n: n.startswith("markers") and n.endswith((".png", ".svg"))  # noqa: E731 - marker_sheet's names
+    return (isinstance(report, dict) and report.get("kind") == "calibration-coupon"
+            and all(n in _FILES or sheet(n) for n in names))
+
+
+def check_bundle_target(directory: str | os.PathLike, *, overwrite: bool = False) -> None:
+    """Refuse to write a coupon at ``directory`` unless it is missing, empty, or (with ``overwrite``) a coupon.
+
+    Raises
+    ------
+    CalibrationError
+        For a file there, a folder holding other files, or (without ``overwrite``) an earlier coupon.
+    """
+    d = pathlib.Path(directory)
+    if not os.path.lexists(d):
+        return
+    if not d.is_dir():
+        raise CalibrationError(f"{d}: exists and is not a folder; the coupon goes there (choose another run name)")
+    if not any(d.iterdir()):
+        return
+    if not is_coupon_bundle(d):
+        raise CalibrationError(f"{d}: holds files that are not a coupon's; it is never replaced (choose another "
+                               f"run name)")
+    if not overwrite:
+        raise CalibrationError(f"{d}: a coupon is there already; pass --force to replace it")
+
+
 def write_bundle(directory: str | os.PathLike, lay: CouponLayout, hinges: list[dict], coupon_meta: dict) -> None:
     """Write the coupon as a design bundle in ``directory`` (created; files written atomically).
 
     ``hinges``: per hinge k, a mapping with width_mm, direction, nominal_angle_rad, markers, slot, replicate.
+
+    Raises
+    ------
+    CalibrationError
+        If ``directory`` cannot be made (a file in the way, a read-only place).
     """
     d = pathlib.Path(directory)
-    d.mkdir(parents=True, exist_ok=True)
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise CalibrationError(f"{d}: cannot make the coupon folder ({e.strerror}: {e.filename})") from None
     folded = _obj(lay.V_folded, lay.F, "calibration coupon, flaps folded at their nominal angles (mm)")
     atomic_write(d / "pattern.obj", _obj(lay.V, lay.F, "calibration coupon pattern, z = 0, mm"))
     atomic_write(d / "folded.obj", folded)

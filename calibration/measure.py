@@ -21,6 +21,7 @@ from calibration.atomic_write import atomic_write
 from calibration.camera import Camera, read_gray
 from calibration.errors import CalibrationError
 from calibration.law import today_utc
+from calibration.outputs import check_outputs
 from calibration.run_file import Record, Run, append_records, load_run
 
 log = logging.getLogger(__name__)
@@ -193,6 +194,11 @@ def measure_photos(run_path: str | os.PathLike, photos, cam: Camera, *, out_dir:
     run_path = pathlib.Path(run_path)
     run = load_run(run_path)
     out_dir = pathlib.Path(out_dir) if out_dir else run_path.with_name(run_path.stem + ".measure")
+    if out_dir.exists() and not out_dir.is_dir():
+        raise CalibrationError(f"--out-dir {out_dir}: is a file; the annotated photos go in a folder")
+    dests = [out_dir / (pathlib.Path(photo).stem + ".annotated.png") for photo in photos]
+    check_outputs({f"annotated photo of {photo}": d for photo, d in zip(photos, dests)},
+                  [run_path, *([cam.path] if cam.path else []), *photos])
     all_meas, annotated, images = [], [], []
     for photo in photos:
         gray = read_gray(photo)
@@ -202,10 +208,12 @@ def measure_photos(run_path: str | os.PathLike, photos, cam: Camera, *, out_dir:
         for m in meas:
             log.info("%s: hinge %d %.2f degrees (reprojection %.2f px)", photo, m.hinge, math.degrees(m.angle_rad),
                      m.reprojection_px)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    for photo, img in images:
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise CalibrationError(f"--out-dir {out_dir}: cannot make the folder ({e.strerror}: {e.filename})") from None
+    for (photo, img), dest in zip(images, dests):
         ok, png = cv2.imencode(".png", img)
-        dest = out_dir / (pathlib.Path(photo).stem + ".annotated.png")
         atomic_write(dest, png.tobytes())
         annotated.append(str(dest))
     if record:

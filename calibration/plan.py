@@ -14,7 +14,8 @@ from calibration import coupon, marker_sheet
 from calibration.errors import CalibrationError
 from calibration.keys import number
 from calibration.law import Calibration, today_utc
-from calibration.run_file import DIRECTIONS, MARKERS_IN_DICTIONARY, Run, new_run_doc, write_new_run
+from calibration.run_file import (DIRECTIONS, MARKERS_IN_DICTIONARY, Run, check_new_run_target, new_run_doc,
+                                  write_new_run)
 
 log = logging.getLogger(__name__)
 
@@ -61,6 +62,9 @@ def plan_run(run_path: str | os.PathLike, *, widths_mm, replicates: int, h_mm: f
         raise CalibrationError(f"--replicates: expected 1 or more, found {replicates}")
     h_mm = number(h_mm, "--film-mm", lo=0, lo_open=True, what="a film thickness in mm")
     d_mm = number(d_mm, "--resin-mm", lo=0, lo_open=True, what="a resin thickness in mm")
+    marker_side_mm = number(marker_side_mm, "--marker-mm", lo=0, lo_open=True, what="a marker side in mm")
+    if panel_mm is not None:
+        panel_mm = number(panel_mm, "--panel-mm", lo=0, lo_open=True, what="a panel side in mm")
     directions = tuple(directions)
     for dname in directions:
         if dname not in DIRECTIONS:
@@ -93,8 +97,8 @@ def plan_run(run_path: str | os.PathLike, *, widths_mm, replicates: int, h_mm: f
                         hd["id"], hd["width_mm"], math.degrees(a))
             a = coupon.MAX_NOMINAL_RAD
         nominal.append(a if hd["direction"] == "valley" else -a)
-    if run_path.exists() and not overwrite:
-        raise CalibrationError(f"{run_path}: run file exists; refusing to overwrite measurements (choose a new name)")
+    check_new_run_target(run_path, overwrite=overwrite)
+    coupon.check_bundle_target(bdir, overwrite=overwrite)
     lay = coupon.layout(nominal, slots, panel_mm=panel_mm, spacing_mm=spacing_mm, columns=4)
     meta = {"run_file": run_path.name, "marker_dictionary": "DICT_4X4_50", "marker_side_mm": marker_side_mm,
             "marker_placement": "centred on its panel, front (+z) side, marker top edge toward +y",

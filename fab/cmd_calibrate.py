@@ -219,10 +219,12 @@ def _measure(args):
 # ------------------------------------------------------------------------------------------------ camera
 def _camera(args):
     from calibration.camera import CharucoSpec, calibrate_from_photos, save_camera, write_board_png
+    from calibration.outputs import check_outputs
 
     from calibration import CalibrationError
 
     spec = CharucoSpec.parse(args.squares, args.square_mm, args.marker_mm, args.dictionary)
+    check_outputs({"-o": args.output, "--board-png": args.board_png}, args.photos)
     if args.board_png:
         write_board_png(args.board_png, spec)
         if not args.photos:
@@ -246,12 +248,14 @@ def _fit(args):
     import pathlib
 
     from calibration.fit import fit_runs
+    from calibration.outputs import check_outputs
     from calibration.plot import plot_fit
 
+    plot = args.plot or str(pathlib.Path(args.output).with_suffix(".png"))
+    check_outputs({"-o": args.output, "--plot": plot}, args.run_files)
     res = fit_runs(args.run_files, exclude_outliers=not args.keep_outliers, outlier_sigma=args.outlier_sigma,
                    rigid_below_rad=math.radians(args.rigid_below_deg), label=args.label)
     res.calibration.save(args.output)
-    plot = args.plot or str(pathlib.Path(args.output).with_suffix(".png"))
     plot_fit(plot, res)
     cal = res.calibration
     ci = res.ci95
