@@ -62,13 +62,16 @@ def check_replaceable(target, *, force: bool, is_own: Callable[[pathlib.Path], b
 
 
 def _check_creatable(target: pathlib.Path, error: type[Exception]) -> None:
-    """Refuse early (before minutes of work) a target whose nearest existing folder is a file or read-only."""
+    """Refuse early (before minutes of work) a target whose nearest existing folder is a file or takes no new
+    folder (read-only, or a special file system): a trial folder is made there and removed at once."""
     for parent in target.absolute().parents:
         if os.path.lexists(parent):
             if not parent.is_dir():
                 raise error(f"cannot write {target}: {parent} is a file, not a folder")
-            if not os.access(parent, os.W_OK | os.X_OK):
-                raise error(f"cannot write {target}: {parent} is not writable")
+            try:
+                os.rmdir(tempfile.mkdtemp(prefix=".fab-write-check.", dir=parent))
+            except OSError as exc:
+                raise error(f"cannot write {target}: {parent} takes no new folder ({exc.strerror})") from None
             return
 
 

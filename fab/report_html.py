@@ -103,6 +103,8 @@ def read_journal_summary(run_dir) -> dict:
         raise FabError(f"print run {run_dir} " + ("is a file; give the run's folder (fab print --run-dir)"
                                                    if run_dir.exists() else "does not exist"))
     out = {"run_dir": str(run_dir), "present": False}
+    rj = run_dir / "run.json"
+    info = _read_json(rj, "run description") if rj.exists() else {}
     jpath = run_dir / "journal.jsonl"
     if not jpath.is_file():
         out["note"] = f"no journal.jsonl in {run_dir}"
@@ -144,9 +146,7 @@ def read_journal_summary(run_dir) -> dict:
                                                  "motion_stopped", "emergency_stop")}
     else:
         out["outcome"] = "unfinished (no completed or stopped record: the host died, or the run is going on)"
-    rj = run_dir / "run.json"
-    if rj.exists():
-        info = _read_json(rj, "run description")
+    if info:
         config = info.get("config")
         out["simulated"] = bool(config.get("sim", False)) if isinstance(config, dict) else None
         out["job_dir"] = info.get("job_dir")
