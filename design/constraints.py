@@ -22,7 +22,9 @@ reads is a DesignError naming the file and the entry.
 
 from __future__ import annotations
 
+import codecs
 import difflib
+import pathlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -67,15 +69,18 @@ def _vector(value, where, name):
 
 def _ids(value, limit, where, what):
     try:
-        a = np.asarray(value, dtype=np.int64).ravel()
+        flat = np.asarray(value, dtype=object).ravel()
     except (TypeError, ValueError):
-        raise DesignError(f"{where}: '{what}' must be a list of integer ids, got {value!r}") from None
-    bad = a[(a < 0) | (a >= limit)]
-    if len(bad):
+        flat = None
+    # YAML gives ints, floats (1.5, .inf, .nan) and bools (true): only ints are ids
+    if flat is None or not all(isinstance(x, int) and not isinstance(x, bool) for x in flat):
+        raise DesignError(f"{where}: '{what}' must be a list of integer ids, got {value!r}")
+    bad = [x for x in flat if not 0 <= x < limit]
+    if bad:
         noun = "vertex" if what == "vertices" else "face"
-        raise DesignError(f"{where}: {noun} {int(bad[0])} does not exist (the mesh has {limit} {what}, "
+        raise DesignError(f"{where}: {noun} {bad[0]} does not exist (the mesh has {limit} {what}, "
                           f"ids 0 to {limit - 1})")
-    return a
+    return np.asarray(value, dtype=np.int64).ravel()
 
 
 def _no_ids(where, kind, no_ids):
@@ -105,7 +110,10 @@ def select_region(entry, V: np.ndarray, F: np.ndarray, where: str, no_ids: str |
         if not isinstance(val, dict) or set(val) - {"center", "radius"} or "radius" not in val:
             raise DesignError(f"{where}: sphere needs {{center: [x, y, z], radius: r}}, got {val!r}")
         c = _vector(val.get("center"), where, "center")
-        mask = np.linalg.norm(V - c, axis=1) <= float(val["radius"])
+        r = val["radius"]
+        if isinstance(r, bool) or not isinstance(r, (int, float)) or not 0 < r < np.inf:
+            raise DesignError(f"{where}: sphere radius must be a positive number, got {r!r}")
+        mask = np.linalg.norm(V - c, axis=1) <= float(r)
     else:
         if not isinstance(val, dict) or set(val) != {"min", "max"}:
             raise DesignError(f"{where}: box needs {{min: [x, y, z], max: [x, y, z]}}, got {val!r}")
@@ -122,8 +130,8 @@ def _weight(entry, where, default):
         w = float(w)
     except (TypeError, ValueError):
         raise DesignError(f"{where}: weight must be a number, got {w!r}") from None
-    if not w > 0:
-        raise DesignError(f"{where}: weight must be positive, got {w}")
+    if not 0 < w < np.inf:
+        raise DesignError(f"{where}: weight must be a positive, finite number, got {w}")
     return w
 
 
@@ -197,11 +205,26 @@ def load_constraints(path, V: np.ndarray, F: np.ndarray, no_ids: str | None = No
     """Read a constraints YAML file for the input mesh (V, F); ``no_ids`` as in :func:`parse_constraints`."""
     import yaml
 
+    path = pathlib.Path(path)
+    if path.is_dir():
+        raise DesignError(f"constraints file {path} is a folder, not a file")
     try:
-        with open(path) as fh:
-            data = yaml.safe_load(fh)
+        raw = path.read_bytes()
     except OSError as exc:
         raise DesignError(f"cannot read constraints file {path}: {exc.strerror}") from None
+    if raw.startswith(codecs.BOM_UTF8):  # as Notepad writes
+        raw = raw[len(codecs.BOM_UTF8):]
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise DesignError(f"{path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); save the "
+                          f"constraints as UTF-8 (a binary or UTF-16 file?)") from None
+    if "\x00" in text:
+        raise DesignError(f"{path}: holds NUL bytes: a binary file (or UTF-16), not a constraints file")
+    try:
+        data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise DesignError(f"{path}: not valid YAML: {exc}") from None
+        raise DesignError(f"{path}: not valid YAML: {' '.join(str(exc).split())}") from None
+    except RecursionError:
+        raise DesignError(f"{path}: nested too deeply to be a constraints file") from None
     return parse_constraints(data, V, F, source=str(path), no_ids=no_ids)

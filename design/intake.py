@@ -3,6 +3,8 @@ designed (closed, non-manifold, several pieces, non-finite) with a message that 
 
 from __future__ import annotations
 
+import codecs
+import io
 import logging
 import pathlib
 from dataclasses import dataclass
@@ -89,7 +91,13 @@ def read_mesh_arrays(path) -> tuple[np.ndarray, np.ndarray]:
     if polys:
         raise DesignError(f"{path}: {polys} faces are not triangles; triangulate the mesh first")
     try:
-        loaded = trimesh.load(str(path), process=False, force="mesh")
+        with open(path, "rb") as fh:
+            bom = fh.read(len(codecs.BOM_UTF8)) == codecs.BOM_UTF8
+        if bom:  # a text mesh saved by Notepad: trimesh would read the mark as part of the first line
+            data = io.BytesIO(path.read_bytes()[len(codecs.BOM_UTF8):])
+            loaded = trimesh.load(data, file_type=path.suffix.lower()[1:], process=False, force="mesh")
+        else:
+            loaded = trimesh.load(str(path), process=False, force="mesh")
     except Exception as exc:  # trimesh raises many types for unreadable files
         raise DesignError(f"{path}: cannot read the mesh ({type(exc).__name__}: {exc})") from None
     V = np.asarray(getattr(loaded, "vertices", np.zeros((0, 3))), dtype=np.float64)

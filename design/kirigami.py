@@ -84,6 +84,7 @@ exactification there, so:
 from __future__ import annotations
 
 import logging
+import math
 import time
 from dataclasses import dataclass, field, replace
 
@@ -183,15 +184,15 @@ def parse_length(text: str, option: str = "--tolerance") -> tuple[float | None, 
     try:
         if s.endswith("%"):
             v = float(s[:-1]) / 100.0
-            if not v > 0:
+            if not 0 < v < math.inf:
                 raise ValueError
             return None, v
         v = float(s)
-        if not v > 0:
+        if not 0 < v < math.inf:
             raise ValueError
         return v, None
     except ValueError:
-        raise DesignError(f"{option} must be a positive length or a percentage like 2%, got '{text}'") from None
+        raise DesignError(f"{option} must be a positive, finite length or a percentage like 2%, got '{text}'") from None
 
 
 @dataclass

@@ -21,6 +21,8 @@ log = logging.getLogger(__name__)
 # minute with room for this machine's swings in speed (up to 1.8x between runs), and the largest mesh the cut
 # benchmarks use (face_mask_bff, 34k) as it is
 DEFAULT_MAX_FACES = 35_000
+# fewer Hausdorff samples than this measure too little of a surface to compare designs (fab inspect's bound)
+MIN_SAMPLES = 100
 
 
 def add_parser(sub) -> None:
@@ -123,12 +125,19 @@ def run(args) -> int:
 
     if args.unit_mm <= 0:
         raise DesignError(f"--unit-mm must be positive, got {args.unit_mm}")
+    if args.max_faces < 0:
+        raise DesignError(f"--max-faces must be 0 (keep every face) or a face count, got {args.max_faces}")
+    if not args.lam > 0:
+        raise DesignError(f"--lambda must be positive (the paper's is 10), got {args.lam}")
+    if args.max_rounds < 1:
+        raise DesignError(f"--max-rounds must be 1 or more, got {args.max_rounds}")
+    if args.samples < MIN_SAMPLES:
+        raise DesignError(f"--samples must be at least {MIN_SAMPLES}, got {args.samples}")
+    cut = _cut_parameters(args) if args.cuts != "none" or args.constraints else None  # before the work, too
     inputs = [args.mesh] + ([args.constraints] if args.constraints else [])
     check_bundle_target(args.out, force=args.force, keep=inputs)  # before the minutes of work, and again at the end
     t0 = time.perf_counter()
     progress = Progress(enabled=not args.quiet)
-    if args.max_faces < 0:
-        raise DesignError(f"--max-faces must be 0 (keep every face) or a face count, got {args.max_faces}")
     mesh, intake = load_mesh(args.mesh)
     progress("intake", None, f"{len(mesh.V)} vertices, {len(mesh.F)} faces; merged {intake.merged_vertices} "
                              f"duplicate vertices, dropped {intake.dropped_degenerate_faces} degenerate faces")
@@ -142,8 +151,8 @@ def run(args) -> int:
                                  f"{100 * h['hausdorff_max_rel']:.3f} % of its diagonal")
         simplified = simp.as_dict()
     params = DesignParameters(lam=args.lam, max_inner_iterations=args.max_rounds, hausdorff_samples=args.samples)
-    if args.cuts != "none" or args.constraints:
-        design = _design_with_cuts(mesh, params, args, progress, simplified=simplified is not None)
+    if cut is not None:
+        design = _design_with_cuts(mesh, params, cut, args, progress, simplified=simplified is not None)
     else:
         design = design_surface(mesh, params, progress=progress)
     if simplified is not None:
@@ -168,21 +177,25 @@ def run(args) -> int:
     return 0
 
 
-def _design_with_cuts(mesh, params, args, progress, simplified: bool = False):
-    from design.constraints import CutConstraints, load_constraints
+def _cut_parameters(args):
+    """The cut options as design.kirigami.CutParameters (DesignError for a bad one)."""
     from design.errors import DesignError
-    from design.kirigami import CutParameters, design_kirigami, parse_length
+    from design.kirigami import CutParameters, parse_length
 
     tol, tol_rel = parse_length(args.tolerance)
     if not args.xi_deg >= 0:
         raise DesignError(f"--xi-deg must be zero or positive, got {args.xi_deg}")
-    import math
-
     budget, budget_rel = (parse_length(args.max_cut_length, "--max-cut-length")
                           if args.max_cut_length is not None else (None, None))
-    cut = CutParameters(mode=args.cuts, tolerance=tol,
-                        tolerance_rel=tol_rel if tol_rel is not None else 0.01, xi_rad=math.radians(args.xi_deg),
-                        max_cut_length=budget, max_cut_length_rel=budget_rel)
+    return CutParameters(mode=args.cuts, tolerance=tol,
+                         tolerance_rel=tol_rel if tol_rel is not None else 0.01, xi_rad=math.radians(args.xi_deg),
+                         max_cut_length=budget, max_cut_length_rel=budget_rel)
+
+
+def _design_with_cuts(mesh, params, cut, args, progress, simplified: bool = False):
+    from design.constraints import CutConstraints, load_constraints
+    from design.kirigami import design_kirigami
+
     no_ids = f"--max-faces {args.max_faces} simplified away" if simplified else None
     cons = (load_constraints(args.constraints, mesh.V, mesh.F, no_ids=no_ids) if args.constraints
             else CutConstraints.none(len(mesh.V)))
