@@ -51,7 +51,9 @@ def check_replaceable(target, *, force: bool, is_own: Callable[[pathlib.Path], b
     real = target.resolve()
     for path in keep:
         p = pathlib.Path(path).resolve()
-        if p == real or real in p.parents:
+        if p == real:
+            raise error(f"{target} is an input of this command; choose another output folder")
+        if real in p.parents:
             raise error(f"{target} holds {path}, an input of this command; choose another output folder")
     if not any(target.iterdir()):
         return

@@ -77,6 +77,9 @@ def read_obj(path) -> tuple[np.ndarray, np.ndarray]:
             raise FabError(f"{path}:{lineno}: malformed line {line.strip()!r}") from exc
     V = np.asarray(verts, dtype=np.float64).reshape(-1, 3)
     F = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    bad = ~np.isfinite(V).all(axis=1)
+    if bad.any():
+        raise FabError(f"{path}: vertex {int(np.flatnonzero(bad)[0]) + 1} has a non-finite coordinate (nan or inf)")
     if len(F) and (F.min() < 0 or F.max() >= len(V)):
         raise FabError(f"{path}: a face refers to a vertex that does not exist")
     return V, F
