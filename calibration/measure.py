@@ -198,7 +198,7 @@ def measure_photos(run_path: str | os.PathLike, photos, cam: Camera, *, out_dir:
         raise CalibrationError(f"--out-dir {out_dir}: is a file; the annotated photos go in a folder")
     dests = [out_dir / (pathlib.Path(photo).stem + ".annotated.png") for photo in photos]
     check_outputs({f"annotated photo of {photo}": d for photo, d in zip(photos, dests)},
-                  [run_path, *([cam.path] if cam.path else []), *photos])
+                  [run_path, *([cam.path] if cam.path else []), *photos], folders_made=True)
     all_meas, annotated, images = [], [], []
     for photo in photos:
         gray = read_gray(photo)

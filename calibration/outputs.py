@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import pathlib
+import tempfile
 from typing import Iterable, Mapping
 
 from calibration.errors import CalibrationError
@@ -35,7 +36,22 @@ def _same(a: pathlib.Path, b: pathlib.Path) -> bool:
         return a.resolve() == b.resolve()
 
 
-def check_outputs(outputs: Mapping[str, str | os.PathLike | None], inputs: Iterable[str | os.PathLike]) -> None:
+def _check_writable_folder(opt: str, out: pathlib.Path) -> None:
+    """The output's folder exists and takes a new file (tried: access() says yes to root on a read-only place)."""
+    folder = out.parent
+    if not folder.is_dir():
+        raise CalibrationError(f"{opt} {out}: {folder} is {'a file' if folder.exists() else 'missing'}; "
+                               f"the output goes in an existing folder")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=folder)
+    except OSError as e:
+        raise CalibrationError(f"{opt} {out}: cannot write in {folder} ({e.strerror})") from None
+    os.close(fd)
+    os.unlink(tmp)
+
+
+def check_outputs(outputs: Mapping[str, str | os.PathLike | None], inputs: Iterable[str | os.PathLike], *,
+                  folders_made: bool = False) -> None:
     """Refuse outputs that would destroy something before any is written.
 
     Parameters
@@ -44,12 +60,14 @@ def check_outputs(outputs: Mapping[str, str | os.PathLike | None], inputs: Itera
         Option (for the message, e.g. "-o") -> the path it writes; None entries are skipped.
     inputs : iterable of path-like
         Every file the command reads.
+    folders_made : bool
+        The command makes the outputs' folders (measure's annotated photos): they need not exist yet.
 
     Raises
     ------
     CalibrationError
         If an output is a folder, one of the inputs (the same file, by any path), the same file as another
-        output, or an existing run file.
+        output, an existing run file, or in a folder that is missing or takes no new file.
     """
     ins = [pathlib.Path(p) for p in inputs]
     seen: list[tuple[str, pathlib.Path]] = []
@@ -59,6 +77,8 @@ def check_outputs(outputs: Mapping[str, str | os.PathLike | None], inputs: Itera
         out = pathlib.Path(out)
         if out.is_dir():
             raise CalibrationError(f"{opt} {out}: is a folder; give a file name")
+        if not folders_made:
+            _check_writable_folder(opt, out)
         for p in ins:
             if _same(out, p):
                 raise CalibrationError(f"{opt} {out}: is also an input of this command ({p}); choose another name")

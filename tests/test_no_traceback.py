@@ -74,6 +74,7 @@ class Ctx:
     def __init__(self, root: pathlib.Path, designed: Designed):
         self.root, self._designed = root, designed
         (root / "in").mkdir()
+        (root / "out").mkdir()  # empty, and must stay so
 
     def file(self, name: str, data: bytes | str) -> str:
         p = self.root / "in" / name
@@ -424,7 +425,13 @@ CASES = [
     Case("fit-plot-is-an-input", lambda c: (lambda a: ["calibrate", "fit", a, "-o", c.out("cal.yaml"), "--plot", a])(
         c.run_file("r1.yaml")), 1, "is also an input"),
     Case("fit-o-under-a-file", lambda c: ["calibrate", "fit", c.run_file(), "-o", c.file("af", "x") + "/cal.yaml"],
-         1, "cannot write"),
+         1, "is a file"),
+    Case("fit-o-in-a-missing-folder", lambda c: ["calibrate", "fit", c.run_file(), "-o", c.out("no/cal.yaml")], 1,
+         "is missing"),
+    Case("fit-o-read-only", lambda c: ["calibrate", "fit", c.run_file(), "-o", str(READ_ONLY / "fab4d-cal.yaml")], 1,
+         "cannot write in"),
+    Case("camera-o-read-only", lambda c: ["calibrate", "camera", c.file("p.png", b"x"), "-o",
+                                          str(READ_ONLY / "fab4d-camera.yaml")], 1, "cannot write in"),
     Case("fit-outlier-sigma-nan", lambda c: ["calibrate", "fit", c.run_file(), "-o", c.out("c.yaml"),
                                              "--outlier-sigma", "nan"], 2, "--outlier-sigma"),
     Case("measure-run-is-a-folder", lambda c: ["calibrate", "measure", c.folder("run.yaml"), c.file("p.png", b"x"),
