@@ -13,12 +13,14 @@ to print the job is shown. The steps' own output goes to stderr; stdout gets the
 from __future__ import annotations
 
 import contextlib
+import io
 import json
 import pathlib
 import sys
 
 from fab.arg_types import finite_float
 from fab.errors import FabError
+from fab.verdict import parse_error_limit
 
 
 class UsageError(FabError):
@@ -46,6 +48,9 @@ def add_parser(sub) -> None:
     p.add_argument("--policy", default="rigid", choices=("error", "snap", "rigid", "clamp"),
                    help="angles outside the calibrated range (default rigid here: most meshes have folds under "
                         "the paper's 26 degrees; the report shows the predicted as-printed error)")
+    p.add_argument("--max-predicted-error", type=parse_error_limit, metavar="MM|P%",
+                   help="stop after the design when the planned part would be further than this from it "
+                        "(fab plan --max-predicted-error: mm, or a percentage of its diagonal like 1.5%%)")
     p.add_argument("--force", action="store_true", help="replace the outputs of an earlier fab make in OUT_DIR")
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     p.set_defaults(run=run)
@@ -86,25 +91,27 @@ def is_make_dir(path) -> bool:
     return all(e.name in own and own[e.name](e) for e in entries)
 
 
-def _remove_new(out: pathlib.Path, before: set[str] | None) -> None:
-    """Remove what this make created in ``out`` (all of it when ``out`` itself is new: ``before`` is None)."""
+def _remove_new(out: pathlib.Path, before: set[str] | None, keep: set[str]) -> None:
+    """Remove what this make created in ``out`` but the entries in ``keep`` (the outputs of steps that finished,
+    like the design when the plan fails); ``out`` too when this make created it (``before`` is None) and it
+    would be left empty."""
     import shutil
 
-    if before is None:
-        shutil.rmtree(out, ignore_errors=True)
-        return
-    for entry in set(p.name for p in out.iterdir()) - before:
+    for entry in {p.name for p in out.iterdir()} - (before or set()) - keep:
         e = out / entry
         shutil.rmtree(e, ignore_errors=True) if e.is_dir() and not e.is_symlink() else e.unlink(missing_ok=True)
+    if before is None and not any(out.iterdir()):
+        out.rmdir()
 
 
 def _step(argv: list[str], quiet: bool) -> int:
     """Run one subcommand in-process; its stdout goes to stderr so that ours stays the summary."""
     from fab.cli import build_parser
 
-    print("$ fab " + " ".join(argv), file=sys.stderr, flush=True)
+    if not quiet:  # -q: errors only, and a step's error comes back as its exception
+        print("$ fab " + " ".join(argv), file=sys.stderr, flush=True)
     args = build_parser().parse_args((["-q"] if quiet else []) + argv)
-    with contextlib.redirect_stdout(sys.stderr):
+    with contextlib.redirect_stdout(io.StringIO() if quiet else sys.stderr):
         rc = args.run(args)
     return 0 if rc is None else int(rc)
 
@@ -126,15 +133,17 @@ def run(args) -> int:
     q = bool(getattr(args, "quiet", False))
     summary = {"mesh": args.mesh, "out": str(out), "design": str(d), "job": str(j), "report": str(html),
                "run": None, "printed": False, "steps": []}
-    try:  # until the printer is involved, a failure leaves nothing this make created
+    try:  # until the printer is involved, a failure leaves nothing of a step that did not finish
         _step(["design", args.mesh, "-o", str(d), "--unit-mm", repr(args.unit_mm), "--samples", str(args.samples)]
               + (["--force"] if d.exists() else []), q)  # _check found any bundle there replaceable
         summary["steps"].append("design")
         plan = ["plan", str(d), "--printer", args.printer, "--policy", args.policy, "-o", str(j), "--force"]
-        _step(plan + (["--calibration", args.calibration] if args.calibration else []), q)
+        plan += ["--calibration", args.calibration] if args.calibration else []
+        plan += ["--max-predicted-error", args.max_predicted_error.text] if args.max_predicted_error else []
+        _step(plan, q)
         summary["steps"].append("plan")
     except BaseException:
-        _remove_new(out, before)
+        _remove_new(out, before, keep={"design"} if "design" in summary["steps"] else set())
         raise
     rc = 0
     printing = args.sim or args.port
