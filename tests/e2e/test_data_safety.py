@@ -211,6 +211,14 @@ def test_a_failed_make_into_an_existing_folder_leaves_it_as_it_was(tmp_path, cap
     assert out.is_dir() and list(out.iterdir()) == []
 
 
+def test_a_make_whose_plan_fails_keeps_only_the_finished_design(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert fab("make", CUBE, "--printer", PRINTER, "-o", out, *DESIGN, "--max-predicted-error", "0.001") == 1
+    assert "--max-predicted-error" in capsys.readouterr().err
+    assert [p.name for p in tmp_path.iterdir()] == ["out"] and [p.name for p in out.iterdir()] == ["design"]
+    assert fab("plan", out / "design", "--printer", PRINTER, "--policy", "rigid", "-o", tmp_path / "j") == 0
+
+
 @pytest.mark.parametrize("foreign", ["notes.txt", "run/notes.txt", "design/notes.txt"])
 def test_make_force_never_replaces_what_it_did_not_write(tmp_path, foreign, capsys):
     out = tmp_path / "out"
