@@ -91,7 +91,8 @@ def rows_for(name: str, modes, out, cache=None, extra=None):
             from design.bundle import write_bundle
             from fab.cmd_design import build_report
 
-            write_bundle(pathlib.Path(out) / f"{path.stem}-{mode}", d, build_report(d, intake, 1.0, elapsed), force=True)
+            write_bundle(pathlib.Path(out) / f"{path.stem}-{mode}", d, build_report(d, intake, 1.0, elapsed),
+                         force=True)
 
 
 def main(argv=None):

@@ -154,9 +154,10 @@ def write_board_png(path: str | os.PathLike, spec: CharucoSpec, dpi: int = 300) 
     h = int(round(spec.squares_y * spec.square_mm * px_per_mm))
     margin = int(round(spec.square_mm * px_per_mm))
     if max(w, h) + 2 * margin > MAX_BOARD_PX:
+        side_mm = [(x + 2 * margin) / px_per_mm for x in (w, h)]
         raise CalibrationError(f"--board-png: a {spec.squares_x}x{spec.squares_y} board of {spec.square_mm:g} mm "
-                               f"squares is {(w + 2 * margin) / px_per_mm:.0f} x {(h + 2 * margin) / px_per_mm:.0f} mm, "
-                               f"more than {MAX_BOARD_PX} px a side at {dpi} dpi; use fewer or smaller squares")
+                               f"squares is {side_mm[0]:.0f} x {side_mm[1]:.0f} mm, more than {MAX_BOARD_PX} px a "
+                               f"side at {dpi} dpi; use fewer or smaller squares")
     img = spec.board().generateImage((w + 2 * margin, h + 2 * margin), marginSize=margin, borderBits=1)
     buf = io.BytesIO()
     Image.fromarray(img).save(buf, format="PNG", dpi=(dpi, dpi))

@@ -35,7 +35,8 @@ def add_parser(sub) -> None:
     p.add_argument("--force", action="store_true", help="replace the design bundle at DIR")
     p.add_argument("--unit-mm", type=finite_float, default=1.0, metavar="MM",
                    help="size of one model unit in millimetres (default 1)")
-    p.add_argument("--lambda", dest="lam", type=finite_float, default=10.0, help="rigidity weight of the fold (paper: 10)")
+    p.add_argument("--lambda", dest="lam", type=finite_float, default=10.0,
+                   help="rigidity weight of the fold (paper: 10)")
     p.add_argument("--max-rounds", type=int, default=20, help="flatten/fold rounds of the inner loop at most")
     p.add_argument("--samples", type=int, default=20000, help="Hausdorff samples per surface")
     p.add_argument("--max-faces", type=int, default=DEFAULT_MAX_FACES, metavar="N",

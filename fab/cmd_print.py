@@ -49,7 +49,8 @@ def add_parser(sub):
     p.add_argument("--run-dir", metavar="DIR", help="the run folder (default ./runs/<job>-<utc time>)")
     p.add_argument("--resume", metavar="RUN_DIR", help="continue a stopped run, when that is safe")
     p.add_argument("--sim", action="store_true", help="dry run against the simulated printer (virtual clock)")
-    p.add_argument("--faults", default="", type=_fault_spec, metavar="SPEC", help="simulated faults, e.g. 'checksum:0.05' (--sim)")
+    p.add_argument("--faults", default="", type=_fault_spec, metavar="SPEC",
+                   help="simulated faults, e.g. 'checksum:0.05' (--sim)")
     p.add_argument("--seed", type=int, default=0, help="seed of the simulated faults (--sim)")
     p.add_argument("--dialect", default="marlin", type=_dialect_name, help="simulated firmware dialect (--sim)")
     p.add_argument("--json", action="store_true", help="print the run's figures as JSON on stdout (not the run "
