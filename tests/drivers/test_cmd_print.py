@@ -68,9 +68,11 @@ def test_option_errors_are_usage_errors(fab_main, argv, fragment, capsys):
     assert fragment in capsys.readouterr().err
 
 
-def test_a_bad_fault_spec_is_a_user_error(fab_main, tmp_path, capsys):
+def test_a_bad_fault_spec_is_a_usage_error(fab_main, tmp_path, capsys):
     job = make_job(tmp_path / "job", layers=2)
-    assert fab_main(["print", str(job), "--sim", "--faults", "chekcsum:0.1", "--run-dir", str(tmp_path / "r")]) == 1
+    with pytest.raises(SystemExit) as e:
+        fab_main(["print", str(job), "--sim", "--faults", "chekcsum:0.1", "--run-dir", str(tmp_path / "r")])
+    assert e.value.code == 2 and not (tmp_path / "r").exists()
     assert "did you mean" in capsys.readouterr().err
 
 
