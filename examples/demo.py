@@ -17,7 +17,7 @@ def run() -> int:
     # a print run is a record and is never overwritten: each demo prints into a run directory of its own
     run_dir = OUT / time.strftime("run-%Y%m%d-%H%M%S")
     steps = [
-        ["design", str(mesh), "-o", str(OUT / "design"), "--unit-mm", "40", "--cuts", "hybrid"],
+        ["design", str(mesh), "-o", str(OUT / "design"), "--unit-mm", "40", "--cuts", "hybrid", "--force"],
         # the paper's law cannot fold less than 26 degrees: small folds are printed rigid, and the job's report
         # shows the predicted as-printed shape that results
         ["plan", str(OUT / "design"), "--printer", str(HERE / "printer.yaml"), "--policy", "rigid",
