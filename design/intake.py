@@ -3,6 +3,8 @@ designed (closed, non-manifold, several pieces, non-finite) with a message that 
 
 from __future__ import annotations
 
+import codecs
+import io
 import logging
 import pathlib
 from dataclasses import dataclass
@@ -79,14 +81,25 @@ def read_mesh_arrays(path) -> tuple[np.ndarray, np.ndarray]:
         raise DesignError(f"{path}: unsupported format {path.suffix!r}; expected one of {', '.join(FORMATS)}")
     if not path.exists():
         raise DesignError(f"{path}: no such file")
+    if not path.is_file():
+        raise DesignError(f"{path}: is a {'directory' if path.is_dir() else 'special file'}, expected a mesh file")
     if path.stat().st_size == 0:
         raise DesignError(f"{path}: the file is empty")
-    _check_text_format(path)
+    try:
+        _check_text_format(path)
+    except OSError as exc:
+        raise DesignError(f"{path}: cannot read the mesh ({exc.strerror})") from None
     polys = _polygon_faces(path)
     if polys:
         raise DesignError(f"{path}: {polys} faces are not triangles; triangulate the mesh first")
     try:
-        loaded = trimesh.load(str(path), process=False, force="mesh")
+        with open(path, "rb") as fh:
+            bom = fh.read(len(codecs.BOM_UTF8)) == codecs.BOM_UTF8
+        if bom:  # a text mesh saved by Notepad: trimesh would read the mark as part of the first line
+            data = io.BytesIO(path.read_bytes()[len(codecs.BOM_UTF8):])
+            loaded = trimesh.load(data, file_type=path.suffix.lower()[1:], process=False, force="mesh")
+        else:
+            loaded = trimesh.load(str(path), process=False, force="mesh")
     except Exception as exc:  # trimesh raises many types for unreadable files
         raise DesignError(f"{path}: cannot read the mesh ({type(exc).__name__}: {exc})") from None
     V = np.asarray(getattr(loaded, "vertices", np.zeros((0, 3))), dtype=np.float64)
@@ -94,6 +107,29 @@ def read_mesh_arrays(path) -> tuple[np.ndarray, np.ndarray]:
     if len(V) == 0 or len(F) == 0:
         raise DesignError(f"{path}: the mesh has no triangles")
     return V, F
+
+
+# A mesh wider than this many of its median edges has a stray vertex (an exporter's sentinel, a typo): against
+# its bounding box every real face looks degenerate, and the solver's float64 arithmetic loses the shape. The
+# 202k-face mesh of the benchmarks spans 430 median edges; 10^6 leaves room for any real surface.
+MAX_EXTENT_IN_EDGES = 1e6
+
+
+def _check_extent(V: np.ndarray, F: np.ndarray, source: str) -> None:
+    """Refuse a mesh whose bounding-box diagonal exceeds :data:`MAX_EXTENT_IN_EDGES` median edge lengths,
+    naming the vertex farthest from the median point."""
+    E = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    lengths = np.linalg.norm(V[E[:, 0]] - V[E[:, 1]], axis=1)
+    lengths = lengths[lengths > 0]
+    if not len(lengths):
+        return
+    edge = float(np.median(lengths))
+    extent = float(np.linalg.norm(V.max(0) - V.min(0)))
+    if extent > MAX_EXTENT_IN_EDGES * edge:
+        far = int(np.argmax(np.linalg.norm(V - np.median(V, axis=0), axis=1)))
+        raise DesignError(f"{source}: vertex {far} at ({', '.join(f'{x:.6g}' for x in V[far])}) makes the mesh "
+                          f"{extent:.3g} wide, {extent / edge:.2g} times its median edge ({edge:.3g}); "
+                          f"a stray vertex? remove it or fix its coordinates")
 
 
 def clean(V: np.ndarray, F: np.ndarray, source: str = "mesh") -> tuple[Mesh, IntakeReport]:
@@ -119,6 +155,7 @@ def clean(V: np.ndarray, F: np.ndarray, source: str = "mesh") -> tuple[Mesh, Int
                           f"first at vertex {int(np.flatnonzero(bad)[0])}")
     if F.min() < 0 or F.max() >= len(V):
         raise DesignError(f"{source}: a face refers to a vertex that does not exist")
+    _check_extent(V, F, source)
     # merge exact duplicates (an STL's triangle soup), keeping the first occurrence's position in the order
     _, first, inv = np.unique(V, axis=0, return_index=True, return_inverse=True)
     Fg = first[inv.ravel()][F]  # every corner on the first occurrence of its position
@@ -129,6 +166,9 @@ def clean(V: np.ndarray, F: np.ndarray, source: str = "mesh") -> tuple[Mesh, Int
     F, Fg = F[~degenerate], Fg[~degenerate]
     if len(F) == 0:
         raise DesignError(f"{source}: every face is degenerate")
+    if len(F) < 2:
+        raise DesignError(f"{source}: one triangle has no hinge to fold; a design needs at least two faces "
+                          f"that share an edge")
     referenced = len(np.unique(F))  # the given vertices the faces use
     F, apart = _merge_keeping_manifold(F, Fg, len(V))
     used = np.zeros(len(V), dtype=bool)

@@ -9,6 +9,7 @@ import platform
 import sys
 import time
 
+from fab.arg_types import finite_float
 from fab import __version__
 from fab.progress import Progress
 
@@ -20,6 +21,8 @@ log = logging.getLogger(__name__)
 # under a minute with room for this machine's swings in speed (up to 1.8x between runs), and the largest mesh the
 # cut benchmarks use (face_mask_bff, 34k) as it is
 DEFAULT_MAX_FACES = 35_000
+# fewer Hausdorff samples than this measure too little of a surface to compare designs (fab inspect's bound)
+MIN_SAMPLES = 100
 
 
 def add_parser(sub) -> None:
@@ -27,10 +30,13 @@ def add_parser(sub) -> None:
                        description="Optimize MESH (STL, OBJ, PLY, OFF) into a flattenable surface and write the "
                                    "design bundle to DIR: pattern, folded shape, hinges, report, pictures.")
     p.add_argument("mesh", metavar="MESH")
-    p.add_argument("-o", "--out", metavar="DIR", required=True, help="bundle directory (replaced atomically)")
-    p.add_argument("--unit-mm", type=float, default=1.0, metavar="MM",
+    p.add_argument("-o", "--out", metavar="DIR", required=True,
+                   help="bundle directory: new, empty, or (with --force) a bundle to replace atomically")
+    p.add_argument("--force", action="store_true", help="replace the design bundle at DIR")
+    p.add_argument("--unit-mm", type=finite_float, default=1.0, metavar="MM",
                    help="size of one model unit in millimetres (default 1)")
-    p.add_argument("--lambda", dest="lam", type=float, default=10.0, help="rigidity weight of the fold (paper: 10)")
+    p.add_argument("--lambda", dest="lam", type=finite_float, default=10.0,
+                   help="rigidity weight of the fold (paper: 10)")
     p.add_argument("--max-rounds", type=int, default=20, help="flatten/fold rounds of the inner loop at most")
     p.add_argument("--samples", type=int, default=20000, help="Hausdorff samples per surface")
     p.add_argument("--max-faces", type=int, default=DEFAULT_MAX_FACES, metavar="N",
@@ -51,7 +57,7 @@ def add_parser(sub) -> None:
                    help="budget for the total length of the cuts (each leaves an artifact on the folded part): "
                         "model units, or a percentage of the bounding-box diagonal like 150%%; a cut that would "
                         "go past it is not tried (default: no budget)")
-    p.add_argument("--xi-deg", type=float, default=180.0 / 16, metavar="DEG",
+    p.add_argument("--xi-deg", type=finite_float, default=180.0 / 16, metavar="DEG",
                    help="angle-sum band around 360 deg left uncut (paper's xi, default 11.25 = pi/16)")
     p.add_argument("--constraints", metavar="FILE", help="YAML file of forbidden/preferred regions, edge weights "
                                                           "and hand-picked cuts (see design.constraints)")
@@ -113,7 +119,7 @@ def summary_lines(report: dict) -> list[str]:
 
 
 def run(args) -> int:
-    from design.bundle import write_bundle
+    from design.bundle import check_bundle_target, write_bundle
     from design.intake import load_mesh
     from design.optimize import DesignParameters, design_surface
     from design.errors import DesignError
@@ -123,10 +129,19 @@ def run(args) -> int:
 
     if args.unit_mm <= 0:
         raise DesignError(f"--unit-mm must be positive, got {args.unit_mm}")
-    t0 = time.perf_counter()
-    progress = Progress(enabled=not args.quiet)
     if args.max_faces < 0:
         raise DesignError(f"--max-faces must be 0 (keep every face) or a face count, got {args.max_faces}")
+    if not args.lam > 0:
+        raise DesignError(f"--lambda must be positive (the paper's is 10), got {args.lam}")
+    if args.max_rounds < 1:
+        raise DesignError(f"--max-rounds must be 1 or more, got {args.max_rounds}")
+    if args.samples < MIN_SAMPLES:
+        raise DesignError(f"--samples must be at least {MIN_SAMPLES}, got {args.samples}")
+    cut = _cut_parameters(args) if args.cuts != "none" or args.constraints else None  # before the work, too
+    inputs = [args.mesh] + ([args.constraints] if args.constraints else [])
+    check_bundle_target(args.out, force=args.force, keep=inputs)  # before the minutes of work, and again at the end
+    t0 = time.perf_counter()
+    progress = Progress(enabled=not args.quiet)
     mesh, intake = load_mesh(args.mesh)
     progress("intake", None, f"{len(mesh.V)} vertices, {len(mesh.F)} faces; merged {intake.merged_vertices} "
                              f"duplicate vertices, dropped {intake.dropped_degenerate_faces} degenerate faces")
@@ -140,8 +155,8 @@ def run(args) -> int:
                                  f"{100 * h['hausdorff_max_rel']:.3f} % of its diagonal")
         simplified = simp.as_dict()
     params = DesignParameters(lam=args.lam, max_inner_iterations=args.max_rounds, hausdorff_samples=args.samples)
-    if args.cuts != "none" or args.constraints:
-        design = _design_with_cuts(mesh, params, args, progress, simplified=simplified is not None)
+    if cut is not None:
+        design = _design_with_cuts(mesh, params, cut, args, progress, simplified=simplified is not None)
     else:
         design = design_surface(mesh, params, progress=progress)
     if simplified is not None:
@@ -153,7 +168,7 @@ def run(args) -> int:
     _check_folds(design, args)
     report = build_report(design, intake, args.unit_mm, time.perf_counter() - t0, simplified)
     progress("writing", None, str(args.out))
-    write_bundle(args.out, design, report, unit_mm=args.unit_mm)
+    write_bundle(args.out, design, report, unit_mm=args.unit_mm, force=args.force, keep=inputs)
     progress.done()
     if args.json:
         print(json.dumps({k: {kk: vv for kk, vv in v.items() if kk != "overlapping_face_pairs"}
@@ -186,21 +201,25 @@ def _check_folds(design, args) -> None:
     log.warning("%s: %s (written anyway: --accept-flat)", args.mesh, what)
 
 
-def _design_with_cuts(mesh, params, args, progress, simplified: bool = False):
-    from design.constraints import CutConstraints, load_constraints
+def _cut_parameters(args):
+    """The cut options as design.kirigami.CutParameters (DesignError for a bad one)."""
     from design.errors import DesignError
-    from design.kirigami import CutParameters, design_kirigami, parse_length
+    from design.kirigami import CutParameters, parse_length
 
     tol, tol_rel = parse_length(args.tolerance)
     if not args.xi_deg >= 0:
         raise DesignError(f"--xi-deg must be zero or positive, got {args.xi_deg}")
-    import math
-
     budget, budget_rel = (parse_length(args.max_cut_length, "--max-cut-length")
                           if args.max_cut_length is not None else (None, None))
-    cut = CutParameters(mode=args.cuts, tolerance=tol,
-                        tolerance_rel=tol_rel if tol_rel is not None else 0.01, xi_rad=math.radians(args.xi_deg),
-                        max_cut_length=budget, max_cut_length_rel=budget_rel)
+    return CutParameters(mode=args.cuts, tolerance=tol,
+                         tolerance_rel=tol_rel if tol_rel is not None else 0.01, xi_rad=math.radians(args.xi_deg),
+                         max_cut_length=budget, max_cut_length_rel=budget_rel)
+
+
+def _design_with_cuts(mesh, params, cut, args, progress, simplified: bool = False):
+    from design.constraints import CutConstraints, load_constraints
+    from design.kirigami import design_kirigami
+
     no_ids = f"--max-faces {args.max_faces} simplified away" if simplified else None
     cons = (load_constraints(args.constraints, mesh.V, mesh.F, no_ids=no_ids) if args.constraints
             else CutConstraints.none(len(mesh.V)))
