@@ -1,6 +1,6 @@
 """Make a near-isometric (pattern, folded shape) pair exactly isometric by moving both at once.
 
-The other finishers of design.optimize hold one side fixed: the angle-sum projection moves the folded shape only
+The other finishers of design.exactify hold one side fixed: the angle-sum projection moves the folded shape only
 (its constraints are of second order at nearly flat vertices, so Gauss-Newton crawls there), and the edge-length
 fold keeps the pattern (a flat pattern folds in only B - 3 ways, B its boundary vertices, so an isometric fold
 near a curved target is rare). Here the unknowns are the folded shape X (n, 3) and the pattern P (n, 2) together,
@@ -18,7 +18,8 @@ see only to second order, had almost no damping; its long steps raised the resid
 all steps, and mu stayed high. mu follows Nielsen's rule (scaled by how well the linear model predicted the
 decrease, doubled-and-doubling on a refusal), which refuses fewer steps than dividing by 5 and multiplying by
 10. On a cut round of the face (17k vertices) the two together took the largest mismatch from 1e-1 below 1e-3
-in 17 steps and to 1.3e-4 in 40 (28 s); before, 40 steps ended at 9.0e-4 (43 s).
+in 17 steps and to 1.3e-4 in 40 (28 s), where per-coordinate scaling with that schedule ended at 9.0e-4 after 40
+steps (43 s; commit 14cd062, 2026-12-14).
 
 The pattern stays flip-free: a step that would flip a pattern triangle is refused like one that raises the
 residual. With ``shorten_flips`` it is first cut to the longest of its halves, quarters, eighths and sixteenths
@@ -26,23 +27,25 @@ that flips none, and taken if that lowers the residual. Cut rounds leave a few c
 degrees, none in the input) that nearly every full step flips; refusing those steps raised the damping without
 end, and face rounds stalled at 8e-3 to 3e-2. From one such pair the shortened steps reach 5e-4 in 20 steps
 where refusing had stalled at 8.2e-3 in 11. But they are no better in general: on the uncut face's M^(1) they
-end at 0.49 where refusing reaches 6.5e-4 in 40 steps. So design.optimize.exactify runs the finisher without
-them, and again with them from the same start only when that fails; cut rounds, which leave the caps, use them
-from the start (DesignParameters.joint_shorten_flips, set by design.kirigami).
+end at 0.49 where refusing reaches 6.5e-4 in 40 steps (commit def7efe, 2026-12-14). So design.exactify.exactify
+runs the finisher without them, and again with them from the same start only when that fails; cut rounds, which
+leave the caps, use them from the start (SolveOptions.shorten_flips, set by design.cut_round).
 
 Thin faces also get an area row, (signed pattern area - folded area) / (|p_b - p_a|^2 + |p_c - p_a|^2), zero
 exactly when the face is congruent and not flipped, so it changes no solution. Edge lengths barely see a sliver's
 orientation (its mirror image has the same edges to second order), so without the row the steps push a sliver
 flat, every step that lowers the residual would flip it, and the damping grows without end: on the face with
 eight boundary cuts one sliver (area 3e-9 of the median) held the finisher at 7.05e-3 for 100 steps. With area
-rows on the faces with a corner below 10 degrees (7 % of them) it goes on to 6.8e-4 in 40 steps.
+rows on the faces with a corner below 10 degrees (7 % of them) it goes on to 6.8e-4 in 40 steps (commit e886a93,
+2026-12-14).
 
 The step is solved in edge space: with D = mu diag(J^T J) + floor, (J^T J + D) s = -J^T g is the same as
 s = -D^-1 J^T y, (J D^-1 J^T + I) y = g. That system has one row per edge and per thin face (about 3.2n) where
 J^T J has 5n, and fewer nonzeros per row (the rows that share a vertex). On the face with four boundary cuts (86k
-unknowns, 51k edges) it factors in 0.5 s where J^T J took 2 s (benchmarks/results_design.md). It is assembled on
+unknowns, 51k edges) it factors in 0.5 s where J^T J took 2 s (commit 8797b20, 2026-12-14). It is assembled on
 its fixed pattern (design.cholesky.RowGramAssembly) and factored by QDLDL, refactored on that pattern at each
-step (design.cholesky: 0.23-0.27 s a step on the face's 54k rows, where cholespy's CHOLMOD took 0.70-0.9 s).
+step (design.cholesky: 0.23-0.27 s a step on the face's 54k rows, where cholespy's CHOLMOD took 0.70-0.9 s;
+commit 8efd402, 2026-12-14).
 
 With ``glue`` the pattern has fewer vertices than the folded shape (design.flatten: a slit closed in the pattern,
 open in the fold). The residuals are the same, over the pattern's own vertices: both sides of a glued slit edge
@@ -59,18 +62,25 @@ import numpy as np
 
 from design.angle_sums import corner_angles
 from design.cholesky import RowGramAssembly, factor_again
+from design.damping import NielsenDamping, Trial, damped_step
 from design.flatten import representatives
 from design.metrics import signed_areas_2d
+from design.throttle import Throttled
 from design.topology import topology
 
 log = logging.getLogger(__name__)
 
 # faces with a pattern corner below this get an area row too (module docstring)
 THIN_FACE_DEG = 10.0
-# progress every fifth step, and whenever this long has passed without a report: on the 202k-face mountain a step
-# with its refused tries took minutes, and nothing was reported for 23 of them
-REPORT_EVERY_S = 10.0
+# progress every fifth step, and whenever design.throttle.REPORT_EVERY_S has passed without a report: on the
+# 202k-face mountain a step with its refused tries took minutes
 _clock = time.perf_counter
+
+
+class _FactorSlot:
+    """The factorization kept from one step to the next (refactored on the same pattern)."""
+
+    factor = None
 
 
 @dataclass(frozen=True)
@@ -153,18 +163,15 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
     def rel(dx, dp):
         return float(np.abs(np.sqrt((dx * dx).sum(1) / np.maximum((dp * dp).sum(1), 1e-300)) - 1.0).max())
 
-    last_report = _clock()
+    throttled = Throttled(progress, "isometry", clock=lambda: _clock())
 
     def report(detail: str, due: bool = False) -> None:
-        nonlocal last_report
-        if progress and (due or _clock() - last_report >= REPORT_EVERY_S):
-            progress("isometry", None, f"fold and pattern together, {detail}")
-            last_report = _clock()
+        throttled(f"fold and pattern together, {detail}", due=due)
 
     g, dx, dp, faces = residual(X, P)
     err = rel(dx, dp)
-    mu, nu = 1e-4, 2.0
-    factor = None
+    damping = NielsenDamping(mu=1e-4)
+    solver = _FactorSlot()
     norms, errs = [], []
     it = 0
     for it in range(1, max_iterations + 1):
@@ -185,11 +192,14 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
         diag = np.concatenate([np.repeat(diag[:3 * n].reshape(n, 3).mean(1), 3),
                                np.repeat(diag[3 * n:].reshape(k, 2).mean(1), 2)])
         floor = 1e-9 * float(diag.mean())
-        for _ in range(12):
+        f0 = norms[-1]
+
+        def attempt(mu, X=X, P=P, g=g, C=C, diag=diag, floor=floor, f0=f0):
             dinv = 1.0 / (mu * diag + floor)
             # factored anew at every step: QDLDL at any size (design.cholesky docstring)
-            factor = factor_again(factor, asm.matrix(C, dinv, ones), upper_csc=True, backend="qdldl")
-            y = factor.solve(g)
+            solver.factor = factor_again(solver.factor, asm.matrix(C, dinv, ones), upper_csc=True,
+                                         backend="qdldl")
+            y = solver.factor.solve(g)
             s = -dinv * np.bincount(stored, weights=(C * y[:, None])[valid], minlength=size)
             Xn = X + s[:3 * n].reshape(n, 3)
             Pn = P + s[3 * n:].reshape(k, 2)
@@ -206,21 +216,23 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
                     Xa = X + frac * s[:3 * n].reshape(n, 3)
                     ga, dxa, dpa, facesa = residual(Xa, Pa)
                     fa = float(ga @ ga)
-                    if fa < norms[-1]:
+                    if fa < f0:
                         Xn, Pn, gn, dxn, dpn, facesn, fn = Xa, Pa, ga, dxa, dpa, facesa, fa
                         s = frac * s
                     break
-            if fn < norms[-1]:
-                # Nielsen's update: the damping follows how well the linear model predicted the decrease
-                predicted = norms[-1] - float(((g + (C * s[cols]).sum(1)) ** 2).sum())
-                rho = (norms[-1] - fn) / max(predicted, 1e-300)
-                mu, nu = max(mu * max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), 1e-12), 2.0
-                break
-            mu, nu = mu * nu, 2.0 * nu
-            report(f"step {it}: a step refused, damping raised to {mu:.1e} (largest edge error {err:.2e})")
-        else:
+            if not fn < f0:
+                return Trial(None, accepted=False)
+            # Nielsen's update: the damping follows how well the linear model predicted the decrease
+            predicted = f0 - float(((g + (C * s[cols]).sum(1)) ** 2).sum())
+            return Trial((Xn, Pn, gn, dxn, dpn, facesn), accepted=True,
+                         gain_ratio=(f0 - fn) / max(predicted, 1e-300))
+
+        taken = damped_step(attempt, damping, max_tries=12, on_refused=lambda mu, it=it, err=err: report(
+            f"step {it}: a step refused, damping raised to {mu:.1e} (largest edge error {err:.2e})"))
+        if taken is None:
             log.info("joint isometry stalled at relative edge error %.3g", err)
             break
+        Xn, Pn, gn, dxn, dpn, facesn = taken
         X, P, g, dx, dp, faces = Xn, Pn, gn, dxn, dpn, facesn
         err = rel(dx, dp)
         report(f"step {it}: largest edge error {err:.2e}", due=it % 5 == 0)

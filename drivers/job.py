@@ -236,7 +236,9 @@ def load_job(job_dir: str | pathlib.Path, *, check_masks: bool = True) -> Job:
     try:
         doc = yaml.load(raw, Loader=_SAFE_LOADER)  # noqa: S506 - a safe loader, libyaml's when present
     except yaml.YAMLError as exc:
-        raise JobError(f"{path}: not valid YAML: {exc}") from None
+        raise JobError(f"{path}: not valid YAML ({_yaml_reason(exc)})") from None
+    except RecursionError:
+        raise JobError(f"{path}: not valid YAML (nested too deeply to be a job)") from None
 
     c = _Checker(path)
     top = c.mapping(doc, "", {"schema_version": 0, "projector": 0, "z_stage": 0, "light": 0, "serial": 0,
@@ -312,6 +314,14 @@ def load_job(job_dir: str | pathlib.Path, *, check_masks: bool = True) -> Job:
         if c.problems:
             raise JobError(_report(path, c.problems))
     return job
+
+
+def _yaml_reason(exc) -> str:
+    """A YAML error in one line: where (line, column) and what."""
+    mark, problem = getattr(exc, "problem_mark", None), getattr(exc, "problem", None)
+    if mark is not None and problem:
+        return f"line {mark.line + 1}, column {mark.column + 1}: {problem}"
+    return " ".join(str(exc).split())
 
 
 def _report(path, problems, limit=25):

@@ -172,16 +172,14 @@ def read_run_file(run_dir: pathlib.Path) -> dict:
 
     Raises
     ------
-    ResumeRefused
-        If there is no run.json (not a run folder).
     RunFolderError
-        If it is not valid JSON, or lacks a key.
+        If there is no run.json (not a run folder), or it is not valid JSON, or lacks a key.
     """
     path = run_dir / RUN_FILE
     try:
         meta = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise ResumeRefused(f"{run_dir} is not a run folder ({path} is missing)") from None
+        raise RunFolderError(f"{run_dir} is not a run folder ({path} is missing)") from None
     except (ValueError, UnicodeDecodeError) as exc:
         raise RunFolderError(f"{path} is corrupt ({exc}): this run cannot be resumed; start a new run") from None
     missing = [key for key in ("job_dir", "port", "projector", "baud", "versions", "config")
@@ -226,7 +224,7 @@ def print_job(job_dir, *, port_url: str, projector_spec: str, clock, run_dir=Non
     JobError
         The job fails its checks (nothing was sent to the printer).
     RunFolderError
-        Another ``fab print`` holds ``run_dir``.
+        ``run_dir`` cannot be made (under a file, no permission), or another ``fab print`` holds it.
     PrinterError
         The printer, port or projector failed; the run folder's journal says where it stopped.
     """
@@ -234,8 +232,11 @@ def print_job(job_dir, *, port_url: str, projector_spec: str, clock, run_dir=Non
     preflight(job)
     run_dir = pathlib.Path(run_dir) if run_dir else default_run_dir(job.name)
     if run_dir.exists() and not run_dir.is_dir():
-        raise JobError(f"{run_dir} exists and is not a folder: choose another --run-dir")
-    run_dir.mkdir(parents=True, exist_ok=True)  # an existing folder stays as it is until its lock is held
+        raise RunFolderError(f"{run_dir} exists and is not a folder: choose another --run-dir")
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)  # an existing folder stays as it is until its lock is held
+    except OSError as exc:
+        raise RunFolderError(f"cannot make the run folder {run_dir}: {exc.strerror}") from None
     with RunLock(run_dir):
         if (run_dir / JOURNAL_FILE).exists():
             raise JobError(f"{run_dir} already holds a run (journal.jsonl): choose a new --run-dir, or --resume it")
@@ -261,17 +262,17 @@ def resume_job(run_dir, *, clock, port_url: str | None = None, projector_spec: s
         Saying why it is not safe (see :func:`drivers.runner.plan_resume`, plus: the printer rebooted when the
         port was opened, or it reports another Z than the journal).
     RunFolderError
-        Another ``fab print`` holds ``run_dir``, or its run.json or journal is corrupt.
+        ``run_dir`` is not a run folder, another ``fab print`` holds it, or its run.json or journal is corrupt.
     """
     run_dir = pathlib.Path(run_dir)
     if not run_dir.is_dir():
-        raise ResumeRefused(f"{run_dir} is not a run folder (no such folder)")
+        raise RunFolderError(f"{run_dir} is not a run folder ({'a file' if run_dir.exists() else 'no such folder'})")
     with RunLock(run_dir):
         meta = read_run_file(run_dir)
         try:
             records = read_journal(run_dir / JOURNAL_FILE)
         except FileNotFoundError as exc:
-            raise ResumeRefused(f"{run_dir} is not a run folder ({exc.filename} is missing)") from None
+            raise RunFolderError(f"{run_dir} is not a run folder ({exc.filename} is missing)") from None
         job = load_job(meta["job_dir"])
         preflight(job)
         plan = plan_resume(records, job)

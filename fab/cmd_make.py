@@ -18,6 +18,7 @@ import json
 import pathlib
 import sys
 
+from fab.arg_types import finite_float
 from fab.errors import FabError
 from fab.verdict import parse_error_limit
 
@@ -41,7 +42,7 @@ def add_parser(sub) -> None:
     where.add_argument("--port", help="serial port of the printer (with --projector)")
     where.add_argument("--projector", metavar="SPEC", help="record:DIR, fb:/dev/fbN or window:N (with --port)")
     where.add_argument("--yes", action="store_true", help="answer every operator step with yes")
-    p.add_argument("--unit-mm", type=float, default=1.0, metavar="MM", help="size of one model unit in mm")
+    p.add_argument("--unit-mm", type=finite_float, default=1.0, metavar="MM", help="size of one model unit in mm")
     p.add_argument("--samples", type=int, default=20000, help="Hausdorff samples per surface (fab design)")
     p.add_argument("--calibration", metavar="CAL.yaml", help="angle-width calibration (default: the paper's fit)")
     p.add_argument("--policy", default="rigid", choices=("error", "snap", "rigid", "clamp"),
@@ -50,7 +51,7 @@ def add_parser(sub) -> None:
     p.add_argument("--max-predicted-error", type=parse_error_limit, metavar="MM|P%",
                    help="stop after the design when the planned part would be further than this from it "
                         "(fab plan --max-predicted-error: mm, or a percentage of its diagonal like 1.5%%)")
-    p.add_argument("--force", action="store_true", help="reuse an OUT_DIR that is not empty")
+    p.add_argument("--force", action="store_true", help="replace the outputs of an earlier fab make in OUT_DIR")
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     p.set_defaults(run=run)
 
@@ -66,11 +67,41 @@ def _check(args) -> None:
     from fab.printer_profile import load_profile
 
     load_profile(args.printer)  # a bad profile is found before the design's minutes, not after
-    out = pathlib.Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise FabError(f"{out} exists and is not a directory")
-    if out.is_dir() and any(out.iterdir()) and not args.force:
-        raise FabError(f"{out} is not empty; pass --force to replace its outputs, or choose another -o")
+    from design.atomic import check_replaceable
+
+    inputs = [p for p in (args.mesh, args.printer, args.calibration) if p]
+    check_replaceable(args.out, force=args.force, is_own=is_make_dir, what="the outputs of fab make",
+                      keep=inputs, error=FabError)
+
+
+def is_make_dir(path) -> bool:
+    """Whether every entry of ``path`` is an output of fab make: the design bundle, the job, the run folder,
+    report.html and make.json (so a folder holding anything else is never replaced)."""
+    from design.bundle import is_design_bundle
+    from fab.job import is_job_dir
+
+    path = pathlib.Path(path)
+    own = {"design": is_design_bundle, "job": is_job_dir,
+           "run": lambda p: p.is_dir() and ((p / "run.json").exists() or (p / "journal.jsonl").exists()),
+           "report.html": pathlib.Path.is_file, "make.json": pathlib.Path.is_file}
+    try:
+        entries = list(path.iterdir())
+    except OSError:
+        return False
+    return all(e.name in own and own[e.name](e) for e in entries)
+
+
+def _remove_new(out: pathlib.Path, before: set[str] | None, keep: set[str]) -> None:
+    """Remove what this make created in ``out`` but the entries in ``keep`` (the outputs of steps that finished,
+    like the design when the plan fails); ``out`` too when this make created it (``before`` is None) and it
+    would be left empty."""
+    import shutil
+
+    for entry in {p.name for p in out.iterdir()} - (before or set()) - keep:
+        e = out / entry
+        shutil.rmtree(e, ignore_errors=True) if e.is_dir() and not e.is_symlink() else e.unlink(missing_ok=True)
+    if before is None and not any(out.iterdir()):
+        out.rmdir()
 
 
 def _step(argv: list[str], quiet: bool) -> int:
@@ -91,18 +122,29 @@ def run(args) -> int:
 
     _check(args)
     out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    before = {p.name for p in out.iterdir()} if out.is_dir() else None
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        from design.atomic import unwritable_reason
+
+        raise FabError(f"cannot write {out}: {unwritable_reason(out, exc)}") from None
     d, j, r, html = out / "design", out / "job", out / "run", out / "report.html"
     q = bool(getattr(args, "quiet", False))
     summary = {"mesh": args.mesh, "out": str(out), "design": str(d), "job": str(j), "report": str(html),
                "run": None, "printed": False, "steps": []}
-    _step(["design", args.mesh, "-o", str(d), "--unit-mm", repr(args.unit_mm), "--samples", str(args.samples)], q)
-    summary["steps"].append("design")
-    plan = ["plan", str(d), "--printer", args.printer, "--policy", args.policy, "-o", str(j), "--force"]
-    plan += ["--calibration", args.calibration] if args.calibration else []
-    plan += ["--max-predicted-error", args.max_predicted_error.text] if args.max_predicted_error else []
-    _step(plan, q)
-    summary["steps"].append("plan")
+    try:  # until the printer is involved, a failure leaves nothing of a step that did not finish
+        _step(["design", args.mesh, "-o", str(d), "--unit-mm", repr(args.unit_mm), "--samples", str(args.samples)]
+              + (["--force"] if d.exists() else []), q)  # _check found any bundle there replaceable
+        summary["steps"].append("design")
+        plan = ["plan", str(d), "--printer", args.printer, "--policy", args.policy, "-o", str(j), "--force"]
+        plan += ["--calibration", args.calibration] if args.calibration else []
+        plan += ["--max-predicted-error", args.max_predicted_error.text] if args.max_predicted_error else []
+        _step(plan, q)
+        summary["steps"].append("plan")
+    except BaseException:
+        _remove_new(out, before, keep={"design"} if "design" in summary["steps"] else set())
+        raise
     rc = 0
     printing = args.sim or args.port
     if printing and "print" not in COMMANDS:
@@ -120,7 +162,10 @@ def run(args) -> int:
             rc = _step(argv, q)
         except BaseException:
             if (r / "journal.jsonl").exists():  # the report then shows where the run stopped
-                write_report(d, html, job_dir=j, run_dir=r)
+                try:
+                    write_report(d, html, job_dir=j, run_dir=r)
+                except FabError as exc:  # the print's own error is the one to show
+                    print(f"fab make: the report could not be written: {exc}", file=sys.stderr)
             raise
         summary["steps"].append("print")
         summary["printed"] = rc == 0

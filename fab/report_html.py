@@ -100,13 +100,10 @@ def heat_image(items, face_distance_mm: np.ndarray, label: str, size: int, basis
 
 # ---------------------------------------------------------------------------------------------- inputs
 
-def _read_json(path: pathlib.Path) -> dict:
-    try:
-        return json.loads(path.read_text())
-    except OSError as exc:
-        raise FabError(f"cannot read {path}: {exc.strerror}") from exc
-    except json.JSONDecodeError as exc:
-        raise FabError(f"{path}: not valid JSON: {exc}") from exc
+def _read_json(path: pathlib.Path, what: str = "report") -> dict:
+    from fab.text_files import load_json_object
+
+    return load_json_object(path, what)
 
 
 def read_journal_summary(run_dir) -> dict:
@@ -116,7 +113,12 @@ def read_journal_summary(run_dir) -> dict:
     torn last line (a crash mid-write) is counted, not fatal.
     """
     run_dir = pathlib.Path(run_dir)
+    if not run_dir.is_dir():
+        raise FabError(f"print run {run_dir} " + ("is a file; give the run's folder (fab print --run-dir)"
+                                                   if run_dir.exists() else "does not exist"))
     out = {"run_dir": str(run_dir), "present": False}
+    rj = run_dir / "run.json"
+    info = _read_json(rj, "run description") if rj.exists() else {}
     jpath = run_dir / "journal.jsonl"
     if not jpath.is_file():
         out["note"] = f"no journal.jsonl in {run_dir}"
@@ -125,8 +127,12 @@ def read_journal_summary(run_dir) -> dict:
     for line in jpath.read_text(errors="replace").splitlines():
         if line.strip():
             try:
-                events.append(json.loads(line))
-            except json.JSONDecodeError:
+                event = json.loads(line)
+            except (json.JSONDecodeError, RecursionError):
+                event = None
+            if isinstance(event, dict):
+                events.append(event)
+            else:
                 bad += 1
     out.update(present=True, events=len(events), unreadable_lines=bad)
     start = next((e for e in events if e.get("event") == "run_start"), {})
@@ -154,29 +160,25 @@ def read_journal_summary(run_dir) -> dict:
                                                  "motion_stopped", "emergency_stop")}
     else:
         out["outcome"] = "unfinished (no completed or stopped record: the host died, or the run is going on)"
-    rj = run_dir / "run.json"
-    if rj.is_file():
-        try:
-            info = json.loads(rj.read_text())
-            out["simulated"] = bool(info.get("config", {}).get("sim", False))
-            out["job_dir"] = info.get("job_dir")
-        except json.JSONDecodeError:
-            pass
+    if info:
+        config = info.get("config")
+        out["simulated"] = bool(config.get("sim", False)) if isinstance(config, dict) else None
+        out["job_dir"] = info.get("job_dir")
     return out
 
 
 def _read_job(job_dir: pathlib.Path) -> dict:
-    import yaml
+    from fab.text_files import load_yaml
 
     path = job_dir / "job.yaml"
     if not path.is_file():
         raise FabError(f"{job_dir}: no job.yaml; is this a job directory written by `fab plan`?")
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise FabError(f"{path}: not valid YAML: {exc}") from exc
+    doc = load_yaml(path, "job")
     if not isinstance(doc, dict):
         raise FabError(f"{path}: expected a mapping (docs/job-format.md), got {type(doc).__name__}")
+    hinges = doc.get("hinges") or []
+    if not isinstance(hinges, list) or not all(isinstance(h, dict) for h in hinges):
+        raise FabError(f"{path}: hinges: expected a list of mappings (docs/job-format.md)")
     return doc
 
 
@@ -611,7 +613,7 @@ def build_report(design_dir, job_dir=None, run_dir=None, hinge_rows: int = 40, s
     Vf, Ff = read_obj(design_dir / "folded.obj")
     job_dir = pathlib.Path(job_dir) if job_dir else None
     job = _read_job(job_dir) if job_dir else None
-    jr = _read_json(job_dir / "report.json") if job_dir and (job_dir / "report.json").is_file() else {}
+    jr = _read_json(job_dir / "report.json", "job report") if job_dir and (job_dir / "report.json").is_file() else {}
     if job is not None:
         _check_job_hinges(bundle, job, job_dir)
     ctx = _Inputs(design_dir=design_dir, bundle=bundle, Vin=Vin, Fin=Fin, Vf=Vf, Ff=Ff,
