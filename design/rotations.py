@@ -47,3 +47,38 @@ def nearest_frame_3x2(J: np.ndarray) -> np.ndarray:
         U, _, Vt = np.linalg.svd(J[bad], full_matrices=False)
         R[bad] = U @ Vt
     return R
+
+
+def nearest_rotations(M: np.ndarray, iterations: int = 6) -> np.ndarray:
+    """(m, 3, 3) proper rotations R maximizing tr(R^T M) for each M (m, 3, 3).
+
+    The polar factor by Newton's iteration ``X <- (X + X^-T) / 2`` with closed-form 3x3 inverses (an order of
+    magnitude faster than a batched SVD); matrices that are nearly singular or reflect fall back to the SVD.
+    """
+    X = M / np.maximum(np.linalg.norm(M, axis=(1, 2)), 1e-300)[:, None, None] * np.sqrt(3)
+    good = _det3(X) > 1e-3
+    Xg = X[good]
+    for _ in range(iterations):
+        Xg = 0.5 * (Xg + _inverse_transpose3(Xg))
+    out = np.empty_like(M)
+    out[good] = Xg
+    bad = ~good | ~np.all(np.isfinite(out), axis=(1, 2))
+    bad[good] |= np.abs(np.einsum("kij,kil->kjl", Xg, Xg) - np.eye(3)).max(axis=(1, 2)) > 1e-6
+    if np.any(bad):
+        U, _, Vt = np.linalg.svd(M[bad])
+        d = np.sign(np.linalg.det(U @ Vt))
+        U[:, :, 2] *= d[:, None]
+        out[bad] = U @ Vt
+    return out
+
+
+def _det3(A: np.ndarray) -> np.ndarray:
+    return (A[:, 0, 0] * (A[:, 1, 1] * A[:, 2, 2] - A[:, 1, 2] * A[:, 2, 1])
+            - A[:, 0, 1] * (A[:, 1, 0] * A[:, 2, 2] - A[:, 1, 2] * A[:, 2, 0])
+            + A[:, 0, 2] * (A[:, 1, 0] * A[:, 2, 1] - A[:, 1, 1] * A[:, 2, 0]))
+
+
+def _inverse_transpose3(A: np.ndarray) -> np.ndarray:
+    """Inverse transposes of 3x3 matrices: the cofactor matrix over the determinant."""
+    C = np.cross(A[:, [1, 2, 0], :], A[:, [2, 0, 1], :])
+    return C / _det3(A)[:, None, None]
