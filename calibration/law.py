@@ -377,8 +377,7 @@ class Calibration:
             raise CalibrationError(f"hinge {e.index}: {e.message}") from None
 
     def _solve(self, ang: np.ndarray, policy: str, pitch_mm: float | None) -> WidthResults:
-        if policy not in POLICIES:
-            raise CalibrationError(f"policy: expected one of {', '.join(POLICIES)}, found {policy!r}")
+        _check_policy(policy)
         if pitch_mm is not None:
             number(pitch_mm, "pitch_mm", lo=0, lo_open=True, what="a pixel pitch in mm")
         mag = np.abs(ang)
@@ -386,10 +385,8 @@ class Calibration:
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
             raise _PolicyError(i, f"angle {ang[i]!r} rad is not a fold angle (expected finite, |angle| <= 180 degrees)")
-        (wlo, whi), (alo, ahi) = self.range_width_mm, self.range_angle_rad
-        rigid = mag < self.rigid_below_rad
-        below = ~rigid & (mag < alo - EDGE_TOL_RAD)
-        above = mag > ahi + EDGE_TOL_RAD
+        alo, ahi = self.range_angle_rad
+        rigid, below, above = self._bands(mag)
         status = np.full(ang.shape, "ok", dtype="<U7")
         if below.any() and policy == "error":
             i = int(np.flatnonzero(below)[0])
@@ -422,6 +419,28 @@ class Calibration:
             extra = dict(quantized_width_mm=qw, realized_angle_rad=realized, quantization_error_rad=err)
         return WidthResults(angle_rad=ang.copy(), width_mm=width, width_lo_mm=lo, width_hi_mm=hi, status=status,
                             angle_sd_rad=angle_sd, pitch_mm=None if pitch_mm is None else float(pitch_mm), **extra)
+
+    def _bands(self, mag: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Masks of |angles| ``mag``: rigid (below ``rigid_below_rad``), below the calibrated range (the dead
+        band) and above it."""
+        alo, ahi = self.range_angle_rad
+        rigid = mag < self.rigid_below_rad
+        return rigid, ~rigid & (mag < alo - EDGE_TOL_RAD), mag > ahi + EDGE_TOL_RAD
+
+    def refused(self, angles_rad, policy: str) -> np.ndarray:
+        """Which finite angles ``policy`` refuses (those :meth:`widths_for_angles` raises for), shape (n,) bool.
+
+        "error" refuses the dead band (between ``rigid_below_rad`` and the smallest calibrated angle) and
+        everything above the range; "snap" and "rigid" only above the range; "clamp" nothing.
+
+        Raises
+        ------
+        CalibrationError
+            For an unknown policy.
+        """
+        _check_policy(policy)
+        _, below, above = self._bands(np.abs(np.asarray(angles_rad, dtype=float)))
+        return {"error": below | above, "clamp": np.zeros_like(above)}.get(policy, above)
 
     def _invert_linear(self, target: np.ndarray, rigid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Width (n,) for target angles within the calibrated range, and its standard deviation (delta method)."""
@@ -651,6 +670,11 @@ class Calibration:
     def replace(self, **changes) -> "Calibration":
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
+
+
+def _check_policy(policy: str) -> None:
+    if policy not in POLICIES:
+        raise CalibrationError(f"policy: expected one of {', '.join(POLICIES)}, found {policy!r}")
 
 
 class _PolicyError(Exception):

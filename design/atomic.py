@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import pathlib
 import shutil
@@ -61,6 +62,18 @@ def check_replaceable(target, *, force: bool, is_own: Callable[[pathlib.Path], b
         raise error(f"{target} is not empty and is not {what}; it is never replaced: choose another output folder")
     if not force:
         raise error(f"{target} holds {what} already; pass --force to replace it")
+
+
+def is_output_folder(path, marker: str, accepts: Callable[[set, object], bool]) -> bool:
+    """Whether ``path`` is a folder a command wrote, as told by its JSON file ``marker``: ``accepts(names, doc)``
+    with ``names`` the folder's entries and ``doc`` the marker as parsed (False when either cannot be read)."""
+    path = pathlib.Path(path)
+    try:
+        names = {p.name for p in path.iterdir()}
+        doc = json.loads((path / marker).read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError):
+        return False
+    return bool(accepts(names, doc))
 
 
 def _check_creatable(target: pathlib.Path, error: type[Exception]) -> None:

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from design.topology import topology
+from design.topology import Topology, edge_runs, topology
 
 
 @dataclass(frozen=True)
@@ -35,14 +35,13 @@ class Hinges:
     length: np.ndarray
 
 
-def fold_angles(X: np.ndarray, F: np.ndarray) -> Hinges:
-    """Hinges of the folded shape X (n, 3) with faces F; the sign convention is in the module docstring."""
-    topo = topology(F, len(X))
+def fold_angles(X: np.ndarray, F: np.ndarray, topo: Topology | None = None) -> Hinges:
+    """Hinges of the folded shape X (n, 3) with faces F, in the order of their edges in ``topo`` (the topology
+    of F, built when not given); the sign convention is in the module docstring."""
+    topo = topo or topology(F, len(X))
     inner = np.flatnonzero(topo.EF[:, 1] >= 0)
-    f1, s1 = topo.EF[inner, 0], topo.EF_side[inner, 0]
-    f2 = topo.EF[inner, 1]
-    a = F[f1, s1]
-    b = F[f1, (s1 + 1) % 3]
+    f1, f2 = topo.EF[inner, 0], topo.EF[inner, 1]
+    a, b = edge_runs(F, topo)[inner].T
     T = X[F]
     n = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])
     n /= np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None]

@@ -67,25 +67,59 @@ def topology(F: np.ndarray, n_vertices: int) -> Topology:
                     n_vertices=n_vertices)
 
 
+def edge_runs(F: np.ndarray, topo: Topology) -> np.ndarray:
+    """(k, 2) int64: each edge of ``topo`` as it runs in its first face ``EF[:, 0]`` (from ``F[f, j]`` to
+    ``F[f, (j + 1) % 3]``), the direction the fold-angle sign and a boundary's direction are taken along."""
+    F = np.asarray(F, dtype=np.int64)
+    f, j = topo.EF[:, 0], topo.EF_side[:, 0]
+    return np.stack([F[f, j], F[f, (j + 1) % 3]], axis=1)
+
+
+def edge_index(topo: Topology, pairs: np.ndarray) -> np.ndarray:
+    """(p,) int64: the index into ``topo.E`` of each vertex pair (p, 2), in either order; -1 where the two
+    vertices share no edge."""
+    pairs = np.sort(np.asarray(pairs, dtype=np.int64).reshape(-1, 2), axis=1)
+    if not len(topo.E):
+        return np.full(len(pairs), -1, dtype=np.int64)
+    n = int(max(topo.E.max(), pairs.max(initial=0))) + 1
+    ekey = topo.E[:, 0] * n + topo.E[:, 1]  # increasing: E is sorted by (E[:, 0], E[:, 1])
+    key = pairs[:, 0] * n + pairs[:, 1]
+    pos = np.clip(np.searchsorted(ekey, key), 0, len(ekey) - 1)
+    return np.where(ekey[pos] == key, pos, -1)
+
+
 def boundary_loops(F: np.ndarray, n_vertices: int) -> list[np.ndarray]:
-    """Boundary loops as vertex sequences, in the direction the faces traverse them. Assumes a manifold mesh."""
+    """Boundary loops as vertex sequences, in the direction the faces traverse them.
+
+    Each loop starts at the tail of the first boundary half-edge (face order) that no earlier loop took. A vertex
+    where the boundary touches itself (two boundary edges leave it) is passed through: the walk takes the first
+    unused edge leaving it, and appears in the loop once per visit.
+    """
     H = half_edges(np.asarray(F, dtype=np.int64))
     key = np.sort(H, axis=1)
     _, inv, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
     bh = H[counts[inv.ravel()] == 1]
-    nxt = -np.ones(n_vertices, dtype=np.int64)
-    nxt[bh[:, 0]] = bh[:, 1]
-    loops, seen = [], np.zeros(n_vertices, dtype=bool)
-    for s in bh[:, 0]:
-        if seen[s]:
+    # the boundary half-edges leaving each vertex, in face order: order[start[v]:end[v]]; they are taken in that
+    # order (a loop starts at the first half-edge not taken), so next_free[v] is the first not taken yet
+    tail, head = bh[:, 0].tolist(), bh[:, 1].tolist()
+    order = np.argsort(bh[:, 0], kind="stable").tolist()
+    bounds = np.searchsorted(bh[np.asarray(order, dtype=np.int64), 0] if len(bh) else bh[:, 0],
+                             np.arange(n_vertices + 1)).tolist()
+    next_free, used = bounds[:-1], [False] * len(bh)
+    loops = []
+    for h0 in range(len(bh)):
+        if used[h0]:
             continue
-        loop = [s]
-        seen[s] = True
-        v = nxt[s]
-        while v != s and v >= 0 and not seen[v]:
+        s = tail[h0]
+        loop, h = [s], h0
+        while True:
+            used[h] = True
+            next_free[tail[h]] += 1
+            v = head[h]
+            if v == s or next_free[v] >= bounds[v + 1]:
+                break
             loop.append(v)
-            seen[v] = True
-            v = nxt[v]
+            h = order[next_free[v]]
         loops.append(np.array(loop, dtype=np.int64))
     return loops
 

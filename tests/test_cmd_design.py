@@ -2,7 +2,7 @@ import json
 
 import numpy as np
 
-from design.bundle import read_obj
+from design.obj import read_obj
 from fab.cli import main
 from tests.conftest import DATA
 
@@ -72,7 +72,7 @@ def _force_the_flat_sheet(monkeypatch):
 
 
 def test_a_design_that_collapsed_to_the_flat_sheet_is_an_error_unless_accepted(tmp_path, capsys, monkeypatch):
-    from design.bundle import write_obj
+    from design.obj import write_obj
     from design.flatness import flatness
     from tests.conftest import dome_grid
 
@@ -97,7 +97,7 @@ def test_a_design_that_collapsed_to_the_flat_sheet_is_an_error_unless_accepted(t
 
 
 def test_a_design_that_folds_passes_the_flat_check(tmp_path):
-    from design.bundle import write_obj
+    from design.obj import write_obj
     from tests.conftest import dome_grid
 
     V, F = dome_grid(9)

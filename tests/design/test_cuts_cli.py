@@ -5,7 +5,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from design.bundle import read_obj, write_obj
+from design.obj import read_obj, write_obj
 from fab.cli import main
 from tests.conftest import DATA
 from tests.conftest import dome_grid as dome

@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from design.bundle import read_obj
+from design.obj import read_obj
 from design.errors import DesignError
 from design.hausdorff import hausdorff
 from design.intake import load_mesh
