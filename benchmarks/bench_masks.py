@@ -26,7 +26,9 @@ import numpy as np
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
 from calibration import Calibration  # noqa: E402
-from fab.bundle_io import read_bundle, write_bundle  # noqa: E402
+from design.bundle import write_bundle_arrays  # noqa: E402
+from design.topology import edge_runs, topology  # noqa: E402
+from fab.bundle_io import read_bundle  # noqa: E402
 from fab.masks import measure_gaps, render_layers  # noqa: E402
 from fab.plan import make_plan  # noqa: E402
 from fab.printer_profile import load_profile, profile_from_dict  # noqa: E402
@@ -42,17 +44,15 @@ def synth_bundle(path, n_faces=34000, size_mm=(176.0, 92.0), seed=0):
     idx = np.arange((nx + 1) * (ny + 1)).reshape(ny + 1, nx + 1)
     a, b, c, d = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, 1:].ravel(), idx[1:, :-1].ravel()
     F = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
-    from fab.topology import edge_map
-
-    em = edge_map(F)
-    inner = np.nonzero(em.interior)[0]
+    topo = topology(F, len(P))
+    inner = np.flatnonzero(topo.EF[:, 1] >= 0)
     rng = np.random.default_rng(seed)
     ang = rng.uniform(-0.04, 0.04, len(inner))
     big = rng.random(len(inner)) < 0.2
     ang[big] = np.radians(rng.uniform(35, 50, big.sum())) * rng.choice([-1, 1], big.sum())
     V3 = np.zeros((len(P), 3))
     V3[:, :2] = P  # folded shape: not needed for mask timing; the flat sheet stands in
-    write_bundle(path, P, F, V3, em.edges[inner], ang)
+    write_bundle_arrays(path, P, F, V3, edge_runs(F, topo)[inner], ang)
     return len(F)
 
 

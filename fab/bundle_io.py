@@ -1,13 +1,12 @@
-"""Read a design bundle (docs/bundle-format.md) without importing ``design``: OBJ, hinges.csv, report.json.
+"""Read a design bundle (docs/bundle-format.md) as fabrication sees it: in millimetres, refused in one line.
 
-The pattern is returned in millimetres (``report.json`` ``units.model_unit_mm``), faces in file order.
+The files' text is read with fab's checks (fab.text_files) and parsed by design's readers of its own format
+(design.obj, design.bundle); the pattern is returned in millimetres (``report.json`` ``units.model_unit_mm``),
+faces in file order.
 """
 
 from __future__ import annotations
 
-import csv
-import io
-import json
 import logging
 import math
 import pathlib
@@ -15,12 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from design.errors import DesignError
+from design.topology import Topology, edge_index, topology
 from fab.errors import FabError
 
 log = logging.getLogger(__name__)
-
-# the columns of hinges.csv (docs/bundle-format.md); length is written for people and not read
-HINGE_COLUMNS = ("v0", "v1", "angle_rad", "length")
 
 
 @dataclass(frozen=True)
@@ -48,48 +46,22 @@ class Bundle:
     report: dict
 
 
-def read_obj(path) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices (n, 3) and triangles (m, 3) of an OBJ file, vertex order kept (polygons fan-triangulated).
+def obj_arrays(path, what: str = "mesh") -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (n, 3) and triangles (m, 3) of the OBJ file ``path``, vertex order kept: its text read with fab's
+    checks (:func:`fab.text_files.read_text`), parsed by :func:`design.obj.parse_obj`.
 
     Raises
     ------
     FabError
-        If the file is missing or malformed.
+        If the file is missing, not text, or malformed.
     """
+    from design.obj import parse_obj
     from fab.text_files import read_text
 
-    path = pathlib.Path(path)
-    text = read_text(path, "mesh")
-    verts, faces = [], []
-    for lineno, line in enumerate(text.splitlines(), 1):
-        parts = line.split()
-        if not parts:
-            continue
-        try:
-            if parts[0] == "v":
-                verts.append([float(x) for x in parts[1:4]] + [0.0] * (3 - len(parts[1:4])))
-            elif parts[0] == "f":
-                ids = [int(p.split("/")[0]) for p in parts[1:]]
-                ids = [i - 1 if i > 0 else len(verts) + i for i in ids]
-                for j in range(1, len(ids) - 1):
-                    faces.append([ids[0], ids[j], ids[j + 1]])
-        except ValueError as exc:
-            raise FabError(f"{path}:{lineno}: malformed line {line.strip()!r}") from exc
-    V = np.asarray(verts, dtype=np.float64).reshape(-1, 3)
-    F = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
-    bad = ~np.isfinite(V).all(axis=1)
-    if bad.any():
-        raise FabError(f"{path}: vertex {int(np.flatnonzero(bad)[0]) + 1} has a non-finite coordinate (nan or inf)")
-    if len(F) and (F.min() < 0 or F.max() >= len(V)):
-        raise FabError(f"{path}: a face refers to a vertex that does not exist")
-    return V, F
-
-
-def write_obj(path, V, F) -> None:
-    """Write vertices and triangles as OBJ (1-based), 9 significant digits."""
-    lines = [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in np.asarray(V, float).reshape(-1, 3)]
-    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in np.asarray(F, int)]
-    pathlib.Path(path).write_text("\n".join(lines) + "\n")
+    try:
+        return parse_obj(read_text(path, what), where=path)
+    except DesignError as exc:
+        raise FabError(str(exc)) from None
 
 
 def read_bundle(path) -> Bundle:
@@ -111,8 +83,8 @@ def read_bundle(path) -> Bundle:
     if isinstance(unit, bool) or not isinstance(unit, (int, float)) or not 0 < unit < math.inf:
         raise FabError(f"{path / 'report.json'}: units.model_unit_mm must be a positive number, got {unit!r}")
     unit = float(unit)
-    P, F = read_obj(path / "pattern.obj")
-    Vf, Ff = read_obj(path / "folded.obj")
+    P, F = obj_arrays(path / "pattern.obj")
+    Vf, Ff = obj_arrays(path / "folded.obj")
     if len(F) == 0:
         raise FabError(f"{path / 'pattern.obj'}: no faces")
     if Ff.shape != F.shape:
@@ -130,44 +102,48 @@ def read_bundle(path) -> Bundle:
 
 
 def _read_hinges(path, n_vertices) -> tuple[np.ndarray, np.ndarray]:
+    from design.bundle import HINGE_COLUMNS, parse_hinges
     from fab.text_files import read_text
 
-    reader = csv.DictReader(io.StringIO(read_text(path, "hinge table"), newline=""))
-    missing = {"v0", "v1", "angle_rad"} - set(reader.fieldnames or ())
-    if missing:
-        raise FabError(f"{path}: header lacks {', '.join(sorted(missing))} (need v0,v1,angle_rad,length)")
-    unread = [c for c in reader.fieldnames if c not in HINGE_COLUMNS]
-    if unread:
-        log.warning("%s: column(s) %s are not read (fab reads %s)", path, ", ".join(repr(c) for c in unread),
-                    ", ".join(HINGE_COLUMNS))
-    rows = []
-    for lineno, row in enumerate(reader, 2):
-        try:
-            rows.append((int(row["v0"]), int(row["v1"]), float(row["angle_rad"])))
-        except (TypeError, ValueError) as exc:
-            raise FabError(f"{path}:{lineno}: malformed row {row}") from exc
-    hv = np.array([r[:2] for r in rows], dtype=np.int64).reshape(-1, 2)
-    ha = np.array([r[2] for r in rows], dtype=np.float64)
-    if len(hv) and (hv.min() < 0 or hv.max() >= n_vertices):
-        raise FabError(f"{path}: a hinge refers to a vertex that pattern.obj does not have")
-    if np.any(np.abs(ha) >= np.pi):
-        raise FabError(f"{path}: |angle_rad| must be below pi")
-    return hv, ha
+    try:
+        table = parse_hinges(read_text(path, "hinge table"), path, n_vertices)
+    except DesignError as exc:
+        raise FabError(str(exc)) from None
+    if table.unread_columns:
+        log.warning("%s: column(s) %s are not read (fab reads %s)", path,
+                    ", ".join(repr(c) for c in table.unread_columns), ", ".join(HINGE_COLUMNS))
+    return table.hinge_v, table.angle_rad
 
 
-def write_bundle(path, pattern, faces, folded, hinge_v, hinge_angle_rad, model_unit_mm=1.0, extra_report=None):
-    """Write a minimal bundle (for tests and benchmarks): pattern.obj, folded.obj, hinges.csv, report.json."""
-    path = pathlib.Path(path)
-    path.mkdir(parents=True, exist_ok=True)
-    P = np.zeros((len(pattern), 3))
-    P[:, :2] = np.asarray(pattern)[:, :2]
-    write_obj(path / "pattern.obj", P, faces)
-    write_obj(path / "folded.obj", folded, faces)
-    with open(path / "hinges.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["v0", "v1", "angle_rad", "length"])
-        for (a, b), t in zip(np.asarray(hinge_v), np.asarray(hinge_angle_rad)):
-            w.writerow([int(a), int(b), repr(float(t)), repr(float(np.linalg.norm(P[a] - P[b])))])
-    report = {"units": {"model_unit_mm": float(model_unit_mm)}, "vertex_source": list(range(len(P)))}
-    report.update(extra_report or {})
-    (path / "report.json").write_text(json.dumps(report, indent=1))
+def pattern_topology(bundle: Bundle) -> Topology:
+    """The edges of the bundle's pattern (:func:`design.topology.topology`).
+
+    Raises
+    ------
+    FabError
+        If an edge is shared by more than two faces (non-manifold pattern).
+    """
+    topo = topology(bundle.faces, len(bundle.pattern_mm))
+    if topo.max_faces_per_edge > 2:
+        raise FabError("the pattern is non-manifold: an edge is shared by more than two faces")
+    return topo
+
+
+def hinge_edge_ids(bundle: Bundle, topo: Topology) -> np.ndarray:
+    """(k,) int64: the edge of ``topo`` that each row of hinges.csv is.
+
+    Raises
+    ------
+    FabError
+        If a hinge is not an interior edge of the pattern, or is listed twice.
+    """
+    ids = edge_index(topo, bundle.hinge_v)
+    bad = (ids < 0) | topo.boundary_edge[np.maximum(ids, 0)]
+    source = bundle.path / "hinges.csv"
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        hv = bundle.hinge_v
+        raise FabError(f"{source}: hinge {i} ({hv[i, 0]}, {hv[i, 1]}) is not an interior edge of pattern.obj")
+    if len(np.unique(ids)) != len(ids):
+        raise FabError(f"{source}: a hinge is listed twice")
+    return ids

@@ -12,6 +12,7 @@ import logging
 import math
 import sys
 
+from calibration import POLICIES
 from fab.arg_types import finite_float
 
 log = logging.getLogger(__name__)
@@ -96,7 +97,7 @@ def add_parser(subparsers) -> None:
     g = sp.add_mutually_exclusive_group(required=True)
     g.add_argument("--angle-deg", type=finite_float)
     g.add_argument("--angle-rad", type=finite_float)
-    sp.add_argument("--policy", default="error", choices=["error", "snap", "rigid", "clamp"])
+    sp.add_argument("--policy", default="error", choices=POLICIES)
     sp.add_argument("--pitch-um", type=finite_float, help="projector pixel pitch, um: also the width in whole pixels")
     sp.set_defaults(run=_width)
 

@@ -7,11 +7,11 @@ Hausdorff mean and max, the RMS distance and the recovered transform, in millime
 from __future__ import annotations
 
 import json
-import pathlib
 
 import numpy as np
 
 from fab.arg_types import finite_float
+from fab.pipeline import inspect_part
 
 
 def add_parser(sub) -> None:
@@ -29,67 +29,8 @@ def add_parser(sub) -> None:
     p.set_defaults(run=run)
 
 
-OUT_FILES = {"heatmap": "heatmap.png", "aligned_scan": "aligned_scan.ply", "report": "inspect.json"}
-
-
-def is_inspect_dir(path) -> bool:
-    """Whether ``path`` is a folder written by :func:`inspect_to_dir`: its inspect.json, and no other files."""
-    path = pathlib.Path(path)
-    try:
-        names = {p.name for p in path.iterdir()}
-        report = json.loads((path / "inspect.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError, RecursionError):
-        return False
-    return isinstance(report, dict) and "registration" in report and names <= set(OUT_FILES.values())
-
-
-def inspect_to_dir(scan_path, design_dir, out=None, scan_unit_mm: float = 1.0, samples: int = 20000,
-                   force: bool = False) -> dict:
-    """Everything ``fab inspect`` does; returns the report (and writes OUT_DIR when given, atomically: a
-    new or empty folder, or with ``force`` the output of an earlier inspect; nothing else is replaced).
-
-    Raises
-    ------
-    FabError
-        A missing or unreadable scan or bundle, a non-positive unit, an OUT_DIR that may not be replaced.
-    """
-    from design.atomic import atomic_directory, check_replaceable
-    from fab.bundle_io import read_bundle
-    from fab.errors import FabError
-    from fab.inspect_scan import inspect, load_scan, write_heatmap_png
-
-    if not scan_unit_mm > 0:
-        raise FabError(f"--scan-unit-mm must be positive, got {scan_unit_mm}")
-    if samples < 100:
-        raise FabError(f"--samples must be at least 100, got {samples}")
-    if out:
-        check_replaceable(out, force=force, is_own=is_inspect_dir, what="the output of fab inspect",
-                          keep=[scan_path, design_dir], error=FabError)
-    bundle = read_bundle(design_dir)
-    scan = load_scan(scan_path, scan_unit_mm)
-    Vd, Fd = bundle.folded_mm, bundle.faces
-    used = np.unique(Fd)
-    remap = np.full(len(Vd), -1)
-    remap[used] = np.arange(len(used))
-    Vd, Fd = Vd[used], remap[Fd]
-    report, reg, d_face = inspect(scan, Vd, Fd, samples=samples)
-    report["design_dir"] = str(design_dir)
-    if out:
-        import trimesh
-
-        out = pathlib.Path(out)
-        with atomic_directory(out) as tmp:
-            report["heatmap_max_mm"] = write_heatmap_png(tmp / OUT_FILES["heatmap"], Vd, Fd, d_face)
-            X = scan.points @ reg.R.T + reg.t
-            geom = trimesh.Trimesh(X, scan.faces, process=False) if scan.is_mesh else trimesh.PointCloud(X)
-            geom.export(str(tmp / OUT_FILES["aligned_scan"]))
-            report["files"] = {k: str(out / name) for k, name in OUT_FILES.items()}
-            (tmp / OUT_FILES["report"]).write_text(json.dumps(report, indent=1))
-    return report
-
-
 def run(args) -> int:
-    r = inspect_to_dir(args.scan, args.design_dir, args.out, args.scan_unit_mm, args.samples, force=args.force)
+    r = inspect_part(args.scan, args.design_dir, args.out, args.scan_unit_mm, args.samples, force=args.force)
     if args.json:
         print(json.dumps(r))
         return 0

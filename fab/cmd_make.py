@@ -8,6 +8,9 @@ design -> plan -> print -> report, each step the subcommand itself (``fab design
 
 Without ``--sim`` or ``--port`` nothing is printed: the design, the job and the report are made, and the command
 to print the job is shown. The steps' own output goes to stderr; stdout gets the summary (``--json``: JSON).
+
+Each step calls what its subcommand does (fab.pipeline: ``design_mesh``, ``plan_job``, ``print_job``,
+``write_report``) and shows what the subcommand shows, after the command line that would do it alone.
 """
 
 from __future__ import annotations
@@ -18,8 +21,11 @@ import json
 import pathlib
 import sys
 
+from calibration import POLICIES
+from fab import cmd_design, cmd_plan, pipeline
 from fab.arg_types import finite_float
 from fab.errors import FabError
+from fab.progress import Progress
 from fab.verdict import parse_error_limit
 
 
@@ -45,7 +51,7 @@ def add_parser(sub) -> None:
     p.add_argument("--unit-mm", type=finite_float, default=1.0, metavar="MM", help="size of one model unit in mm")
     p.add_argument("--samples", type=int, default=20000, help="Hausdorff samples per surface (fab design)")
     p.add_argument("--calibration", metavar="CAL.yaml", help="angle-width calibration (default: the paper's fit)")
-    p.add_argument("--policy", default="rigid", choices=("error", "snap", "rigid", "clamp"),
+    p.add_argument("--policy", default="rigid", choices=POLICIES,
                    help="angles outside the calibrated range (default rigid here: most meshes have folds under "
                         "the paper's 26 degrees; the report shows the predicted as-printed error)")
     p.add_argument("--max-predicted-error", type=parse_error_limit, metavar="MM|P%",
@@ -104,21 +110,48 @@ def _remove_new(out: pathlib.Path, before: set[str] | None, keep: set[str]) -> N
         out.rmdir()
 
 
-def _step(argv: list[str], quiet: bool) -> int:
-    """Run one subcommand in-process; its stdout goes to stderr so that ours stays the summary."""
-    from fab.cli import build_parser
-
-    if not quiet:  # -q: errors only, and a step's error comes back as its exception
-        print("$ fab " + " ".join(argv), file=sys.stderr, flush=True)
-    args = build_parser().parse_args((["-q"] if quiet else []) + argv)
+@contextlib.contextmanager
+def _step(words: list[str], quiet: bool):
+    """One step, announced as the command that does the same alone (``$ fab design ...``); its output to stdout
+    goes to stderr, so that ours stays the summary (with -q: errors only, nothing of the step's)."""
+    if not quiet:
+        print("$ fab " + " ".join(words), file=sys.stderr, flush=True)
     with contextlib.redirect_stdout(io.StringIO() if quiet else sys.stderr):
-        rc = args.run(args)
-    return 0 if rc is None else int(rc)
+        yield Progress(enabled=not quiet)
+
+
+def _design(args, d: pathlib.Path, quiet: bool) -> None:
+    force = d.exists()  # _check found any bundle there replaceable
+    words = ["design", args.mesh, "-o", str(d), "--unit-mm", repr(args.unit_mm), "--samples", str(args.samples)]
+    with _step(words + (["--force"] if force else []), quiet) as progress:
+        options = pipeline.DesignOptions(unit_mm=args.unit_mm, samples=args.samples)
+        result = pipeline.design_mesh(args.mesh, d, options, force=force, progress=progress)
+        progress.done()
+        cmd_design.show(result, str(d))
+
+
+def _plan(args, d: pathlib.Path, j: pathlib.Path, quiet: bool) -> None:
+    words = ["plan", str(d), "--printer", args.printer, "--policy", args.policy, "-o", str(j), "--force"]
+    words += ["--calibration", args.calibration] if args.calibration else []
+    words += ["--max-predicted-error", args.max_predicted_error.text] if args.max_predicted_error else []
+    with _step(words, quiet) as progress:
+        options = pipeline.PlanOptions(printer=args.printer, calibration=args.calibration, policy=args.policy,
+                                       max_error=args.max_predicted_error)
+        report = pipeline.plan_job(d, j, options, force=True, progress=progress)
+        progress.done()
+        cmd_plan.show(report, str(j), quiet=quiet)
+
+
+def _print(args, j: pathlib.Path, r: pathlib.Path, quiet: bool) -> int:
+    words = ["print", str(j), "--run-dir", str(r)] + (["--yes"] if args.yes else [])
+    words += ["--sim"] if args.sim else ["--port", args.port, "--projector", args.projector]
+    with _step(words, quiet):
+        return pipeline.print_job(j, pipeline.PrintOptions(run_dir=str(r), sim=args.sim, port=args.port,
+                                                           projector=args.projector, yes=args.yes, quiet=quiet))
 
 
 def run(args) -> int:
     from fab.cli import COMMANDS
-    from fab.cmd_report import write_report
 
     _check(args)
     out = pathlib.Path(args.out)
@@ -134,13 +167,9 @@ def run(args) -> int:
     summary = {"mesh": args.mesh, "out": str(out), "design": str(d), "job": str(j), "report": str(html),
                "run": None, "printed": False, "steps": []}
     try:  # until the printer is involved, a failure leaves nothing of a step that did not finish
-        _step(["design", args.mesh, "-o", str(d), "--unit-mm", repr(args.unit_mm), "--samples", str(args.samples)]
-              + (["--force"] if d.exists() else []), q)  # _check found any bundle there replaceable
+        _design(args, d, q)
         summary["steps"].append("design")
-        plan = ["plan", str(d), "--printer", args.printer, "--policy", args.policy, "-o", str(j), "--force"]
-        plan += ["--calibration", args.calibration] if args.calibration else []
-        plan += ["--max-predicted-error", args.max_predicted_error.text] if args.max_predicted_error else []
-        _step(plan, q)
+        _plan(args, d, j, q)
         summary["steps"].append("plan")
     except BaseException:
         _remove_new(out, before, keep={"design"} if "design" in summary["steps"] else set())
@@ -155,15 +184,13 @@ def run(args) -> int:
             import shutil
 
             shutil.rmtree(r)  # a run folder is never reused by fab print; --force said this one may go
-        argv = ["print", str(j), "--run-dir", str(r)] + (["--yes"] if args.yes else [])
-        argv += ["--sim"] if args.sim else ["--port", args.port, "--projector", args.projector]
         summary["run"] = str(r)
         try:
-            rc = _step(argv, q)
+            rc = _print(args, j, r, q)
         except BaseException:
             if (r / "journal.jsonl").exists():  # the report then shows where the run stopped
                 try:
-                    write_report(d, html, job_dir=j, run_dir=r)
+                    pipeline.write_report(d, html, job_dir=j, run_dir=r)
                 except FabError as exc:  # the print's own error is the one to show
                     print(f"fab make: the report could not be written: {exc}", file=sys.stderr)
             raise
@@ -172,7 +199,7 @@ def run(args) -> int:
     elif "note" not in summary:
         summary["note"] = (f"nothing printed (no --sim or --port); to print: fab print {j} --port PORT "
                            f"--projector SPEC, or: fab print {j} --sim --yes")
-    rep = write_report(d, html, job_dir=j, run_dir=r if summary["run"] else None)
+    rep = pipeline.write_report(d, html, job_dir=j, run_dir=r if summary["run"] else None)
     summary["steps"].append("report")
     summary["report_images"] = len(rep["images"])
     summary["exit_code"] = rc
@@ -180,13 +207,18 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(summary))
     else:
-        print(f"fab make: {' -> '.join(summary['steps'])}" + ("" if rc == 0 else f" (print exit code {rc})"))
-        print(f"  design bundle: {d} (pattern.svg, preview.png, folded.obj, report.json)")
-        print(f"  print job:     {j} (job.yaml, masks/, cut.svg, cut.dxf, front.sl1, back.sl1, contact_sheet.png)")
-        if summary["run"]:
-            print(f"  print run:     {r} (journal.jsonl, run.log, serial.log)")
-        print(f"  report:        {html}")
-        print(f"  summary:       {out / 'make.json'}")
-        if summary.get("note"):
-            print(f"  note: {summary['note']}")
+        _show(summary, rc, d, j, r, html, out)
     return rc
+
+
+def _show(summary: dict, rc: int, d, j, r, html, out) -> None:
+    """The summary of fab make on stdout: the steps done and where each output is."""
+    print(f"fab make: {' -> '.join(summary['steps'])}" + ("" if rc == 0 else f" (print exit code {rc})"))
+    print(f"  design bundle: {d} (pattern.svg, preview.png, folded.obj, report.json)")
+    print(f"  print job:     {j} (job.yaml, masks/, cut.svg, cut.dxf, front.sl1, back.sl1, contact_sheet.png)")
+    if summary["run"]:
+        print(f"  print run:     {r} (journal.jsonl, run.log, serial.log)")
+    print(f"  report:        {html}")
+    print(f"  summary:       {out / 'make.json'}")
+    if summary.get("note"):
+        print(f"  note: {summary['note']}")

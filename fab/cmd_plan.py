@@ -11,16 +11,13 @@ an error and nothing is written.
 
 from __future__ import annotations
 
-import logging
-import pathlib
+import json
 import sys
 
-from design.atomic import atomic_directory, check_replaceable
-from fab.errors import FabError
-from fab.hinge_widths import POLICIES
-from fab.verdict import parse_error_limit
-
-log = logging.getLogger(__name__)
+from calibration import POLICIES
+from fab.pipeline import PlanOptions, plan_job
+from fab.progress import Progress
+from fab.verdict import parse_error_limit, plan_summary
 
 
 def add_parser(sub) -> None:
@@ -42,105 +39,30 @@ def add_parser(sub) -> None:
     p.set_defaults(run=run)
 
 
-def load_calibration(path, profile):
-    """The calibration from ``path``, or the paper's default fit for the profile's film and body thicknesses."""
-    from calibration import Calibration
-
-    if path:
-        return Calibration.load(path)
-    # the paper's a and b with this printer's film (h) and body layer (d) thicknesses
-    h_mm = profile.film_thickness_um / 1000
-    d_mm = profile.layer("body_front").thickness_um / 1000
-    return Calibration.paper_default().replace(h_mm=h_mm, d_mm=d_mm)
-
-
-def job_name(design_dir, name=None) -> str:
-    """The job's name: ``name``, or the design directory's; it names the .sl1 files (:mod:`fab.sl1`).
-
-    Raises
-    ------
-    FabError
-        If the name cannot name the .sl1 archives' files.
-    """
-    from fab.sl1 import job_name_problem
-
-    chosen = name if name is not None else pathlib.Path(design_dir).resolve().name
-    problem = job_name_problem(chosen)
-    if problem and name is not None:
-        raise FabError(f"--name {chosen!r}: {problem}; the name becomes the .sl1 archives' jobDir and layer file "
-                       f"names")
-    if problem:
-        raise FabError(f"the design directory's name {chosen!r} cannot name the job: {problem}; pass --name NAME")
-    return chosen
-
-
-def plan_to_dir(design_dir, printer, out, cal=None, calibration_path=None, policy="error", force=False,
-                name=None, progress=None, now=None, max_error=None) -> dict:
-    """Everything ``fab plan`` does, callable from Python; returns the job report.
-
-    ``max_error`` (a :class:`fab.verdict.ErrorLimit`) refuses a plan whose predicted part is further from the
-    design; the report carries the verdict (``verdict``) and the predicted shape's distance to input.obj
-    (``predicted.to_input``).
-
-    Raises
-    ------
-    FabError
-        On any user-fixable problem, or a predicted error past ``max_error``; JOB_DIR is then left as it was.
-    """
-    from fab.bundle_io import read_bundle
-    from fab.job import is_job_dir, layer_table, write_job
-    from fab.plan import make_plan
-    from fab.printer_profile import load_profile
-    from fab.verdict import check_limit, distance_to_input, verdict
-
-    out = pathlib.Path(out)
-    inputs = [p for p in (design_dir, printer, calibration_path) if p]
-    check_replaceable(out, force=force, is_own=is_job_dir, what="a print job", keep=inputs, error=FabError)
-    name = job_name(design_dir, name)
-    profile = load_profile(printer)
-    layer_table(profile)  # every layer's Z within the travel and rising, before the masks' seconds
-    bundle = read_bundle(design_dir)
-    cal = cal if cal is not None else load_calibration(calibration_path, profile)
-    plan = make_plan(bundle, profile, cal, policy=policy, progress=progress)
-    if progress:
-        progress("distance to input.obj")
-    plan.report["predicted"]["to_input"] = distance_to_input(bundle, plan.predicted)
-    v = verdict(plan.report)
-    plan.report["verdict"] = v.as_dict()
-    if max_error is not None:
-        past = check_limit(v, max_error)
-        plan.report["max_predicted_error"] = {"limit": max_error.text, "limit_mm": max_error.limit_mm(v.diagonal_mm),
-                                              "passed": past is None}
-        if past:
-            raise FabError(f"{past}; {out} not written")
-    with atomic_directory(out) as tmp:
-        report = write_job(plan, tmp, name=name, progress=progress, now=now)
-    return report
-
-
 def run(args) -> int:
-    import json
-
-    from fab.progress import Progress
-    from fab.verdict import plan_summary
-
     quiet = bool(getattr(args, "quiet", False))
     prog = Progress(enabled=not quiet)
-    report = plan_to_dir(args.design_dir, args.printer, args.output, calibration_path=args.calibration,
-                         policy=args.policy, force=args.force, name=args.name, progress=prog,
-                         max_error=args.max_predicted_error)
+    options = PlanOptions(printer=args.printer, calibration=args.calibration, policy=args.policy,
+                          max_error=args.max_predicted_error, name=args.name)
+    report = plan_job(args.design_dir, args.output, options, force=args.force, progress=prog)
     prog.done()
-    summary = plan_summary(report, args.output)
-    if args.json:
-        print(json.dumps(summary))
+    show(report, args.output, as_json=args.json, quiet=quiet)
+    return 0
+
+
+def show(report: dict, output, as_json: bool = False, quiet: bool = False, file=None) -> None:
+    """What ``fab plan`` prints: on stdout (or ``file``) the figures as JSON or the summary lines; on stderr,
+    unless ``quiet``, the warnings and the verdict."""
+    summary = plan_summary(report, output)
+    if as_json:
+        print(json.dumps(summary), file=file or sys.stdout)
     else:
-        for line in summary_lines(report, args.output):
-            print(line)
+        for line in summary_lines(report, output):
+            print(line, file=file or sys.stdout)
     if not quiet:
         for w in summary["warnings"]:
             print(f"  warning: {w}", file=sys.stderr)
         print(f"fab plan: {summary['verdict']['text']}", file=sys.stderr)
-    return 0
 
 
 def summary_lines(report: dict, output) -> list[str]:

@@ -6,9 +6,9 @@ The page needs no network: pictures are inlined as data URIs, the style is inlin
 from __future__ import annotations
 
 import json
-import os
-import pathlib
-import tempfile
+
+from fab.errors import FabError
+from fab.pipeline import write_report
 
 
 def add_parser(sub) -> None:
@@ -27,66 +27,7 @@ def add_parser(sub) -> None:
     p.set_defaults(run=run)
 
 
-def _check_output(out: pathlib.Path) -> None:
-    """Refuse an -o that is a folder, or a file other than an HTML page (a bundle's report.json, a job.yaml...)."""
-    from fab.errors import FabError
-
-    if out.is_dir():
-        raise FabError(f"-o {out} is a folder; give the page's file name, e.g. {out / 'report.html'}")
-    if out.exists():
-        try:
-            with open(out, "rb") as fh:
-                head = fh.read(64).lstrip().lower()
-        except OSError as exc:
-            raise FabError(f"cannot read {out}: {exc.strerror}") from None
-        if not head.startswith((b"<!doctype html", b"<html")):
-            raise FabError(f"-o {out} exists and is not an HTML page; it is never replaced: choose another name")
-
-
-def _write_atomically(out: pathlib.Path, text: str) -> None:
-    """Replace ``out`` with ``text`` (UTF-8) in one rename; on any failure nothing is left behind."""
-    from design.atomic import unwritable_reason
-    from fab.errors import FabError
-
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
-    except OSError as exc:
-        raise FabError(f"cannot write {out}: {unwritable_reason(out, exc)}") from None
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, out)
-    except BaseException:
-        pathlib.Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def write_report(design_dir, out, job_dir=None, run_dir=None, hinge_rows: int = 40) -> dict:
-    """Build the page and write it atomically; returns the summary (images, figures, absent parts).
-
-    Raises
-    ------
-    FabError
-        For unreadable inputs, or an ``out`` that is a folder, a file other than an HTML page, or unwritable.
-    """
-    from fab.report_html import build_report
-
-    out = pathlib.Path(out)
-    _check_output(out)
-    page, summary = build_report(design_dir, job_dir=job_dir, run_dir=run_dir, hinge_rows=hinge_rows)
-    _write_atomically(out, page)
-    summary["report"] = str(out)
-    summary["bytes"] = len(page.encode("utf-8"))
-    return summary
-
-
 def run(args) -> int:
-    from fab.errors import FabError
-
     if args.hinge_rows < 0:
         raise FabError(f"--hinge-rows must be 0 or more, got {args.hinge_rows}")
     summary = write_report(args.design_dir, args.output, job_dir=args.job, run_dir=args.run_dir,
@@ -94,6 +35,11 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(summary, default=str))
     else:
-        absent = f"; absent: {', '.join(summary['absent'])}" if summary["absent"] else ""
-        print(f"{args.output}: {len(summary['images'])} image(s), {summary['bytes'] / 1e3:.0f} kB{absent}")
+        print(summary_line(summary, args.output))
     return 0
+
+
+def summary_line(summary: dict, output) -> str:
+    """The line ``fab report`` prints: the page, its pictures, its size, and what was absent."""
+    absent = f"; absent: {', '.join(summary['absent'])}" if summary["absent"] else ""
+    return f"{output}: {len(summary['images'])} image(s), {summary['bytes'] / 1e3:.0f} kB{absent}"

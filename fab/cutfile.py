@@ -12,6 +12,24 @@ import pathlib
 
 import numpy as np
 
+from design.topology import Topology, boundary_loops, edge_index
+
+def cut_loops(F: np.ndarray, topo: Topology) -> list[np.ndarray]:
+    """The pattern's boundary loops (design.topology.boundary_loops, in the faces' direction), each starting at its
+    edge of lowest id in ``topo`` and the loops in the order of those edges, so that the cut files list the cuts
+    in an order of the pattern alone.
+
+    Returns a list of (p,) int64 vertex ids.
+    """
+    loops = boundary_loops(F, topo.n_vertices)
+    firsts = []
+    for k, loop in enumerate(loops):
+        ids = edge_index(topo, np.column_stack([loop, np.roll(loop, -1)]))
+        i = int(np.argmin(ids))
+        loops[k] = np.roll(loop, -i)
+        firsts.append(ids[i])
+    return [loops[k] for k in np.argsort(firsts, kind="stable")]
+
 
 # stroke colour per class; given as attributes too (some cutter software ignores CSS and fills the shapes black)
 SVG_STROKE = {"cut": "#d00", "outline": "#00d", "fiducial": "#080"}

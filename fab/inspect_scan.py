@@ -16,9 +16,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from design.hausdorff import surface_points
 from fab.errors import FabError
 
 SCAN_SUFFIXES = (".ply", ".obj", ".stl")
+# the files of fab inspect's output folder
+OUT_FILES = {"heatmap": "heatmap.png", "aligned_scan": "aligned_scan.ply", "report": "inspect.json"}
 
 
 @dataclass(frozen=True)
@@ -89,21 +92,6 @@ def load_scan(path, unit_mm: float = 1.0) -> Scan:
     F = np.ascontiguousarray(F)
     F.flags.writeable = False
     return Scan(path=path, points=P, faces=F)
-
-
-def sample_surface(V, F, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """n area-weighted random points on the triangles (k, 3) and their faces (k,)."""
-    rng = np.random.default_rng(seed)
-    T = V[F]
-    area = 0.5 * np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1)
-    if not area.sum() > 0:
-        raise FabError("the surface has zero area")
-    face = rng.choice(len(F), size=n, p=area / area.sum())
-    u, v = rng.random(n), rng.random(n)
-    flip = u + v > 1
-    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
-    P = T[face, 0] + u[:, None] * (T[face, 1] - T[face, 0]) + v[:, None] * (T[face, 2] - T[face, 0])
-    return P, face
 
 
 def _axes(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -182,8 +170,8 @@ def register(scan: Scan, Vd, Fd, max_points: int = 3000, seed: int = 0) -> Regis
     src = scan.points
     if len(src) > max_points:
         src = src[rng.choice(len(src), max_points, replace=False)]
-    Pd, _ = sample_surface(Vd, Fd, 4000, seed)
-    Ps = sample_surface(scan.points, scan.faces, 4000, seed)[0] if scan.is_mesh else scan.points
+    Pd, _ = surface_points(Vd, Fd, 4000, seed)
+    Ps = surface_points(scan.points, scan.faces, 4000, seed)[0] if scan.is_mesh else scan.points
     cd, Ed = _axes(Pd)
     cs, Es = _axes(Ps)
     tree = ClosestPoint(Vd, Fd)
@@ -220,7 +208,7 @@ def inspect(scan: Scan, Vd, Fd, samples: int = 20000, seed: int = 0) -> tuple[di
     reg = register(scan, Vd, Fd, seed=seed)
     X = scan.points @ reg.R.T + reg.t
     d_sd = ClosestPoint(Vd, Fd).query(X)[0]
-    Pd, _ = sample_surface(Vd, Fd, samples, seed)
+    Pd, _ = surface_points(Vd, Fd, samples, seed)
     centroids = Vd[Fd].mean(axis=1)
     if scan.is_mesh:
         scan_tree = ClosestPoint(X, scan.faces)
@@ -261,9 +249,26 @@ def inspect(scan: Scan, Vd, Fd, samples: int = 20000, seed: int = 0) -> tuple[di
 def write_heatmap_png(path, Vd, Fd, face_distance_mm, size: int = 640) -> float:
     """The design coloured by distance from the scan, over a colour bar in mm with labelled ticks; returns the
     largest distance (mm)."""
-    from fab.report_html import heat_image
+    from fab.report_figures import heat_image
 
     img, _ = heat_image([(Vd, Fd, None)], face_distance_mm, "design coloured by distance from the scan (mm)", size,
                         None)
     img.save(path)
     return float(np.max(face_distance_mm, initial=0.0))
+
+
+def write_aligned_scan(path, scan: Scan, reg: Registration) -> None:
+    """The scan moved onto the design (a PLY mesh, or a point cloud), in mm."""
+    import trimesh
+
+    X = scan.points @ reg.R.T + reg.t
+    geom = trimesh.Trimesh(X, scan.faces, process=False) if scan.is_mesh else trimesh.PointCloud(X)
+    geom.export(str(path))
+
+
+def is_inspect_dir(path) -> bool:
+    """Whether ``path`` is a folder fab inspect wrote: its inspect.json, and no other files."""
+    from design.atomic import is_output_folder
+
+    return is_output_folder(path, OUT_FILES["report"], lambda names, report: (
+        isinstance(report, dict) and "registration" in report and names <= set(OUT_FILES.values())))

@@ -25,13 +25,12 @@ import yaml
 
 from drivers.job import z_problems
 from fab import __version__
-from fab.bundle_io import write_obj
+from design.obj import write_obj
 from fab.contact_sheet import contact_sheet, cut_preview
-from fab.cutfile import write_dxf, write_svg
+from fab.cutfile import cut_loops, write_dxf, write_svg
 from fab.errors import FabError
 from fab.masks import mirror
 from fab.sl1 import write_sl1
-from fab.topology import boundary_loops
 
 MASK_FILES = {"body_front": "masks/body_front.png", "constraining_front": "masks/constraining_front.png",
               "body_back": "masks/body_back.png", "constraining_back": "masks/constraining_back.png"}
@@ -133,16 +132,13 @@ def dump_job(doc: dict) -> str:
 def is_job_dir(path) -> bool:
     """Whether ``path`` is a folder written by :func:`write_job`: job.yaml, and only the files its report.json
     lists (so a folder holding anything else is never replaced)."""
-    path = pathlib.Path(path)
-    try:
-        names = {p.name for p in path.iterdir()}
-        report = json.loads((path / "report.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError, RecursionError):
-        return False
-    files = report.get("files") if isinstance(report, dict) else None
-    if not isinstance(files, list) or "job.yaml" not in names:
-        return False
-    return names <= {str(f).split("/")[0] for f in files}
+    from design.atomic import is_output_folder
+
+    def lists_every_entry(names: set, report) -> bool:
+        files = report.get("files") if isinstance(report, dict) else None
+        return isinstance(files, list) and "job.yaml" in names and names <= {str(f).split("/")[0] for f in files}
+
+    return is_output_folder(path, "report.json", lists_every_entry)
 
 
 def write_job(plan, out_dir, name: str | None = None, now=None, progress=None) -> dict:
@@ -170,7 +166,7 @@ def write_job(plan, out_dir, name: str | None = None, now=None, progress=None) -
 
     progress("cut file")
     F = plan.bundle.faces
-    loops = [plan.Q[L] for L in boundary_loops(F, plan.emap)]
+    loops = [plan.Q[L] for L in cut_loops(F, plan.topo)]
     lo, hi = plan.film_box_mm
     outline = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
     pitch = (prof.pitch_x_mm, prof.pitch_y_mm)
@@ -180,7 +176,7 @@ def write_job(plan, out_dir, name: str | None = None, now=None, progress=None) -
     write_dxf(out / "cut.dxf", loops, outline, g.fiducials, g.fiducial_radius_mm, size)
 
     progress("predicted shape")
-    write_obj(out / "predicted.obj", plan.predicted, F)
+    write_obj(out / "predicted.obj", plan.predicted, F, digits=9)
 
     progress("sl1")
     images = {MASK_FILES[k]: plan.masks[k] for k in MASK_FILES}
@@ -214,3 +210,23 @@ def back_of(plan, P):
     """Build-plane points of the front side where they land on the back-side masks (the flip)."""
     pr = plan.profile
     return mirror(P, pr.raw["flip_axis"], (pr.width_px * pr.pitch_x_mm, pr.height_px * pr.pitch_y_mm))
+
+
+def job_name(design_dir, name=None) -> str:
+    """The job's name: ``name``, or the design directory's; it names the .sl1 files (:mod:`fab.sl1`).
+
+    Raises
+    ------
+    FabError
+        If the name cannot name the .sl1 archives' files.
+    """
+    from fab.sl1 import job_name_problem
+
+    chosen = name if name is not None else pathlib.Path(design_dir).resolve().name
+    problem = job_name_problem(chosen)
+    if problem and name is not None:
+        raise FabError(f"--name {chosen!r}: {problem}; the name becomes the .sl1 archives' jobDir and layer file "
+                       f"names")
+    if problem:
+        raise FabError(f"the design directory's name {chosen!r} cannot name the job: {problem}; pass --name NAME")
+    return chosen

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import breadth_first_order, connected_components
-from scipy.spatial import cKDTree
 
-from fab.topology import EdgeMap, edge_map
+from design.fold_angles import fold_angles
+from design.topology import Topology, edge_runs, topology
 
 
 def _rotations(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
@@ -41,22 +41,24 @@ class Folded:
     n_components: int
 
 
-def fold_pattern(P2: np.ndarray, F: np.ndarray, edge_angle: np.ndarray, emap: EdgeMap | None = None) -> Folded:
+def fold_pattern(P2: np.ndarray, F: np.ndarray, edge_angle: np.ndarray, topo: Topology | None = None) -> Folded:
     """Fold a flat pattern by a signed angle per edge (rad; boundary edges ignored).
 
     Parameters
     ----------
     P2 : (n, 2) float64 pattern vertices.
     F : (m, 3) int64 counter-clockwise triangles.
-    edge_angle : (E,) float64, the fold angle of each edge of ``emap`` (0 = flat).
+    edge_angle : (E,) float64, the fold angle of each edge of ``topo`` (0 = flat).
+    topo : design.topology.Topology of F, built when not given.
     """
     F = np.asarray(F, np.int64)
-    emap = emap or edge_map(F)
+    topo = topo or topology(F, len(P2))
+    runs = edge_runs(F, topo)
     m = len(F)
     P = np.zeros((len(P2), 3))
     P[:, :2] = P2
-    inner = np.nonzero(emap.interior)[0]
-    f1, f2 = emap.faces_of[inner, 0], emap.faces_of[inner, 1]
+    inner = np.flatnonzero(topo.EF[:, 1] >= 0)
+    f1, f2 = topo.EF[inner, 0], topo.EF[inner, 1]
     G = coo_matrix((np.ones(2 * len(inner)), (np.r_[f1, f2], np.r_[f2, f1])), shape=(m, m)).tocsr()
     ncomp, labels = connected_components(G, directed=False)
     R = np.zeros((m, 3, 3))
@@ -85,8 +87,8 @@ def fold_pattern(P2: np.ndarray, F: np.ndarray, edge_angle: np.ndarray, emap: Ed
             ps = preds_all[fs]
             es = parent_edge[fs]
             # the edge as it runs in the parent face
-            a, b = emap.edges[es, 0], emap.edges[es, 1]
-            in_first = emap.faces_of[es, 0] == ps
+            a, b = runs[es, 0], runs[es, 1]
+            in_first = topo.EF[es, 0] == ps
             a, b = np.where(in_first, a, b), np.where(in_first, b, a)
             axis = P[b] - P[a]
             axis /= np.linalg.norm(axis, axis=1, keepdims=True)
@@ -106,18 +108,10 @@ def fold_pattern(P2: np.ndarray, F: np.ndarray, edge_angle: np.ndarray, emap: Ed
     return Folded(vertices=V, face_vertices=fv, closure_error_max=closure, n_components=int(ncomp))
 
 
-def dihedral_angles(V: np.ndarray, F: np.ndarray, emap: EdgeMap | None = None) -> np.ndarray:
-    """Signed fold angle of every edge (0 on the boundary), by docs/bundle-format.md's formula."""
-    emap = emap or edge_map(F)
-    V = np.asarray(V, float)
-    N = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    N /= np.linalg.norm(N, axis=1, keepdims=True)
-    out = np.zeros(len(emap.edges))
-    inn = emap.interior
-    n1, n2 = N[emap.faces_of[inn, 0]], N[emap.faces_of[inn, 1]]
-    e = V[emap.edges[inn, 1]] - V[emap.edges[inn, 0]]
-    e /= np.linalg.norm(e, axis=1, keepdims=True)
-    out[inn] = np.arctan2(np.einsum("ij,ij->i", np.cross(n2, n1), e), np.einsum("ij,ij->i", n1, n2))
+def edge_fold_angles(V: np.ndarray, F: np.ndarray, topo: Topology) -> np.ndarray:
+    """(E,) the signed fold angle of every edge of ``topo`` in the shape V (design.fold_angles), 0 on the boundary."""
+    out = np.zeros(len(topo.E))
+    out[topo.EF[:, 1] >= 0] = fold_angles(V, F, topo).angle_rad
     return out
 
 
@@ -129,36 +123,7 @@ def rigid_align(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     return (A - ca) @ (U @ D @ Vt) + cb
 
 
-def _surface_samples(V, F, max_points=200_000):
-    """Points on every face: a barycentric grid of ``k`` steps per edge (k >= 2: vertices, edge midpoints) plus
-    the centroid; k as large as ``max_points`` allows (at most 8). Returns points and k."""
-    k = int(max(2, min(8, np.sqrt(2 * max_points / max(len(F), 1)) - 1)))
-    if k == 2:  # the same points without the copies of shared vertices and edges: vertices, midpoints, centroids
-        e = edge_map(F).edges
-        used = np.unique(F)
-        return np.concatenate([V[used], 0.5 * (V[e[:, 0]] + V[e[:, 1]]), V[F].mean(1)]), k
-    w = [[1 - (i + j) / k, i / k, j / k] for i in range(k + 1) for j in range(k + 1 - i)] + [[1 / 3] * 3]
-    T = V[F]
-    return np.einsum("sk,mkd->msd", np.array(w), T).reshape(-1, 3), k
-
-
-def hausdorff(VA, FA, VB, FB) -> dict:
-    """Symmetric Hausdorff distance between two triangle meshes, sampled on barycentric grids.
-
-    Returns ``{"max", "mean", "resolution"}``: max and mean of the two one-sided distances; ``resolution`` is the
-    longest sample spacing, the bound on the sampling error.
-    """
-    SA, ka = _surface_samples(np.asarray(VA, float), FA)
-    SB, kb = _surface_samples(np.asarray(VB, float), FB)
-    dab, _ = cKDTree(SB).query(SA, workers=-1)
-    dba, _ = cKDTree(SA).query(SB, workers=-1)
-    edge = max(float(np.max(np.linalg.norm(VA[FA] - VA[FA[:, [1, 2, 0]]], axis=2))) / ka,
-               float(np.max(np.linalg.norm(VB[FB] - VB[FB[:, [1, 2, 0]]], axis=2))) / kb)
-    return {"max": float(max(dab.max(), dba.max())), "mean": float(0.5 * (dab.mean() + dba.mean())),
-            "resolution": edge}
-
-
-def relax_fold(P2: np.ndarray, F: np.ndarray, edge_angle: np.ndarray, emap: EdgeMap, start: Folded,
+def relax_fold(P2: np.ndarray, F: np.ndarray, edge_angle: np.ndarray, topo: Topology, start: Folded,
                iters: int = 40, hinge_weight: float = 10.0, tol: float = 1e-7) -> np.ndarray:
     """A least-squares folded state for angles whose loops disagree (local/global, ARAP style).
 
@@ -175,9 +140,9 @@ def relax_fold(P2: np.ndarray, F: np.ndarray, edge_angle: np.ndarray, emap: Edge
     n, m = len(P2), len(F)
     P = np.zeros((n, 3))
     P[:, :2] = P2
-    inner = np.nonzero(emap.interior)[0]
-    f1, f2 = emap.faces_of[inner, 0], emap.faces_of[inner, 1]
-    a, b = emap.edges[inner, 0], emap.edges[inner, 1]  # runs a -> b in f1
+    inner = np.flatnonzero(topo.EF[:, 1] >= 0)
+    f1, f2 = topo.EF[inner, 0], topo.EF[inner, 1]
+    a, b = edge_runs(F, topo)[inner].T  # runs a -> b in f1
     axis = P[b] - P[a]
     axis /= np.linalg.norm(axis, axis=1, keepdims=True)
     Rl = _rotations(axis, -edge_angle[inner])

@@ -123,25 +123,21 @@ def distance_to_input(bundle, predicted_mm: np.ndarray) -> dict | None:
     diagonal; ``simplified_from_faces`` says when input.obj is a simplification of the mesh given to ``fab design``
     (``--max-faces``), the mesh these figures then stand for.
     """
-    from fab.bundle_io import read_obj
-    from fab.predicted import hausdorff
+    from design.hausdorff import grid_hausdorff
+    from fab.bundle_io import obj_arrays
 
     path = pathlib.Path(bundle.path) / "input.obj"
     if not path.is_file():
         return None
-    V, F = read_obj(path)
+    V, F = obj_arrays(path)
     if not len(F):
         return None
-    V = V * bundle.model_unit_mm
-    used = np.unique(F)
-    diag = float(np.linalg.norm(np.ptp(V[used], axis=0)))
-    Fb = bundle.faces
-    h = hausdorff(predicted_mm, Fb, V, F)
+    h = grid_hausdorff(predicted_mm, bundle.faces, V * bundle.model_unit_mm, F)
     simp = (bundle.report.get("input") or {}).get("simplified") or {}
     return {"mesh": "input.obj", "simplified_from_faces": simp.get("from_faces"),
-            "hausdorff_max_mm": h["max"], "hausdorff_mean_mm": h["mean"],
-            "hausdorff_max_rel": h["max"] / diag if diag else 0.0, "diagonal_mm": diag,
-            "sampling_resolution_mm": h["resolution"]}
+            "hausdorff_max_mm": h.max, "hausdorff_mean_mm": h.mean,
+            "hausdorff_max_rel": h.max / h.diagonal if h.diagonal else 0.0, "diagonal_mm": h.diagonal,
+            "sampling_resolution_mm": h.resolution}
 
 
 def plan_summary(report: dict, job_dir=None) -> dict:

@@ -44,3 +44,31 @@ def test_every_package_is_importable():
 
     for package in sorted(PROJECT):
         assert importlib.import_module(package).__doc__
+
+
+# fab wires the packages; the geometry it uses is design's (design.topology, design.hausdorff, design.obj,
+# design.bundle): a function or class of these names defined under fab is a copy of it
+DESIGN_ONLY_NAMES = {"hausdorff", "grid_hausdorff", "sample_surface", "surface_points", "grid_samples", "edge_map",
+                     "topology", "boundary_loops", "read_obj", "write_obj", "parse_obj", "fold_angles",
+                     "dihedral_angles", "EdgeMap", "Topology"}
+
+
+def own_geometry(path: pathlib.Path):
+    """(line, name) of each function or class defined in ``path`` whose name is one of design's geometry."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)) and node.name in DESIGN_ONLY_NAMES:
+            yield node.lineno, node.name
+
+
+def test_fab_defines_no_geometry_of_its_own():
+    offenders = [f"{p.relative_to(ROOT)}:{line} defines {name}" for p in sorted((ROOT / "fab").rglob("*.py"))
+                 for line, name in own_geometry(p)]
+    assert offenders == []
+
+
+def test_the_checker_sees_a_copy_of_the_geometry(tmp_path):
+    bad = tmp_path / "bad.py"
+    bad.write_text("class EdgeMap:\n    pass\n\n\ndef helper():\n    def hausdorff(a, b):\n        return 0\n"
+                   "    return hausdorff\n\n\ndef read_obj_lines(path):\n    return []\n")
+    assert list(own_geometry(bad)) == [(1, "EdgeMap"), (6, "hausdorff")]

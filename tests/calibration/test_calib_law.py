@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from calibration import Calibration, CalibrationError, WidthResult
+from calibration import POLICIES, Calibration, CalibrationError, WidthResult
 
 PAPER = Calibration.paper_default()
 
@@ -49,7 +49,7 @@ def test_sign_does_not_change_the_width():
 
 
 def test_small_angles_are_rigid_whatever_the_policy():
-    for policy in ("error", "snap", "rigid", "clamp"):
+    for policy in POLICIES:
         r = PAPER.width_for_angle(math.radians(2.9), policy=policy)
         assert (r.status, r.width_mm, r.width_lo_mm, r.width_hi_mm) == ("rigid", 0.0, 0.0, 0.0)
 
@@ -76,6 +76,26 @@ def test_above_range_errors_unless_clamp():
             cal.width_for_angle(top + 0.1, policy=policy)
     r = cal.width_for_angle(top + 0.1, policy="clamp")
     assert r.status == "clamped" and r.width_mm == 3.5
+
+
+def test_refused_is_what_the_policy_raises_for():
+    cal = fitted()
+    lo, hi = cal.range_angle_rad
+    a = np.array([math.radians(2.0), -(cal.rigid_below_rad + lo) / 2, (lo + hi) / 2, -(hi + 0.1), lo, hi])
+    expect = {"error": [0, 1, 0, 1, 0, 0], "snap": [0, 0, 0, 1, 0, 0], "rigid": [0, 0, 0, 1, 0, 0],
+              "clamp": [0, 0, 0, 0, 0, 0]}
+    assert set(expect) == set(POLICIES)
+    for policy, want in expect.items():
+        got = cal.refused(a, policy)
+        assert got.tolist() == [bool(x) for x in want], policy
+        for angle, no in zip(a, got):  # the same answer as the width's own check
+            if no:
+                with pytest.raises(CalibrationError):
+                    cal.width_for_angle(angle, policy=policy)
+            else:
+                cal.width_for_angle(angle, policy=policy)
+    with pytest.raises(CalibrationError, match="policy"):
+        cal.refused(a, "nearest")
 
 
 def test_not_an_angle_is_refused():

@@ -181,7 +181,7 @@ def test_report_never_overwrites_a_file_that_is_not_a_page(bundle, tmp_path, cap
 
 
 def test_a_failed_report_leaves_no_temp_file_and_the_old_page(bundle, tmp_path, monkeypatch):
-    from fab import cmd_report
+    from fab import pipeline, report_file
 
     page = tmp_path / "report.html"
     assert fab("report", bundle, "-o", page) == 0
@@ -190,9 +190,9 @@ def test_a_failed_report_leaves_no_temp_file_and_the_old_page(bundle, tmp_path, 
     def fail(src, dst):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(cmd_report.os, "replace", fail)
+    monkeypatch.setattr(report_file.os, "replace", fail)
     with pytest.raises(OSError):
-        cmd_report.write_report(bundle, page)
+        pipeline.write_report(bundle, page)
     assert page.read_bytes() == old and [p.name for p in tmp_path.iterdir()] == ["report.html"]
 
 

@@ -28,12 +28,12 @@ def test_no_command_is_usage_error(capsys):
 
 
 def test_ctrl_c_in_make_is_130(tmp_path, monkeypatch, capsys):
-    import fab.cmd_make
+    import fab.pipeline
 
-    def interrupted(argv, quiet):
+    def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(fab.cmd_make, "_step", interrupted)
+    monkeypatch.setattr(fab.pipeline, "design_mesh", interrupted)
     assert main(["make", str(CUBE), "--printer", str(PRINTER), "-o", str(tmp_path / "o")]) == 130
     assert capsys.readouterr().err.strip().endswith("fab make: interrupted")
 

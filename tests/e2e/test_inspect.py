@@ -13,10 +13,11 @@ import pytest
 import trimesh
 from PIL import Image
 
-from fab.bundle_io import read_obj, write_bundle
+from design.bundle import write_bundle_arrays
+from design.hausdorff import surface_points
+from design.obj import read_obj
 from fab.cli import main
-from fab.cmd_inspect import inspect_to_dir
-from fab.inspect_scan import sample_surface
+from fab.pipeline import inspect_part
 
 UNIT_MM = 2.0
 
@@ -38,7 +39,7 @@ def face(tmp_path_factory, ):
 
     V, F = read_obj(pathlib.Path(__file__).parents[1] / "data" / "face_mask_mediapipe.obj")
     d = tmp_path_factory.mktemp("bundle")
-    write_bundle(d, V[:, :2], F, V, np.zeros((0, 2), int), np.zeros(0), model_unit_mm=UNIT_MM)
+    write_bundle_arrays(d, V[:, :2], F, V, np.zeros((0, 2), int), np.zeros(0), model_unit_mm=UNIT_MM)
     Vmm = V * UNIT_MM
     return d, Vmm, F, float(np.linalg.norm(Vmm.max(0) - Vmm.min(0)))
 
@@ -59,7 +60,7 @@ def test_mesh_scan_motion_and_noise(face, tmp_path, axis, deg, t):
     R0, t0 = rotation(axis, deg), np.array(t)
     sigma = 0.002 * diag
     trimesh.Trimesh(V @ R0.T + t0 + rng.normal(0, sigma, V.shape), F, process=False).export(tmp_path / "scan.ply")
-    r = inspect_to_dir(tmp_path / "scan.ply", d, samples=4000)
+    r = inspect_part(tmp_path / "scan.ply", d, samples=4000)
     R, tt = recovered(r)
     assert r["scan_kind"] == "mesh"
     assert angle_deg(R.T @ R0) < 0.3
@@ -75,10 +76,10 @@ def test_point_cloud_scan(face, tmp_path):
     d, V, F, diag = face
     rng = np.random.default_rng(3)
     R0, t0 = rotation((2, -1, 3), 140), np.array([5.0, 6.0, -70.0])
-    P, _ = sample_surface(V, F, 2000, seed=11)
+    P, _ = surface_points(V, F, 2000, seed=11)
     sigma = 0.002 * diag
     trimesh.PointCloud(P @ R0.T + t0 + rng.normal(0, sigma, P.shape)).export(tmp_path / "cloud.ply")
-    r = inspect_to_dir(tmp_path / "cloud.ply", d, samples=4000)
+    r = inspect_part(tmp_path / "cloud.ply", d, samples=4000)
     R, tt = recovered(r)
     assert r["scan_kind"] == "point cloud" and r["scan_faces"] == 0
     assert "one-sided" in r["hausdorff"]
@@ -91,7 +92,7 @@ def test_noise_free_scan_is_exact(face, tmp_path):
     d, V, F, diag = face
     R0, t0 = rotation((0, 1, 0), 33), np.array([1.0, 2.0, 3.0])
     trimesh.Trimesh(V @ R0.T + t0, F, process=False).export(tmp_path / "scan.stl")
-    r = inspect_to_dir(tmp_path / "scan.stl", d, samples=2000)
+    r = inspect_part(tmp_path / "scan.stl", d, samples=2000)
     R, tt = recovered(r)
     assert angle_deg(R.T @ R0) < 1e-3
     assert r["hausdorff_max_mm"] < 1e-5 * diag
@@ -130,7 +131,7 @@ def test_predicted_shape_as_a_scan_agrees_with_the_plan(cube_run):
     the design as the planner says (it aligned the two with known correspondences; ICP needs none)."""
     d, j, _ = cube_run
     predicted = json.loads((j / "report.json").read_text())["predicted"]
-    r = inspect_to_dir(j / "predicted.obj", d, samples=4000)
+    r = inspect_part(j / "predicted.obj", d, samples=4000)
     assert r["hausdorff_max_mm"] == pytest.approx(predicted["hausdorff_max_mm"], rel=0.25)
     assert r["hausdorff_mean_mm"] == pytest.approx(predicted["hausdorff_mean_mm"], rel=0.25)
 
@@ -141,13 +142,13 @@ def test_clutter_in_the_scan_does_not_move_the_fit(face, tmp_path):
     d, V, F, diag = face
     rng = np.random.default_rng(5)
     R0, t0 = rotation((1, 1, 0), 60), np.array([3.0, -2.0, 10.0])
-    P, _ = sample_surface(V, F, 2000, seed=2)
+    P, _ = surface_points(V, F, 2000, seed=2)
     sigma = 0.002 * diag
     lo, hi = V.min(0), V.max(0)
     clutter = lo + (hi - lo) * rng.random((100, 3))
     cloud = np.vstack([P + rng.normal(0, sigma, P.shape), clutter]) @ R0.T + t0
     trimesh.PointCloud(cloud).export(tmp_path / "cloud.ply")
-    r = inspect_to_dir(tmp_path / "cloud.ply", d, samples=3000)
+    r = inspect_part(tmp_path / "cloud.ply", d, samples=3000)
     R, tt = recovered(r)
     assert angle_deg(R.T @ R0) < 0.3
     assert np.linalg.norm(tt - t0) < 0.002 * diag

@@ -16,10 +16,11 @@ import pytest
 import yaml
 from PIL import Image
 
-from fab.bundle_io import read_obj
+from design.obj import read_obj
 from fab.cli import main
-from fab.cmd_report import write_report
-from fab.report_html import SECTIONS, build_report, job_hinge_rows, masks_in_print_order, read_journal_summary
+from fab.pipeline import write_report
+from fab.report_html import SECTIONS, build_report
+from fab.report_inputs import job_hinge_rows, masks_in_print_order, read_journal_summary
 from tests.conftest import svg_line_ends as ends
 
 SVG = "{http://www.w3.org/2000/svg}"

@@ -2,9 +2,9 @@
 
 import numpy as np
 
-from fab.bundle_io import write_bundle
+from design.bundle import write_bundle_arrays
+from design.topology import edge_runs, topology
 from fab.predicted import fold_pattern
-from fab.topology import edge_map, hinge_edge_ids
 
 
 def grid(nx, ny, size_mm=10.0):
@@ -32,26 +32,40 @@ def hexagon_fan(r=15.0):
     return P, F
 
 
+def interior(topo):
+    """(E,) bool: the edges of a design.topology.Topology that two faces share."""
+    return topo.EF[:, 1] >= 0
+
+
 def make_bundle(path, P, F, angle_of_edge, unit_mm=1.0):
-    """Fold (P, F) with ``angle_of_edge(emap) -> (E,)`` angles, write a bundle; return the hinge angles."""
-    emap = edge_map(F)
-    ang = angle_of_edge(emap)
-    folded = fold_pattern(P, F, ang, emap).vertices
-    inner = np.nonzero(emap.interior)[0]
-    hv = emap.edges[inner]
-    write_bundle(path, np.asarray(P) / unit_mm, F, folded / unit_mm, hv, ang[inner], model_unit_mm=unit_mm)
+    """Fold (P, F) with ``angle_of_edge(topo) -> (E,)`` angles (``topo`` the design.topology.Topology of F), write
+    a bundle; return the hinges (each edge as it runs in its first face) and their angles."""
+    topo = topology(F, len(P))
+    ang = angle_of_edge(topo)
+    folded = fold_pattern(P, F, ang, topo).vertices
+    inner = np.flatnonzero(interior(topo))
+    hv = edge_runs(F, topo)[inner]
+    write_bundle_arrays(path, np.asarray(P) / unit_mm, F, folded / unit_mm, hv, ang[inner], model_unit_mm=unit_mm)
     return hv, ang[inner]
 
 
 def strip_angles(P, sign_pattern=(1, -1, 1)):
     """Angles for :func:`strip`: vertical interior edges fold by +-50..70 deg, diagonals are flat."""
-    def f(emap):
-        ang = np.zeros(len(emap.edges))
+    def f(topo):
+        ang = np.zeros(len(topo.E))
         k = 0
-        for e in np.nonzero(emap.interior)[0]:
-            a, b = emap.edges[e]
+        for e in np.flatnonzero(interior(topo)):
+            a, b = topo.E[e]
             if abs(P[a, 0] - P[b, 0]) < 1e-9:
                 ang[e] = np.radians(50 + 10 * k) * sign_pattern[k % len(sign_pattern)]
                 k += 1
         return ang
+    return f
+
+
+def vertical_angles(P, angle_deg):
+    """Angles for :func:`strip`: every vertical interior edge folds by ``angle_deg``, the others are flat."""
+    def f(topo):
+        dx = np.abs(P[topo.E[:, 0], 0] - P[topo.E[:, 1], 0])
+        return np.where(interior(topo) & (dx < 1e-9), np.radians(angle_deg), 0.0)
     return f

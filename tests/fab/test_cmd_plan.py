@@ -11,7 +11,7 @@ from PIL import Image
 
 import fab.cli
 from fab.sl1 import read_sl1
-from synth import make_bundle, strip, strip_angles
+from synth import make_bundle, strip, strip_angles, vertical_angles
 
 JOB_KEYS = ["schema_version", "name", "created_utc", "software_version", "projector", "z_stage", "light", "serial",
             "limits", "layers", "hinges"]
@@ -203,8 +203,7 @@ def test_existing_job_dir_needs_force(cli, job, bundle, small_printer, capsys):
 def test_unreachable_angles_policy(cli, tmp_path, small_printer, capsys):
     P, F = strip(4, 10.0)
     # 20 degrees is between rigid (3) and the paper's smallest calibrated angle (about 31)
-    make_bundle(tmp_path / "d", P, F, lambda em: np.where(
-        em.interior & (np.abs(np.subtract(*P[em.edges].transpose(1, 0, 2)[..., 0])) < 1e-9), np.radians(20.0), 0.0))
+    make_bundle(tmp_path / "d", P, F, vertical_angles(P, 20.0))
     out = tmp_path / "j"
     assert cli(["plan", str(tmp_path / "d"), "--printer", str(small_printer[0]), "-o", str(out)]) == 1
     err = capsys.readouterr().err

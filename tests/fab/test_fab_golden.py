@@ -8,7 +8,7 @@ import os
 import pathlib
 import re
 
-from fab.cmd_plan import plan_to_dir
+from fab.pipeline import PlanOptions, plan_job
 from synth import make_bundle, strip, strip_angles
 
 GOLDEN = pathlib.Path(__file__).parent / "golden" / "strip_job.yaml"
@@ -18,7 +18,7 @@ def test_job_yaml_matches_golden(tmp_path, small_printer):
     P, F = strip(4, 10.0)
     make_bundle(tmp_path / "strip", P, F, strip_angles(P))
     now = dt.datetime(2026, 12, 14, 4, 0, 0, tzinfo=dt.timezone.utc)
-    plan_to_dir(tmp_path / "strip", small_printer[0], tmp_path / "job", now=now)
+    plan_job(tmp_path / "strip", tmp_path / "job", PlanOptions(printer=small_printer[0]), now=now)
     text = re.sub(r'mask_sha256: \w+', "mask_sha256: <sha256>", (tmp_path / "job" / "job.yaml").read_text())
     text = re.sub(r"software_version: .*", "software_version: <version>", text)
     if os.environ.get("FAB_UPDATE_GOLDEN"):

@@ -11,7 +11,7 @@ from fab.masks import disc, measure_gaps, pitch_along
 from fab.plan import make_plan
 from fab.printer_profile import profile_from_dict
 from fab.raster import signed_area
-from synth import grid, hexagon_fan, make_bundle, strip, strip_angles
+from synth import grid, hexagon_fan, interior, make_bundle, strip, strip_angles
 
 CAL = Calibration.paper_default()
 
@@ -27,9 +27,9 @@ def _profile(d, **proj):
     return profile_from_dict(d, "test.yaml")
 
 
-def _fan_angles(emap):
-    ang = np.zeros(len(emap.edges))
-    inner = np.nonzero(emap.interior)[0]
+def _fan_angles(topo):
+    ang = np.zeros(len(topo.E))
+    inner = np.flatnonzero(interior(topo))
     ang[inner] = np.radians([40, -55, 70, -85, 100, -45][:len(inner)])
     return ang
 
@@ -63,7 +63,7 @@ def test_each_hinge_gap_measures_its_width_within_one_pixel(planned):
     active = np.nonzero(w.n_px > 0)[0]
     assert len(active) >= 3
     pitch = (prof.pitch_x_mm, prof.pitch_y_mm)
-    edges = plan.emap.edges[plan.hinge_edges[active]]
+    edges = plan.edges.runs[plan.hinge_edges[active]]
     meas, p_n = measure_gaps(plan.masks["body_front"], plan.Q, edges, w.realized_width_mm[active], pitch)
     err_px = (meas - w.realized_width_mm[active]) / p_n
     assert np.all(np.abs(err_px) < 1.0), err_px
@@ -94,7 +94,7 @@ def test_cured_area_equals_polygon_area_within_perimeter_bound(planned):
 
 
 def _mid(plan, k):
-    a, b = plan.emap.edges[plan.hinge_edges[k]]
+    a, b = plan.edges.runs[plan.hinge_edges[k]]
     return (plan.Q[a] + plan.Q[b]) / 2
 
 
@@ -139,8 +139,8 @@ def _blobs(img):
 def test_front_and_back_register_after_the_flip(tmp_path, small_printer, mirror_x, mirror_y, flip):
     P, F = grid(3, 2, 9.0)
     P = _rotate(P, 17) + [3.3, 1.1]
-    make_bundle(tmp_path / "b", P, F, lambda em: np.where(em.interior, np.radians(60.0), 0.0)
-                * np.where(np.arange(len(em.edges)) % 2, 1, -1))
+    make_bundle(tmp_path / "b", P, F, lambda topo: np.where(interior(topo), np.radians(60.0), 0.0)
+                * np.where(np.arange(len(topo.E)) % 2, 1, -1))
     d = yaml.safe_load(yaml.safe_dump(small_printer[1]))
     d["flip_axis"] = flip
     prof = _profile(d, mirror_x=mirror_x, mirror_y=mirror_y, pitch_x_um=50.0, pitch_y_um=50.0)
@@ -193,7 +193,7 @@ def test_anisotropic_pitch_gaps(tmp_path, small_printer):
     plan = make_plan(read_bundle(tmp_path / "b"), prof, CAL)
     w = plan.widths
     active = np.nonzero(w.n_px > 0)[0]
-    edges = plan.emap.edges[plan.hinge_edges[active]]
+    edges = plan.edges.runs[plan.hinge_edges[active]]
     meas, p_n = measure_gaps(plan.masks["body_front"], plan.Q, edges, w.realized_width_mm[active],
                              (prof.pitch_x_mm, prof.pitch_y_mm))
     assert np.all(np.abs(meas - w.realized_width_mm[active]) / p_n < 0.25)
@@ -207,8 +207,8 @@ def test_rigidly_joined_panels_have_no_seam(tmp_path, small_printer):
     P, F = grid(6, 4, 6.0)
     P = _rotate(P, 11.0)
     rng = np.random.default_rng(3)
-    make_bundle(tmp_path / "b", P, F, lambda em: np.where(em.interior & (rng.random(len(em.edges)) < 0.3),
-                                                          np.radians(70.0), 0.0))
+    make_bundle(tmp_path / "b", P, F, lambda topo: np.where(interior(topo) & (rng.random(len(topo.E)) < 0.3),
+                                                            np.radians(70.0), 0.0))
     plan = make_plan(read_bundle(tmp_path / "b"), _profile(small_printer[1]), CAL)
     a = plan.masks["body_front"]
     nb = cv2.filter2D((a == 255).astype(np.float32), -1, np.ones((3, 3), np.float32))
@@ -220,26 +220,26 @@ def test_a_slit_closed_in_the_pattern_keeps_bare_film_between_its_sides(tmp_path
     """A slit whose two sides lie on one line in the pattern (design.kirigami's closed slits) is printed with
     ``cut_clearance_mm`` of bare film across it; without the clearance the panels would cure into one piece. The
     input's own boundary keeps its panels up to the edge."""
+    from design.bundle import write_bundle_arrays
     from design.cuts import open_edges, path_edges
-    from fab.bundle_io import write_bundle
+    from design.topology import topology
     from fab.plan import cut_side_edges
-    from fab.topology import edge_map
 
     P, F = grid(6, 4, 6.0)
     row = 2 * 7  # the vertices of the grid's middle row: x = 0, 6, ..., 36 at y = 12
     cm = open_edges(F, len(P), path_edges(list(range(row + 1, row + 6))))  # x = 6 .. 30, tip to tip
     Pc = P[cm.parent]
-    emap = edge_map(cm.F)
-    assert len(cut_side_edges(emap, cm.parent)) == 8  # four slit edges, two sides each
-    assert len(cut_side_edges(emap, np.arange(len(Pc)))) == 0  # no two boundary edges from one input edge
-    inner = np.flatnonzero(emap.interior)
+    topo = topology(cm.F, len(Pc))
+    assert len(cut_side_edges(topo, cm.parent)) == 8  # four slit edges, two sides each
+    assert len(cut_side_edges(topo, np.arange(len(Pc)))) == 0  # no two boundary edges from one input edge
+    inner = np.flatnonzero(interior(topo))
     X = np.column_stack([Pc, np.zeros(len(Pc))])
     rows = {}
     for clearance in (0.2, 0.0):
         d = yaml.safe_load(yaml.safe_dump(small_printer[1]))
         d["masks"]["cut_clearance_mm"] = clearance
-        write_bundle(tmp_path / f"b{clearance}", Pc, cm.F, X, emap.edges[inner], np.zeros(len(inner)),
-                     extra_report={"vertex_source": cm.parent.tolist()})
+        write_bundle_arrays(tmp_path / f"b{clearance}", Pc, cm.F, X, topo.E[inner], np.zeros(len(inner)),
+                            extra_report={"vertex_source": cm.parent.tolist()})
         prof = _profile(d, pitch_x_um=50.0, pitch_y_um=50.0)
         plan = make_plan(read_bundle(tmp_path / f"b{clearance}"), prof, CAL)
         # the column through the slit's middle (x = 18), rows from y = 9 to 15 mm in the pattern

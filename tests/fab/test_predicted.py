@@ -4,48 +4,50 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fab.predicted import dihedral_angles, fold_pattern, hausdorff, rigid_align
-from fab.topology import boundary_loops, edge_map, hinge_edge_ids
-from synth import grid, hexagon_fan, strip
+from design.topology import edge_runs, topology
+from fab.predicted import edge_fold_angles, fold_pattern, rigid_align
+from synth import grid, hexagon_fan, interior, strip
 
 
 @settings(max_examples=40, deadline=None)
 @given(st.lists(st.floats(-3.0, 3.0), min_size=7, max_size=7))
 def test_fold_then_measure_gives_the_angles_back(angles):
     P, F = strip(4, 10.0)
-    em = edge_map(F)
-    ang = np.zeros(len(em.edges))
-    ang[em.interior] = angles
+    em = topology(F, len(P))
+    ang = np.zeros(len(em.E))
+    ang[interior(em)] = angles
     fo = fold_pattern(P, F, ang, em)
     assert fo.closure_error_max < 1e-9  # a strip has no loops
-    np.testing.assert_allclose(dihedral_angles(fo.vertices, F, em), ang, atol=1e-9)
+    # design.fold_angles measures the angles the fold was made with: one sign convention for both
+    np.testing.assert_allclose(edge_fold_angles(fo.vertices, F, em), ang, atol=1e-9)
     # folding keeps every edge length
-    L0 = np.linalg.norm(P[em.edges[:, 0]] - P[em.edges[:, 1]], axis=1)
-    L1 = np.linalg.norm(fo.vertices[em.edges[:, 0]] - fo.vertices[em.edges[:, 1]], axis=1)
+    L0 = np.linalg.norm(P[em.E[:, 0]] - P[em.E[:, 1]], axis=1)
+    L1 = np.linalg.norm(fo.vertices[em.E[:, 0]] - fo.vertices[em.E[:, 1]], axis=1)
     np.testing.assert_allclose(L1, L0, atol=1e-9)
 
 
 def test_valley_rises_toward_the_front():
     P = np.array([[0, 0], [1, 0], [0, 1], [0, -1.0]])
     F = np.array([[0, 1, 2], [1, 0, 3]])  # edge 0->1 runs in face 0; face 1 lies at y < 0
-    em = edge_map(F)
-    ang = np.zeros(len(em.edges))
-    ang[em.interior] = np.radians(90)
+    em = topology(F, len(P))
+    assert edge_runs(F, em)[interior(em)].tolist() == [[0, 1]]
+    ang = np.zeros(len(em.E))
+    ang[interior(em)] = np.radians(90)
     V = fold_pattern(P, F, ang, em).vertices
     assert V[3, 2] > 0.99  # both panels rise toward +z (the front): a valley seen from the front
 
 
 def test_loops_that_disagree_are_reported():
     P, F = hexagon_fan(10.0)
-    em = edge_map(F)
-    ang = np.zeros(len(em.edges))
-    ang[em.interior] = np.radians(30)  # six valleys round a flat vertex: not a real folded state
+    em = topology(F, len(P))
+    ang = np.zeros(len(em.E))
+    ang[interior(em)] = np.radians(30)  # six valleys round a flat vertex: not a real folded state
     assert fold_pattern(P, F, ang, em).closure_error_max > 1.0
-    ang[em.interior] = 0.0
+    ang[interior(em)] = 0.0
     assert fold_pattern(P, F, ang, em).closure_error_max < 1e-12
 
 
-def test_hausdorff_and_alignment():
+def test_alignment_undoes_a_rigid_motion():
     P, F = grid(3, 3, 5.0)
     V = np.zeros((len(P), 3))
     V[:, :2] = P
@@ -53,39 +55,25 @@ def test_hausdorff_and_alignment():
     R = np.array([[np.cos(t), 0, np.sin(t)], [0, 1, 0], [-np.sin(t), 0, np.cos(t)]])
     W = V @ R.T + [1, 2, 3]
     np.testing.assert_allclose(rigid_align(W, V), V, atol=1e-9)
-    assert hausdorff(V, F, V, F)["max"] == 0
-    U = V.copy()
-    U[:, 2] += 0.25
-    h = hausdorff(U, F, V, F)
-    assert abs(h["max"] - 0.25) < 1e-9 and abs(h["mean"] - 0.25) < 1e-9
-
-
-def test_boundary_loops_and_hinge_lookup():
-    P, F = grid(2, 2, 1.0)
-    em = edge_map(F)
-    loops = boundary_loops(F, em)
-    assert len(loops) == 1 and len(loops[0]) == 8
-    inner = np.nonzero(em.interior)[0]
-    np.testing.assert_array_equal(hinge_edge_ids(em, em.edges[inner][:, ::-1]), inner)
 
 
 def test_least_squares_settles_disagreeing_loops():
     from fab.predicted import relax_fold
 
     P, F = hexagon_fan(10.0)
-    em = edge_map(F)
-    ang = np.zeros(len(em.edges))
-    ang[em.interior] = np.radians(30)
+    em = topology(F, len(P))
+    ang = np.zeros(len(em.E))
+    ang[interior(em)] = np.radians(30)
     tree = fold_pattern(P, F, ang, em)
     V = relax_fold(P, F, ang, em, tree, iters=80, hinge_weight=0.1)
-    L0 = np.linalg.norm(P[em.edges[:, 0]] - P[em.edges[:, 1]], axis=1)
+    L0 = np.linalg.norm(P[em.E[:, 0]] - P[em.E[:, 1]], axis=1)
 
     def strain(X):
-        return np.abs(np.linalg.norm(X[em.edges[:, 0]] - X[em.edges[:, 1]], axis=1) / L0 - 1).max()
+        return np.abs(np.linalg.norm(X[em.E[:, 0]] - X[em.E[:, 1]], axis=1) / L0 - 1).max()
 
     assert strain(V) < 0.5 * strain(tree.vertices)
     # every panel keeps folding the same way, most of the way
-    got = dihedral_angles(V, F, em)[em.interior]
+    got = edge_fold_angles(V, F, em)[interior(em)]
     assert np.all(got > np.radians(5))
 
 
@@ -93,9 +81,9 @@ def test_least_squares_keeps_a_consistent_fold():
     from fab.predicted import relax_fold
 
     P, F = strip(4, 10.0)
-    em = edge_map(F)
-    ang = np.zeros(len(em.edges))
-    ang[em.interior] = np.linspace(-1, 1, em.interior.sum())
+    em = topology(F, len(P))
+    ang = np.zeros(len(em.E))
+    ang[interior(em)] = np.linspace(-1, 1, interior(em).sum())
     tree = fold_pattern(P, F, ang, em)
     V = relax_fold(P, F, ang, em, tree, iters=10)
     np.testing.assert_allclose(rigid_align(V, tree.vertices), tree.vertices, atol=1e-6)
@@ -103,7 +91,7 @@ def test_least_squares_keeps_a_consistent_fold():
 
 def test_boundary_loop_runs_round_a_cut_slit(tmp_path):
     from fab.bundle_io import read_bundle
-    from fab.cutfile import write_svg
+    from fab.cutfile import cut_loops, write_svg
     from synth import make_bundle
 
     P, F = grid(4, 2, 1.0)  # vertex (i, j) is j * 5 + i
@@ -115,10 +103,9 @@ def test_boundary_loop_runs_round_a_cut_slit(tmp_path):
     for old, new in dup.items():
         F[top & np.any(F == old, axis=1)] = np.where(F[top & np.any(F == old, axis=1)] == old, new,
                                                      F[top & np.any(F == old, axis=1)])
-    em = edge_map(F)
-    loops = boundary_loops(F, em)
+    loops = cut_loops(F, topology(F, len(P)))
     assert len(loops) == 1 and len(loops[0]) == 12 + 2 + 2  # the outline plus both lips of the slit
-    make_bundle(tmp_path / "b", P, F, lambda e: np.zeros(len(e.edges)))
+    make_bundle(tmp_path / "b", P, F, lambda e: np.zeros(len(e.E)))
     b = read_bundle(tmp_path / "b")
     write_svg(tmp_path / "c.svg", [b.pattern_mm[loops[0]]], np.zeros((4, 2)), np.zeros((0, 2)), 1.0, (10, 10))
     assert (tmp_path / "c.svg").read_text().count('class="cut"') == 1

@@ -6,12 +6,11 @@ import json
 import re
 import shutil
 
-import numpy as np
 import pytest
 
 from fab.cli import main
 from fab.verdict import check_limit, parse_error_limit, verdict
-from synth import make_bundle, strip, strip_angles
+from synth import make_bundle, strip, strip_angles, vertical_angles
 
 PLAN_KEYS = ["job_dir", "name", "layers", "policy", "hinges", "panels_vanished", "predicted", "gap_error_px_max",
              "gap_hinges_measured", "verdict", "max_predicted_error", "warnings"]
@@ -145,8 +144,7 @@ def test_a_bad_limit_is_a_usage_error(bundle, small_printer, tmp_path, capsys):
 def test_no_nan_when_no_gap_could_be_measured(tmp_path, small_printer, capsys):
     P, F = strip(4, 10.0)
     # 20 degrees is below the paper's calibrated range: --policy rigid prints every hinge rigid, no gap to measure
-    make_bundle(tmp_path / "d", P, F, lambda em: np.where(
-        em.interior & (np.abs(np.subtract(*P[em.edges].transpose(1, 0, 2)[..., 0])) < 1e-9), np.radians(20.0), 0.0))
+    make_bundle(tmp_path / "d", P, F, vertical_angles(P, 20.0))
     assert main(["plan", str(tmp_path / "d"), "--printer", str(small_printer[0]), "-o", str(tmp_path / "j"),
                  "--policy", "rigid"]) == 0
     cap = capsys.readouterr()

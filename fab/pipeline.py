@@ -1,0 +1,371 @@
+"""What each fab command does, as functions of typed options: the application layer under the CLI.
+
+    design_mesh(mesh, out_dir, DesignOptions)    -> DesignResult   the design bundle (fab design)
+    plan_job(design_dir, out_dir, PlanOptions)   -> dict           the print job and its report (fab plan)
+    print_job(job_dir, PrintOptions)             -> int            a print or a dry run (fab print)
+    write_report(design_dir, out, ...)           -> dict           the HTML page (fab report)
+    inspect_part(scan, design_dir, ...)          -> dict           a scan against the design (fab inspect)
+
+The ``fab.cmd_*`` modules parse the command line into these options, call these functions and print what they
+return; ``fab make`` (fab.cmd_make) calls them in turn. Each function checks its outputs before its work (nothing a
+user made is replaced) and writes them atomically; an expected problem is a FabError or DesignError naming the
+file, key or option, the CLI's exit code 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import pathlib
+import time
+from dataclasses import dataclass
+
+from calibration import POLICIES
+from design.errors import DesignError
+from fab.errors import FabError
+from fab.verdict import ErrorLimit
+
+# more faces than this are simplified first (design/simplify.py says why); --max-faces 0 keeps them all. Measured
+# on sub_mountain_loop1 (202k faces; benchmarks/results_design.md, 2026-12-15, commit 9d3560b): simplified to 35k
+# it designs in 36 s wall (0.174 % against the mesh given), to 50k in 49 s (0.150 %): 35k keeps the whole run
+# under a minute with room for this machine's swings in speed (up to 1.8x between runs), and the largest mesh the
+# cut benchmarks use (face_mask_bff, 34k) as it is
+DEFAULT_MAX_FACES = 35_000
+# fewer Hausdorff samples than this measure too little of a surface to compare designs (fab inspect's bound)
+MIN_SAMPLES = 100
+CUT_MODES = ("none", "interior", "hybrid", "boundary")
+
+
+def _quiet(*args, **kwargs) -> None:
+    """A progress callback that shows nothing."""
+
+
+# ---------------------------------------------------------------------------------------------- fab design
+
+@dataclass(frozen=True)
+class DesignOptions:
+    """How ``fab design`` designs a mesh; validated when built (the messages name the command's options).
+
+    Attributes
+    ----------
+    unit_mm : size of one model unit in millimetres.
+    lam : the fold's rigidity weight (the paper's lambda).
+    max_rounds : flatten/fold rounds of the inner loop at most.
+    samples : Hausdorff samples per surface.
+    max_faces : a mesh with more faces is simplified first; 0 keeps every face.
+    accept_flat : write a design whose folded shape collapsed to the flat sheet (a warning, not an error).
+    cuts : one of :data:`CUT_MODES`.
+    tolerance, max_cut_length : lengths in model units, or percentages of the diagonal ("2%").
+    xi_deg : the angle-sum band around 360 degrees left uncut.
+    constraints : a constraints YAML file (design.constraints), or None.
+
+    Raises
+    ------
+    DesignError
+        For a value out of range.
+    """
+
+    unit_mm: float = 1.0
+    lam: float = 10.0
+    max_rounds: int = 20
+    samples: int = 20000
+    max_faces: int = DEFAULT_MAX_FACES
+    accept_flat: bool = False
+    cuts: str = "none"
+    tolerance: str = "1%"
+    max_cut_length: str | None = None
+    xi_deg: float = 180.0 / 16
+    constraints: str | None = None
+
+    def __post_init__(self):
+        if self.unit_mm <= 0:
+            raise DesignError(f"--unit-mm must be positive, got {self.unit_mm}")
+        if self.max_faces < 0:
+            raise DesignError(f"--max-faces must be 0 (keep every face) or a face count, got {self.max_faces}")
+        if not self.lam > 0:
+            raise DesignError(f"--lambda must be positive (the paper's is 10), got {self.lam}")
+        if self.max_rounds < 1:
+            raise DesignError(f"--max-rounds must be 1 or more, got {self.max_rounds}")
+        if self.samples < MIN_SAMPLES:
+            raise DesignError(f"--samples must be at least {MIN_SAMPLES}, got {self.samples}")
+        if self.cuts not in CUT_MODES:
+            raise DesignError(f"--cuts must be one of {', '.join(CUT_MODES)}, got {self.cuts!r}")
+
+    def cut_parameters(self):
+        """The cut options as a design.kirigami.CutParameters, or None for a design without cuts or constraints.
+
+        Raises
+        ------
+        DesignError
+            For a bad tolerance, cut-length budget or xi.
+        """
+        from design.kirigami import CutParameters, parse_length
+
+        if self.cuts == "none" and not self.constraints:
+            return None
+        tol, tol_rel = parse_length(self.tolerance)
+        if not self.xi_deg >= 0:
+            raise DesignError(f"--xi-deg must be zero or positive, got {self.xi_deg}")
+        budget, budget_rel = (parse_length(self.max_cut_length, "--max-cut-length")
+                              if self.max_cut_length is not None else (None, None))
+        return CutParameters(mode=self.cuts, tolerance=tol,
+                             tolerance_rel=tol_rel if tol_rel is not None else 0.01,
+                             xi_rad=math.radians(self.xi_deg), max_cut_length=budget, max_cut_length_rel=budget_rel)
+
+
+@dataclass(frozen=True)
+class DesignResult:
+    """A written design: the design (design.optimize.Design), its report.json, and the bundle's folder."""
+
+    design: object
+    report: dict
+    out_dir: pathlib.Path
+
+
+def design_mesh(mesh_path, out_dir, options: DesignOptions = DesignOptions(), *, force: bool = False,
+                progress=None) -> DesignResult:
+    """Design ``mesh_path`` and write the design bundle at ``out_dir`` (docs/bundle-format.md).
+
+    Steps: the options' cut parameters and the output folder are checked before the work; the mesh is read,
+    simplified past ``options.max_faces``, designed (with cuts when asked), checked to fold
+    (:func:`fab.design_report.check_folds`), reported (:func:`fab.design_report.design_report`) and written.
+
+    Raises
+    ------
+    DesignError
+        For a bad mesh or option, a design that failed to fold (unless ``options.accept_flat``), or an
+        ``out_dir`` that may not be replaced (an earlier bundle is, with ``force``).
+    """
+    from design.bundle import check_bundle_target, write_bundle
+    from fab.design_report import check_folds, design_report, design_surface_of, measure_against_given
+
+    progress = progress or _quiet
+    cut = options.cut_parameters()  # before the work, too
+    inputs = [mesh_path] + ([options.constraints] if options.constraints else [])
+    check_bundle_target(out_dir, force=force, keep=inputs)  # before the minutes of work, and again at the end
+    t0 = time.perf_counter()
+    got = _intake(mesh_path, options, progress)
+    design = design_surface_of(got.mesh, options, cut, progress, simplified=got.simplified is not None)
+    if got.simplified is not None:
+        got.simplified["metrics_vs_input"] = measure_against_given(design, got.given, got.given_tree,
+                                                                   options.samples)
+    check_folds(design, mesh_path, options.accept_flat)
+    report = design_report(design, got.report, options.unit_mm, time.perf_counter() - t0, got.simplified)
+    progress("writing", None, str(out_dir))
+    write_bundle(out_dir, design, report, unit_mm=options.unit_mm, force=force, keep=inputs)
+    return DesignResult(design=design, report=report, out_dir=pathlib.Path(out_dir))
+
+
+@dataclass(frozen=True)
+class _Intake:
+    """The mesh as given, the mesh designed (simplified past ``max_faces``), the intake report, and when it was
+    simplified the simplification's report and the given mesh's closest-point tree (else None)."""
+
+    given: object
+    mesh: object
+    report: object
+    simplified: dict | None = None
+    given_tree: object = None
+
+
+def _intake(mesh_path, options: DesignOptions, progress) -> _Intake:
+    from design.closest_point import ClosestPoint
+    from design.intake import load_mesh
+    from design.simplify import simplify
+
+    mesh, intake = load_mesh(mesh_path)
+    progress("intake", None, f"{len(mesh.V)} vertices, {len(mesh.F)} faces; merged {intake.merged_vertices} "
+                             f"duplicate vertices, dropped {intake.dropped_degenerate_faces} degenerate faces")
+    if not (options.max_faces and len(mesh.F) > options.max_faces):
+        return _Intake(given=mesh, mesh=mesh, report=intake)
+    tree = ClosestPoint(mesh.V, mesh.F)  # for the simplification's and the designs' figures
+    simpler, simp = simplify(mesh, options.max_faces, source=str(mesh_path), samples=options.samples, tree=tree)
+    h = simp.hausdorff
+    progress("intake", None, f"simplified to {len(simpler.F)} faces (--max-faces {options.max_faces}): Hausdorff "
+                             f"to the input mean {100 * h['hausdorff_mean_rel']:.3f} % max "
+                             f"{100 * h['hausdorff_max_rel']:.3f} % of its diagonal")
+    return _Intake(given=mesh, mesh=simpler, report=intake, simplified=simp.as_dict(), given_tree=tree)
+
+
+# ---------------------------------------------------------------------------------------------- fab plan
+
+@dataclass(frozen=True)
+class PlanOptions:
+    """How ``fab plan`` plans a job.
+
+    Attributes
+    ----------
+    printer : the printer profile's path.
+    calibration : a calibration file's path, or None for the paper's fit (fab.hinge_widths.load_calibration).
+    policy : one of calibration.POLICIES, for the angles outside the calibrated range.
+    max_error : refuse a plan whose predicted part is further than this from the design (None: no limit).
+    name : the job's name (default: the design folder's).
+
+    Raises
+    ------
+    FabError
+        For an unknown policy.
+    """
+
+    printer: str | os.PathLike
+    calibration: str | os.PathLike | None = None
+    policy: str = "error"
+    max_error: ErrorLimit | None = None
+    name: str | None = None
+
+    def __post_init__(self):
+        if self.policy not in POLICIES:
+            raise FabError(f"unknown policy {self.policy!r}; use one of {', '.join(POLICIES)}")
+
+
+def plan_job(design_dir, out_dir, options: PlanOptions, *, force: bool = False, progress=None, now=None) -> dict:
+    """Plan the bundle at ``design_dir`` for ``options.printer`` and write the job at ``out_dir``
+    (docs/job-format.md); returns the job's report.
+
+    Steps: the output folder, the job's name, the profile and its layers' Z are checked before the masks'
+    seconds; the plan (:func:`fab.plan.make_plan`), its distance to input.obj and its verdict (fab.verdict);
+    past ``options.max_error`` nothing is written; else the job is written atomically (fab.job).
+
+    Raises
+    ------
+    FabError
+        On any user-fixable problem, or a predicted error past ``options.max_error``; ``out_dir`` is then left as
+        it was.
+    """
+    from design.atomic import atomic_directory, check_replaceable
+    from fab.bundle_io import read_bundle
+    from fab.hinge_widths import load_calibration
+    from fab.job import is_job_dir, job_name, layer_table, write_job
+    from fab.plan import make_plan
+    from fab.printer_profile import load_profile
+    from fab.verdict import check_limit, distance_to_input, verdict
+
+    progress = progress or _quiet
+    out = pathlib.Path(out_dir)
+    inputs = [p for p in (design_dir, options.printer, options.calibration) if p]
+    check_replaceable(out, force=force, is_own=is_job_dir, what="a print job", keep=inputs, error=FabError)
+    name = job_name(design_dir, options.name)
+    profile = load_profile(options.printer)
+    layer_table(profile)  # every layer's Z within the travel and rising, before the masks' seconds
+    bundle = read_bundle(design_dir)
+    cal = load_calibration(options.calibration, profile)
+    plan = make_plan(bundle, profile, cal, policy=options.policy, progress=progress)
+    progress("distance to input.obj")
+    plan.report["predicted"]["to_input"] = distance_to_input(bundle, plan.predicted)
+    v = verdict(plan.report)
+    plan.report["verdict"] = v.as_dict()
+    limit = options.max_error
+    if limit is not None:
+        past = check_limit(v, limit)
+        plan.report["max_predicted_error"] = {"limit": limit.text, "limit_mm": limit.limit_mm(v.diagonal_mm),
+                                              "passed": past is None}
+        if past:
+            raise FabError(f"{past}; {out} not written")
+    with atomic_directory(out) as tmp:
+        return write_job(plan, tmp, name=name, progress=progress, now=now)
+
+
+# ---------------------------------------------------------------------------------------------- fab print
+
+@dataclass(frozen=True)
+class PrintOptions:
+    """How ``fab print`` runs a job: on the printer (``port`` and ``projector``) or simulated (``sim``), with the
+    options of that command (fab.cmd_print)."""
+
+    run_dir: str | None = None
+    port: str | None = None
+    projector: str | None = None
+    sim: bool = False
+    faults: str = ""
+    seed: int = 0
+    dialect: str = "marlin"
+    baud: int | None = None
+    yes: bool = False
+    json: bool = False
+    quiet: bool = False
+
+
+def print_job(job_dir, options: PrintOptions) -> int:
+    """Print the job at ``job_dir`` (or dry-run it): ``fab print`` itself (fab.cmd_print.run, where the operator's
+    keys, the simulator and its ledger check are), given these options. Returns its exit code (0, or 3 when the
+    simulator's ledger differs from the job); its messages go to stdout and stderr as the command's.
+
+    Raises
+    ------
+    drivers' errors (JobError, PrinterError, ...), KeyboardInterrupt
+        As ``fab print``: the projector black first.
+    """
+    from fab.cmd_print import run
+
+    return int(run(argparse.Namespace(job_dir=str(job_dir), resume=None, **dataclasses.asdict(options))) or 0)
+
+
+# ---------------------------------------------------------------------------------------------- fab report
+
+def write_report(design_dir, out, job_dir=None, run_dir=None, hinge_rows: int = 40) -> dict:
+    """Build the report page (fab.report_html) and write it atomically at ``out``; returns the summary (images,
+    figures, absent parts, ``report`` and ``bytes``).
+
+    Raises
+    ------
+    FabError
+        For unreadable inputs, or an ``out`` that is a folder, a file other than an HTML page, or unwritable.
+    """
+    from fab.report_file import check_page_target, write_page
+    from fab.report_html import build_report
+
+    out = pathlib.Path(out)
+    check_page_target(out)
+    page, summary = build_report(design_dir, job_dir=job_dir, run_dir=run_dir, hinge_rows=hinge_rows)
+    write_page(out, page)
+    summary["report"] = str(out)
+    summary["bytes"] = len(page.encode("utf-8"))
+    return summary
+
+
+# ---------------------------------------------------------------------------------------------- fab inspect
+
+def inspect_part(scan_path, design_dir, out=None, scan_unit_mm: float = 1.0, samples: int = 20000,
+                 force: bool = False) -> dict:
+    """Align the scan to the design's folded shape and measure it (fab.inspect_scan); returns the report, and
+    writes ``out`` when given (atomically: a new or empty folder, or with ``force`` the output of an earlier
+    inspect; nothing else is replaced).
+
+    Raises
+    ------
+    FabError
+        A missing or unreadable scan or bundle, a non-positive unit, an ``out`` that may not be replaced.
+    """
+    import numpy as np
+
+    from design.atomic import atomic_directory, check_replaceable
+    from fab.bundle_io import read_bundle
+    from fab.inspect_scan import (OUT_FILES, inspect, is_inspect_dir, load_scan, write_aligned_scan,
+                                  write_heatmap_png)
+
+    if not scan_unit_mm > 0:
+        raise FabError(f"--scan-unit-mm must be positive, got {scan_unit_mm}")
+    if samples < MIN_SAMPLES:
+        raise FabError(f"--samples must be at least {MIN_SAMPLES}, got {samples}")
+    if out:
+        check_replaceable(out, force=force, is_own=is_inspect_dir, what="the output of fab inspect",
+                          keep=[scan_path, design_dir], error=FabError)
+    bundle = read_bundle(design_dir)
+    scan = load_scan(scan_path, scan_unit_mm)
+    used = np.unique(bundle.faces)
+    remap = np.full(len(bundle.folded_mm), -1)
+    remap[used] = np.arange(len(used))
+    Vd, Fd = bundle.folded_mm[used], remap[bundle.faces]
+    report, reg, d_face = inspect(scan, Vd, Fd, samples=samples)
+    report["design_dir"] = str(design_dir)
+    if out:
+        out = pathlib.Path(out)
+        with atomic_directory(out) as tmp:
+            report["heatmap_max_mm"] = write_heatmap_png(tmp / OUT_FILES["heatmap"], Vd, Fd, d_face)
+            write_aligned_scan(tmp / OUT_FILES["aligned_scan"], scan, reg)
+            report["files"] = {k: str(out / name) for k, name in OUT_FILES.items()}
+            (tmp / OUT_FILES["report"]).write_text(json.dumps(report, indent=1))
+    return report
