@@ -89,9 +89,9 @@ def rows_for(name: str, modes, out, cache=None, extra=None):
                    overlap=f.get("overlap_area", 0.0), flipped=f["flipped_faces"], where=where)
         if out:
             from design.bundle import write_bundle
-            from fab.cmd_design import build_report
+            from fab.design_report import design_report
 
-            write_bundle(pathlib.Path(out) / f"{path.stem}-{mode}", d, build_report(d, intake, 1.0, elapsed),
+            write_bundle(pathlib.Path(out) / f"{path.stem}-{mode}", d, design_report(d, intake, 1.0, elapsed),
                          force=True)
 
 

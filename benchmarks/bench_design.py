@@ -57,7 +57,7 @@ def one(path: str, max_faces: int) -> dict:
 
 
 def main(argv=None) -> None:
-    from fab.cmd_design import DEFAULT_MAX_FACES
+    from fab.pipeline import DEFAULT_MAX_FACES
 
     argv = sys.argv[1:] if argv is None else argv
     max_faces = DEFAULT_MAX_FACES

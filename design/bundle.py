@@ -17,7 +17,7 @@ from design.render import render_pattern_svg, render_preview_png
 
 # every file of a bundle (docs/bundle-format.md); a folder holding anything else is not one, and is never replaced
 BUNDLE_FILES = ("input.obj", "folded.obj", "pattern.obj", "hinges.csv", "report.json", "pattern.svg", "preview.png")
-# keys of report.json that every bundle written by write_bundle has (fab.cmd_design.build_report)
+# keys of report.json that every bundle written by write_bundle has (fab.design_report.design_report)
 _REPORT_KEYS = ("software_version", "units", "vertex_source", "metrics", "parameters")
 # the columns of hinges.csv; length is written for people and not read
 HINGE_COLUMNS = ("v0", "v1", "angle_rad", "length")
