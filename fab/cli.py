@@ -8,7 +8,6 @@ from :mod:`fab.exitcodes`, never a traceback.
 from __future__ import annotations
 
 import argparse
-import difflib
 import importlib
 import logging
 import re
@@ -58,6 +57,8 @@ class _Parser(argparse.ArgumentParser):
         return out
 
     def unknown_option_message(self, word: str) -> str:
+        from fab.config_keys import closest
+
         hint = closest(word, [o for a in self._actions for o in a.option_strings])
         return f"unrecognized option {word}" + (f"; did you mean {hint}?" if hint else f" (see {self.prog} --help)")
 
@@ -69,19 +70,11 @@ class _Parser(argparse.ArgumentParser):
                 message = self.unknown_option_message(unknown[0])
         m = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)$", message)
         if m:
+            from fab.config_keys import closest
+
             hint = closest(m.group(1), re.findall(r"'([^']*)'", m.group(2)))
             message += f"; did you mean '{hint}'?" if hint else ""
         self.exit(USAGE, f"{self.prog}: error: {message}\n")
-
-
-def closest(word: str, candidates) -> str | None:
-    """The candidate ``word`` was most likely meant as: the only one it begins, else the nearest by difflib."""
-    candidates = list(candidates)
-    starts = [c for c in candidates if c.startswith(word)] if len(word) > 2 else []
-    if len(starts) == 1:
-        return starts[0]
-    near = difflib.get_close_matches(word, candidates, n=1, cutoff=0.6)
-    return near[0] if near else None
 
 
 def _deepest_parser(parser: argparse.ArgumentParser, args) -> argparse.ArgumentParser:

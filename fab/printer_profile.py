@@ -7,136 +7,103 @@ did-you-mean, Klipper style ("unknown key 'expsoure_s' in printer.yaml: stack.bo
 
 from __future__ import annotations
 
-import difflib
-import math
+import json
 import pathlib
 from dataclasses import dataclass, field
 
 from drivers.gcode import command_problem
 from drivers.job import EXPOSURE_CEILING_S
+from fab.config_keys import Key, SameAs, Section, check, json_schema
 from fab.errors import FabError
 
 LAYER_NAMES = ("body_front", "constraining_front", "body_back", "constraining_back")
 GCODE_KEYS = (("z_stage", "home_gcode"), ("light", "on_gcode"), ("light", "off_gcode"))  # sent to the printer
 
-class SameAs:
-    """A default that copies another key of the same section."""
 
-    def __init__(self, key: str):
-        self.key = key
+def _layer(doc: str) -> Section:
+    return Section(doc, {
+        "thickness_um": Key(int, "the layer's thickness", 1, 5000),
+        "slice_um": Key(int, "the height of one slice, at most thickness_um (the last slice is capped at it)",
+                        1, 1000),
+        "exposure_s": Key(float, "the exposure of every slice but the first; at most limits.max_exposure_s",
+                          0.01, 600.0),
+        "exposure_first_s": Key(float, "the first slice's exposure (it bonds to the film or to the body); at most "
+                                       "limits.max_exposure_s", 0.01, 600.0, SameAs("exposure_s")),
+    })
 
 
-# key -> (type, lo, hi, default); default None = required. Nested dicts are sub-schemas.
-_LAYER = {
-    "thickness_um": (int, 1, 5000, None),
-    "slice_um": (int, 1, 1000, None),
-    "exposure_s": (float, 0.01, 600.0, None),
-    "exposure_first_s": (float, 0.01, 600.0, SameAs("exposure_s")),
-}
+# fab.config_keys.check reads profiles with this table; docs/printer-profile.schema.json is made from it
 SCHEMA = {
-    "name": (str, None, None, "printer"),
-    "projector": {
-        "width_px": (int, 16, 16384, None),
-        "height_px": (int, 16, 16384, None),
-        "pitch_x_um": (float, 1.0, 1000.0, None),
-        "pitch_y_um": (float, 1.0, 1000.0, None),
-        "orientation": (("landscape", "portrait"), None, None, "landscape"),
-        "mirror_x": (bool, None, None, False),
-        "mirror_y": (bool, None, None, False),
-    },
-    "build_area": {
-        "width_mm": (float, 1.0, 2000.0, None),
-        "height_mm": (float, 1.0, 2000.0, None),
-        "edge_margin_mm": (float, 0.0, 100.0, 2.0),
-    },
-    "flip_axis": (("vertical", "horizontal"), None, None, "vertical"),
-    "stack": {
-        "film": {"thickness_um": (int, 1, 5000, None)},
-        "body_front": _LAYER,
-        "constraining_front": _LAYER,
-        "body_back": _LAYER,
-        "constraining_back": _LAYER,
-    },
-    "masks": {
-        "supersample": (int, 1, 16, 4),
-        "constraining_margin_mm": (float, 0.001, 20.0, 0.3),
-        "fiducial_diameter_mm": (float, 0.1, 50.0, 2.0),
-        "fiducial_inset_mm": (float, 0.0, 100.0, 3.0),
-        "film_margin_mm": (float, 0.0, 100.0, 6.0),
-        "min_panel_inradius_mm": (float, 0.0, 10.0, 0.0),
-        "cut_clearance_mm": (float, 0.0, 10.0, 0.2),
-    },
-    "z_stage": {
-        "min_um": (int, 0, 10_000_000, 0),
-        "max_um": (int, 1, 10_000_000, None),
-        "feed_mm_min": (float, 0.1, 10000.0, None),
-        "home_gcode": (str, None, None, "G28 Z"),
-    },
-    "light": {
-        "mode": (("gcode", "projector"), None, None, "gcode"),
-        "on_gcode": (str, None, None, "M106 S255"),
-        "off_gcode": (str, None, None, "M107"),
-    },
-    "serial": {"baud": (int, 300, 10_000_000, 115200)},
-    "limits": {"max_exposure_s": (float, 0.01, EXPOSURE_CEILING_S, 120.0)},
-    "sl1": {
-        # "": SL1/SL1S where the projector is that printer's display, else the profile's name (fab.sl1)
-        "printer_model": (str, None, None, ""),
-        "printer_profile": (str, None, None, "fab4d"),
-        "material_name": (str, None, None, "resin"),
-    },
+    "name": Key(str, "the printer's name, one line (the .sl1's printerModel unless sl1.printer_model names "
+                     "another)", default="printer"),
+    "projector": Section("the projector, measured at the build plane", {
+        "width_px": Key(int, "the image's width at the native mode, which masks are drawn at", 16, 16384),
+        "height_px": Key(int, "the image's height at the native mode", 16, 16384),
+        "pitch_x_um": Key(float, "one pixel's width at the build plane, measured, not nominal", 1.0, 1000.0),
+        "pitch_y_um": Key(float, "one pixel's height at the build plane, measured, not nominal", 1.0, 1000.0),
+        "orientation": Key(("landscape", "portrait"), "written to the .sl1's display_orientation",
+                           default="landscape"),
+        "mirror_x": Key(bool, "the optics mirror the image left-right: masks are mirrored before writing",
+                        default=False),
+        "mirror_y": Key(bool, "the optics mirror the image top-bottom: masks are mirrored before writing",
+                        default=False),
+    }),
+    "build_area": Section("the build plate", {
+        "width_mm": Key(float, "the plate's width; the usable area is the plate within the projected image",
+                        1.0, 2000.0),
+        "height_mm": Key(float, "the plate's height", 1.0, 2000.0),
+        "edge_margin_mm": Key(float, "kept clear along every edge of the usable area", 0.0, 100.0, 2.0),
+    }),
+    "flip_axis": Key(("vertical", "horizontal"), "the image axis the film is turned over about between the front "
+                                                 "and the back layers", default="vertical"),
+    "stack": Section("the paper's five layers around the film, in print order", {
+        "film": Section("the pre-strained polystyrene film", {
+            "thickness_um": Key(int, "the film's thickness (h in the calibration law)", 1, 5000),
+        }),
+        "body_front": _layer("the front body layer (the panels), printed on the film"),
+        "constraining_front": _layer("the front constraining layer, printed on the front body"),
+        "body_back": _layer("the back body layer, printed after the film is turned over"),
+        "constraining_back": _layer("the back constraining layer, printed on the back body"),
+    }),
+    "masks": Section("how the masks and the film cut file are drawn", {
+        "supersample": Key(int, "anti-aliasing: a pixel's gray is its covered area on a canvas this many times "
+                                "finer", 1, 16, 4),
+        "constraining_margin_mm": Key(float, "a constraining strip is the hinge's gap plus this much on each side",
+                                      0.001, 20.0, 0.3),
+        "fiducial_diameter_mm": Key(float, "the diameter of the three alignment discs", 0.1, 50.0, 2.0),
+        "fiducial_inset_mm": Key(float, "the fiducials sit this far outside the pattern's box", 0.0, 100.0, 3.0),
+        "film_margin_mm": Key(float, "the film piece's outline lies this far outside the pattern's box",
+                              0.0, 100.0, 6.0),
+        "min_panel_inradius_mm": Key(float, "accepted and range-checked, but nothing reads it yet", 0.0, 10.0, 0.0),
+        "cut_clearance_mm": Key(float, "bare film between the panels on the two sides of a cut", 0.0, 10.0, 0.2),
+    }),
+    "z_stage": Section("the Z stage: heights of the build plate above the vat floor", {
+        "min_um": Key(int, "the lowest the plate may go", 0, 10_000_000, 0),
+        "max_um": Key(int, "the highest the plate may go; above min_um", 1, 10_000_000),
+        "feed_mm_min": Key(float, "the Z feed rate", 0.1, 10000.0),
+        "home_gcode": Key(str, "the G-code that homes Z (one line, no M112)", default="G28 Z"),
+    }),
+    "light": Section("how the UV light is switched", {
+        "mode": Key(("gcode", "projector"), "gcode: the board switches the light with on_gcode and off_gcode; "
+                                            "projector: the image is the light", default="gcode"),
+        "on_gcode": Key(str, "the G-code that switches the light on (one line; may be empty in projector mode)",
+                        default="M106 S255"),
+        "off_gcode": Key(str, "the G-code that switches the light off (one line; may be empty in projector mode)",
+                         default="M107"),
+    }),
+    "serial": Section("the serial line to the board", {
+        "baud": Key(int, "the baud rate", 300, 10_000_000, 115200),
+    }),
+    "limits": Section("safety limits the whole stack is checked against", {
+        "max_exposure_s": Key(float, "no exposure in the stack may exceed this", 0.01, EXPOSURE_CEILING_S, 120.0),
+    }),
+    "sl1": Section("the Prusa SL1 archives (.sl1) fab plan writes", {
+        "printer_model": Key(str, "the printerModel to claim; empty: SL1 or SL1S where the projector is that "
+                                  "printer's display, else the profile's name", default=""),
+        "printer_profile": Key(str, "the .sl1's printerProfile", default="fab4d"),
+        "material_name": Key(str, "the .sl1's materialName", default="resin"),
+    }),
 }
-
-
-def _check(data, schema, where: str, source: str) -> dict:
-    if not isinstance(data, dict):
-        raise FabError(f"{source}: {where or 'top level'} must be a mapping, got {type(data).__name__}")
-    for key in data:
-        if key not in schema:
-            near = difflib.get_close_matches(str(key), list(schema), n=1)
-            hint = f"; did you mean '{near[0]}'?" if near else f"; known keys: {', '.join(schema)}"
-            raise FabError(f"unknown key '{key}' in {source}" + (f": {where}" if where else "") + hint)
-    out = {}
-    for key, spec in schema.items():
-        path = f"{where}.{key}" if where else key
-        if isinstance(spec, dict):
-            if key not in data:
-                if all(not isinstance(v, dict) and v[3] is not None for v in spec.values()):
-                    out[key] = _check({}, spec, path, source)
-                    continue
-                raise FabError(f"{source}: missing section '{path}'")
-            out[key] = _check(data[key], spec, path, source)
-            continue
-        typ, lo, hi, default = spec
-        if key not in data:
-            if default is None:
-                raise FabError(f"{source}: missing key '{path}'")
-            out[key] = out[default.key] if isinstance(default, SameAs) else default
-            continue
-        out[key] = _value(data[key], typ, lo, hi, path, source)
-    return out
-
-
-def _value(v, typ, lo, hi, path, source):
-    if isinstance(typ, tuple):
-        if v not in typ:
-            raise FabError(f"{source}: {path} must be one of {', '.join(typ)}, got {v!r}")
-        return v
-    if typ is bool:
-        if not isinstance(v, bool):
-            raise FabError(f"{source}: {path} must be true or false, got {v!r}")
-        return v
-    if typ is str:
-        if not isinstance(v, str):
-            raise FabError(f"{source}: {path} must be a string, got {v!r}")
-        return v
-    if (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
-            or (typ is int and float(v) != int(v))):
-        raise FabError(f"{source}: {path} must be {'an integer' if typ is int else 'a finite number'}, got {v!r}")
-    v = typ(v)
-    if not (lo <= v <= hi):
-        raise FabError(f"{source}: {path} = {v} is out of range [{lo}, {hi}]")
-    return v
 
 
 @dataclass(frozen=True)
@@ -216,7 +183,7 @@ def profile_from_dict(data: dict, source: str = "printer.yaml") -> PrinterProfil
         ``sl1.printer_model`` that names a Prusa printer whose display the projector is not
         (:func:`fab.sl1.printer_model`).
     """
-    raw = _check(data, SCHEMA, "", source)
+    raw = check(data, SCHEMA, source)
     layers = []
     for name in LAYER_NAMES:
         d = raw["stack"][name]
@@ -261,3 +228,14 @@ def load_profile(path) -> PrinterProfile:
     path = pathlib.Path(path)
     data = load_yaml(path, "printer profile")
     return profile_from_dict(data or {}, source=str(path))
+
+
+def json_schema_text() -> str:
+    """The printer profile's JSON Schema, made from :data:`SCHEMA`: the text of docs/printer-profile.schema.json
+    (``make schema`` writes it; a test checks that the file is this text)."""
+    doc = json_schema(SCHEMA, title="fab4d printer profile (printer.yaml)", description=(
+        "The printer profile `fab plan --printer` reads (examples/printer.yaml). Made from fab/printer_profile.py's "
+        "SCHEMA by `make schema`; do not edit. fab also checks what this schema cannot say: slice_um at most "
+        "thickness_um, every exposure at most limits.max_exposure_s, z_stage.min_um below max_um, G-code fit for "
+        "the line protocol, and sl1.printer_model against the projector."))
+    return json.dumps(doc, indent=2, ensure_ascii=False) + "\n"

@@ -1,5 +1,5 @@
 """Read the text files fab is given (printer profiles, bundles' report.json, jobs, run folders) or refuse them
-in one line: a folder, a binary file, UTF-16 text, invalid or too deeply nested YAML/JSON.
+in one line: a folder, a binary file, UTF-16 text, invalid or too deeply nested YAML/JSON, a YAML key given twice.
 
 A UTF-8 byte-order mark (as Excel and Notepad write) is accepted and dropped.
 """
@@ -72,13 +72,16 @@ def load_yaml(path, what: str):
     Raises
     ------
     FabError
-        As :func:`read_text`, and for invalid YAML or nesting too deep to read.
+        As :func:`read_text`, and for invalid YAML (a key given twice in one mapping among it: line, column and
+        key, :class:`fab.config_keys.UniqueKeyLoader`) or nesting too deep to read.
     """
     text = read_text(path, what)
     import yaml
 
+    from fab.config_keys import UniqueKeyLoader
+
     try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=UniqueKeyLoader)  # noqa: S506 - a safe loader
     except yaml.YAMLError as exc:
         raise FabError(f"{what} {path}: not valid YAML ({yaml_reason(exc)})") from None
     except RecursionError:

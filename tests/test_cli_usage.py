@@ -3,7 +3,8 @@ abbreviated options (``--tol`` is not ``--tolerance``)."""
 
 import pytest
 
-from fab.cli import build_parser, closest, main
+from fab.cli import build_parser, main
+from fab.config_keys import closest
 
 
 def usage_error(capsys, argv) -> str:
