@@ -22,13 +22,11 @@ reads is a DesignError naming the file and the entry.
 
 from __future__ import annotations
 
-import codecs
-import difflib
-import pathlib
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from design.config_keys import check_keys, load_yaml
 from design.errors import DesignError
 
 TOP_KEYS = ("forbidden", "preferred", "edge_weights", "cuts")
@@ -49,12 +47,6 @@ class CutConstraints:
     @staticmethod
     def none(n: int) -> "CutConstraints":
         return CutConstraints(np.zeros(n, dtype=bool), np.ones(n), np.ones(n), [])
-
-
-def _unknown(key, allowed, where):
-    hint = difflib.get_close_matches(str(key), allowed, n=1)
-    tip = f"; did you mean '{hint[0]}'?" if hint else f"; expected one of {', '.join(allowed)}"
-    return DesignError(f"{where}: unknown key '{key}'{tip}")
 
 
 def _vector(value, where, name):
@@ -92,9 +84,7 @@ def select_region(entry, V: np.ndarray, F: np.ndarray, where: str, no_ids: str |
     """(n,) bool: the input vertices a region entry selects. ``no_ids``: why vertex and face ids are refused."""
     if not isinstance(entry, dict):
         raise DesignError(f"{where}: a region must be a mapping with one of {', '.join(SELECTORS)}")
-    for key in entry:
-        if key not in REGION_KEYS:
-            raise _unknown(key, REGION_KEYS, where)
+    check_keys(entry, REGION_KEYS, where)
     sel = [k for k in SELECTORS if k in entry]
     if len(sel) != 1:
         raise DesignError(f"{where}: a region needs exactly one of {', '.join(SELECTORS)}, got {sel or 'none'}")
@@ -136,10 +126,9 @@ def _weight(entry, where, default):
 
 
 def _manual_cut(entry, n, where, no_ids=None):
-    if not isinstance(entry, dict) or len(entry) != 1 or next(iter(entry)) not in ("edges", "path"):
-        key = next(iter(entry)) if isinstance(entry, dict) and entry else None
-        if key is not None and key not in ("edges", "path"):
-            raise _unknown(key, ("edges", "path"), where)
+    if isinstance(entry, dict):
+        check_keys(entry, ("edges", "path"), where)
+    if not isinstance(entry, dict) or len(entry) != 1:
         raise DesignError(f"{where}: a cut is {{edges: [[a, b], ...]}} or {{path: [a, b, c, ...]}}")
     key, val = next(iter(entry.items()))
     if no_ids:
@@ -167,9 +156,7 @@ def parse_constraints(data, V: np.ndarray, F: np.ndarray, source: str = "constra
         return out
     if not isinstance(data, dict):
         raise DesignError(f"{source}: the top level must be a mapping with keys {', '.join(TOP_KEYS)}")
-    for key in data:
-        if key not in TOP_KEYS:
-            raise _unknown(key, TOP_KEYS, source)
+    check_keys(data, TOP_KEYS, source)
     forbidden, pref, ew = out.forbidden.copy(), out.preference.copy(), out.edge_weight.copy()
     for name in ("forbidden", "preferred", "edge_weights"):
         entries = data.get(name) or []
@@ -202,29 +189,12 @@ def parse_constraints(data, V: np.ndarray, F: np.ndarray, source: str = "constra
 
 
 def load_constraints(path, V: np.ndarray, F: np.ndarray, no_ids: str | None = None) -> CutConstraints:
-    """Read a constraints YAML file for the input mesh (V, F); ``no_ids`` as in :func:`parse_constraints`."""
-    import yaml
+    """Read a constraints YAML file for the input mesh (V, F); ``no_ids`` as in :func:`parse_constraints`.
 
-    path = pathlib.Path(path)
-    if path.is_dir():
-        raise DesignError(f"constraints file {path} is a folder, not a file")
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise DesignError(f"cannot read constraints file {path}: {exc.strerror}") from None
-    if raw.startswith(codecs.BOM_UTF8):  # as Notepad writes
-        raw = raw[len(codecs.BOM_UTF8):]
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise DesignError(f"{path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); save the "
-                          f"constraints as UTF-8 (a binary or UTF-16 file?)") from None
-    if "\x00" in text:
-        raise DesignError(f"{path}: holds NUL bytes: a binary file (or UTF-16), not a constraints file")
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise DesignError(f"{path}: not valid YAML: {' '.join(str(exc).split())}") from None
-    except RecursionError:
-        raise DesignError(f"{path}: nested too deeply to be a constraints file") from None
-    return parse_constraints(data, V, F, source=str(path), no_ids=no_ids)
+    Raises
+    ------
+    DesignError
+        For a file that cannot be read as YAML (:func:`design.config_keys.load_yaml`) or constraints that are
+        not valid for the mesh (:func:`parse_constraints`).
+    """
+    return parse_constraints(load_yaml(path, "constraints file"), V, F, source=str(path), no_ids=no_ids)
