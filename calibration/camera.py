@@ -16,8 +16,8 @@ import numpy as np
 import yaml
 
 from calibration.atomic_write import atomic_write
+from calibration.config_keys import check_keys, integer, load_yaml, number, text
 from calibration.errors import CalibrationError
-from calibration.keys import check_keys, integer, load_yaml, number, text
 
 log = logging.getLogger(__name__)
 

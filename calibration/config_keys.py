@@ -1,8 +1,13 @@
-"""Checked reading of YAML mappings: unknown keys are rejected with a did-you-mean, values are range-checked.
+"""Checked reading of calibration's YAML files (run files, calibration files, camera files): unknown keys are
+rejected with a did-you-mean, values are range-checked, a key given twice is refused.
 
 Every message names the file and the key path, the value found and what was expected. The files themselves
 are read by :func:`read_text` and :func:`load_yaml`: UTF-8 (a leading byte-order mark, as Excel and Notepad
-write, is dropped); a folder, a binary file, UTF-16 text, or YAML nested too deeply is refused in one line.
+write, is dropped); a folder, a binary file, UTF-16 text, YAML nested too deeply, or a mapping that holds a key
+twice (:class:`UniqueKeyLoader`; PyYAML would keep the last one without a word) is refused in one line.
+
+The packages import nothing from each other, so design, calibration, drivers and fab each keep their own
+copy of the loader and of :func:`closest`; tests/test_config_files.py runs all four over one table.
 """
 
 from __future__ import annotations
@@ -14,11 +19,46 @@ import os
 import pathlib
 from typing import Any, Iterable
 
+import yaml
+
 from calibration.errors import CalibrationError
+
+_MERGE_TAG = "tag:yaml.org,2002:merge"
 
 # checked longest first: a UTF-32 LE mark begins with the UTF-16 LE one
 _OTHER_BOMS = ((codecs.BOM_UTF32_LE, "UTF-32"), (codecs.BOM_UTF32_BE, "UTF-32"), (codecs.BOM_UTF16_LE, "UTF-16"),
                (codecs.BOM_UTF16_BE, "UTF-16"))
+
+
+class UniqueKeyLoader(yaml.SafeLoader):
+    """PyYAML's safe loader that refuses a mapping holding the same key twice (a ConstructorError marking the
+    second one and naming the first); keys merged in with ``<<: *anchor`` may be overridden."""
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            first: dict = {}
+            for key_node, _ in node.value:
+                if key_node.tag == _MERGE_TAG:
+                    continue
+                key = self.construct_object(key_node, deep=deep)
+                try:
+                    seen = first.setdefault(key, key_node)
+                except TypeError:  # an unhashable key: the base constructor refuses it
+                    continue
+                if seen is not key_node:
+                    at = seen.start_mark
+                    raise yaml.constructor.ConstructorError(
+                        None, None, f"duplicate key '{key}' (first at line {at.line + 1}, column {at.column + 1})",
+                        key_node.start_mark)
+        return super().construct_mapping(node, deep=deep)
+
+
+def closest(word, candidates) -> str | None:
+    """The candidate ``word`` was most likely meant as: the only one it begins, else the nearest by difflib."""
+    word, candidates = str(word), [str(c) for c in candidates]
+    starts = [c for c in candidates if c.startswith(word)] if len(word) > 2 else []
+    near = starts if len(starts) == 1 else difflib.get_close_matches(word, candidates, n=1, cutoff=0.6)
+    return near[0] if near else None
 
 
 def read_text(path: str | os.PathLike, what: str) -> str:
@@ -53,18 +93,27 @@ def read_text(path: str | os.PathLike, what: str) -> str:
 
 
 def load_yaml(path: str | os.PathLike, what: str) -> Any:
-    """The YAML document in ``path`` (safe loader); None for an empty file.
+    """The YAML document in ``path`` (:class:`UniqueKeyLoader`); None for an empty file.
 
     Raises
     ------
     CalibrationError
-        As :func:`read_text`, and for invalid YAML or nesting too deep to read.
+        As :func:`read_text` and :func:`parse_yaml`.
     """
-    import yaml
+    return parse_yaml(read_text(path, what), path, what)
 
-    text = read_text(path, what)
+
+def parse_yaml(text: str, path: str | os.PathLike, what: str) -> Any:
+    """The YAML document ``text`` of the file ``path`` (a ``what``, for the messages); None when empty.
+
+    Raises
+    ------
+    CalibrationError
+        For invalid YAML (with line and column; a key given twice in one mapping is invalid) or nesting too deep
+        to read.
+    """
     try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=UniqueKeyLoader)  # noqa: S506 - a safe loader
     except yaml.YAMLError as e:
         mark, problem = getattr(e, "problem_mark", None), getattr(e, "problem", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}: {problem}" if mark is not None and problem \
@@ -88,8 +137,8 @@ def check_keys(mapping: Any, where: str, required: Iterable[str], optional: Iter
     known = required + optional
     for key in mapping:
         if key not in known:
-            hint = difflib.get_close_matches(str(key), known, n=1)
-            extra = f"; did you mean '{hint[0]}'?" if hint else f"; known keys: {', '.join(known)}"
+            hint = closest(key, known)
+            extra = f"; did you mean '{hint}'?" if hint else f"; known keys: {', '.join(known)}"
             raise CalibrationError(f"{where}: unknown key '{key}'{extra}")
     for key in required:
         if key not in mapping:

@@ -28,8 +28,8 @@ import numpy as np
 import yaml
 
 from calibration.atomic_write import atomic_write
+from calibration.config_keys import check_keys, integer, load_yaml, number, text
 from calibration.errors import CalibrationError
-from calibration.keys import check_keys, integer, load_yaml, number, text
 from calibration.piecewise import evaluate, inverse_narrowest, segment_slope
 
 if TYPE_CHECKING:

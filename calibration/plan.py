@@ -11,8 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from calibration import coupon, marker_sheet
+from calibration.config_keys import number
 from calibration.errors import CalibrationError
-from calibration.keys import number
 from calibration.law import Calibration, LawModel, today_utc
 from calibration.run_file import (DIRECTIONS, MARKERS_IN_DICTIONARY, Run, check_new_run_target, new_run_doc,
                                   write_new_run)

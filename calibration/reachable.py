@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from calibration.keys import number
+from calibration.config_keys import number
 from calibration.law import EDGE_TOL_RAD
 
 _PX_TOL = 1e-9  # a width within this many pixels of the range edge counts as inside

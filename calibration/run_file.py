@@ -11,7 +11,6 @@ from __future__ import annotations
 import contextlib
 import csv
 import dataclasses
-import difflib
 import fcntl
 import io
 import logging
@@ -24,8 +23,8 @@ from typing import Iterable, Sequence
 import yaml
 
 from calibration.atomic_write import atomic_write
+from calibration.config_keys import check_keys, closest, integer, load_yaml, number, parse_yaml, read_text, text
 from calibration.errors import CalibrationError
-from calibration.keys import check_keys, integer, load_yaml, number, read_text, text
 
 log = logging.getLogger(__name__)
 
@@ -141,9 +140,9 @@ def _parse(data, where: str) -> Run:
         if hid != i:
             raise CalibrationError(f"{hw}.id: expected {i} (hinges are numbered in order), found {hid}")
         if h["direction"] not in DIRECTIONS:
-            hint = difflib.get_close_matches(str(h["direction"]), DIRECTIONS, n=1)
+            hint = closest(h["direction"], DIRECTIONS)
             raise CalibrationError(f"{hw}.direction: expected valley or mountain, found {h['direction']!r}"
-                                   + (f"; did you mean '{hint[0]}'?" if hint else ""))
+                                   + (f"; did you mean '{hint}'?" if hint else ""))
         if h["markers"] != [2 * i, 2 * i + 1]:
             raise CalibrationError(f"{hw}.markers: expected [{2 * i}, {2 * i + 1}] (hinge k has markers 2k, 2k+1), "
                                    f"found {h['markers']!r}")
@@ -313,7 +312,7 @@ def append_records(path: str | os.PathLike, records: Sequence[Record]) -> Run:
         doc.setdefault("records", None)
         doc["records"] = list(doc["records"] or []) + [record_to_dict(r) for r in records]
         text_out = _dump(doc)
-        after = _parse(yaml.safe_load(text_out), str(path))
+        after = _parse(parse_yaml(text_out, path, "run file"), str(path))
         # append-only: everything recorded before must come back unchanged
         if after.records[:len(before.records)] != before.records or len(after.records) != len(before.records) + len(records):
             raise RuntimeError(f"{path}: refusing a write that would change earlier records")
@@ -344,8 +343,8 @@ def read_records_csv(path: str | os.PathLike, *, source: str, time: str) -> list
     known = ["hinge", "angle_deg", "angle_rad", "width_mm", "note"]
     for c in cols:
         if c and c not in known:
-            hint = difflib.get_close_matches(c, known, n=1)
-            raise CalibrationError(f"{path}: unknown column '{c}'" + (f"; did you mean '{hint[0]}'?" if hint
+            hint = closest(c, known)
+            raise CalibrationError(f"{path}: unknown column '{c}'" + (f"; did you mean '{hint}'?" if hint
                                                                        else f"; expected {', '.join(known)}"))
     twice = sorted({c for c in cols if c and cols.count(c) > 1})
     if twice:
