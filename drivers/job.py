@@ -8,7 +8,6 @@ only when printed, see :meth:`Job.load_mask`.
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import io
 import math
@@ -19,10 +18,10 @@ import numpy as np
 import yaml
 from PIL import Image
 
+from drivers.config_keys import UniqueKeyLoader, unknown_key, yaml_reason
 from drivers.errors import JobError
 from drivers.gcode import command_problem
 
-_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: a 240-layer job.yaml in ms, not 0.5 s
 SCHEMA_VERSION = 1
 JOB_FILE = "job.yaml"
 SIDES = ("front", "back")
@@ -156,9 +155,7 @@ class _Checker:
         known = list(required) + list(optional)
         for key in value:
             if key not in known:
-                close = difflib.get_close_matches(str(key), known, n=1, cutoff=0.6)
-                hint = f"; did you mean '{close[0]}'?" if close else f" (known keys: {', '.join(known)})"
-                self.fail(_join(where, key), f"unknown key '{key}'{hint}")
+                self.fail(_join(where, key), unknown_key(key, known))
         for key in required:
             if key not in value:
                 self.fail(_join(where, key), "missing")
@@ -234,9 +231,9 @@ def load_job(job_dir: str | pathlib.Path, *, check_masks: bool = True) -> Job:
     except OSError as exc:
         raise JobError(f"{path}: cannot read: {exc.strerror}") from None
     try:
-        doc = yaml.load(raw, Loader=_SAFE_LOADER)  # noqa: S506 - a safe loader, libyaml's when present
+        doc = yaml.load(raw, Loader=UniqueKeyLoader)  # noqa: S506 - a safe loader, libyaml's when present
     except yaml.YAMLError as exc:
-        raise JobError(f"{path}: not valid YAML ({_yaml_reason(exc)})") from None
+        raise JobError(f"{path}: not valid YAML ({yaml_reason(exc)})") from None
     except RecursionError:
         raise JobError(f"{path}: not valid YAML (nested too deeply to be a job)") from None
 
@@ -314,14 +311,6 @@ def load_job(job_dir: str | pathlib.Path, *, check_masks: bool = True) -> Job:
         if c.problems:
             raise JobError(_report(path, c.problems))
     return job
-
-
-def _yaml_reason(exc) -> str:
-    """A YAML error in one line: where (line, column) and what."""
-    mark, problem = getattr(exc, "problem_mark", None), getattr(exc, "problem", None)
-    if mark is not None and problem:
-        return f"line {mark.line + 1}, column {mark.column + 1}: {problem}"
-    return " ".join(str(exc).split())
 
 
 def _report(path, problems, limit=25):
