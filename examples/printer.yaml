@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../docs/printer-profile.schema.json
 # An example printer profile for `fab plan --printer examples/printer.yaml`.
 # Lengths carry their unit in the key; Z and layer thicknesses are integer micrometres.
 name: mip-sl-4k
