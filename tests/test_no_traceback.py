@@ -169,6 +169,11 @@ def _run_folder(files):
     return lambda c: ["report", c.bundle(), "--run", c.folder("run", files), "-o", c.out("report.html")]
 
 
+def _twice(line: str) -> Callable[[str], str]:
+    """An edit of a file's text: ``line`` (the first line that is exactly it) written twice."""
+    return lambda t: t.replace(f"{line}\n", f"{line}\n{line}\n", 1)
+
+
 def _print_job(edit):
     return lambda c: ["print", c.job_yaml(edit), "--sim", "--yes", "--run-dir", c.out("run")]
 
@@ -227,6 +232,8 @@ CASES = [
     Case("constraints-folder", lambda c: ["design", str(CUBE), "-o", c.out("d"), "--constraints", c.folder("cf")], 1,
          "is a folder"),
     Case("constraints-inf-id", _constraints("forbidden: [{vertices: [.inf]}]\n"), 1, "integer ids"),
+    Case("constraints-duplicate-key", _constraints("forbidden: []\nforbidden: []\n"), 1,
+         "line 2, column 1: duplicate key 'forbidden' (first at line 1"),
     Case("constraints-nan-weight", _constraints("edge_weights: [{vertices: [0, 1], weight: .nan}]\n"), 1,
          "weight must be"),
     # ---- printer profiles
@@ -246,6 +253,8 @@ CASES = [
          "projector.width_px must be an integer"),
     Case("printer-exposure-nan", _plan(_printer_with(lambda t: t.replace("exposure_s: 6.0", "exposure_s: .nan", 1))),
          1, "exposure_s must be a finite number"),
+    Case("printer-duplicate-key", _plan(_printer_with(_twice("  height_px: 2160"))), 1,
+         "duplicate key 'height_px'"),
     # ---- design bundles read by fab plan / report / inspect
     Case("bundle-missing", lambda c: ["plan", str(c.root / "in" / "none"), "--printer", str(PRINTER), "-o",
                                       c.out("job")], 1, "is not a directory"),
@@ -290,6 +299,8 @@ CASES = [
                                               c.out("r.html")], 1, "binary file"),
     Case("report-job-yaml-a-list", lambda c: ["report", c.bundle(), "--job", c.job(job_yaml="[1]\n"), "-o",
                                               c.out("r.html")], 1, "expected a mapping"),
+    Case("report-job-yaml-duplicate-key", lambda c: ["report", c.bundle(), "--job", c.job_yaml(
+        _twice("schema_version: 1")), "-o", c.out("r.html")], 1, "duplicate key 'schema_version'"),
     Case("report-hinge-rows-inf", lambda c: ["report", c.bundle(), "-o", c.out("r.html"), "--hinge-rows", "inf"], 2,
          "invalid int value"),
     # ---- fab inspect
@@ -337,6 +348,8 @@ CASES = [
           1, "emergency stop"),
     Case("print-job-yaml-binary", _print_job(lambda t: "\x00\x01\x02"), 1, "not valid YAML"),
     Case("print-job-yaml-deep", _print_job(lambda t: DEEP_YAML), 1, "not valid YAML"),
+    Case("print-job-duplicate-key", _print_job(_twice("schema_version: 1")), 1,
+         "duplicate key 'schema_version'"),
     Case("print-run-dir-under-a-file", lambda c: ["print", c.job(), "--sim", "--yes", "--run-dir",
                                                   c.file("afile", "x") + "/run"], 1, "cannot make the run folder"),
     Case("print-resume-run-is-a-file", lambda c: ["print", "--resume", c.file("run", "x"), "--port", "/dev/null",
@@ -356,6 +369,8 @@ CASES = [
                                     "--angle-deg", "40"), 1, "schema_version: expected an integer"),
     Case("run-integer-nan", _record(RUN_TEXT.replace("- id: 0", "- id: .nan", 1), "--hinge", "0", "--angle-deg",
                                     "40"), 1, "expected an integer"),
+    Case("run-duplicate-key", _record(_twice("h_mm: 0.3")(RUN_TEXT), "--hinge", "0", "--angle-deg", "40"), 1,
+         "duplicate key 'h_mm'"),
     Case("record-angle-nan", _record(RUN_TEXT, "--hinge", "0", "--angle-deg", "nan"), 2, "--angle-deg"),
     Case("record-width-inf", _record(RUN_TEXT, "--hinge", "0", "--angle-deg", "30", "--width-mm", "inf"), 2,
          "--width-mm"),
@@ -387,6 +402,10 @@ CASES = [
     Case("calibration-utf16", _width_with(utf16(CALIBRATION)), 1, "UTF-16"),
     Case("calibration-deep", _width_with(DEEP_YAML), 1, "nested too deeply"),
     Case("calibration-a-list", _width_with("[1]\n"), 1, "expected a mapping"),
+    Case("calibration-duplicate-key", _width_with(_twice("dof: 46")(CALIBRATION.read_text())), 1,
+         "duplicate key 'dof'"),
+    Case("camera-duplicate-key", _measure_with_camera(_twice("image_width: 1920")(CAMERA.read_text())), 1,
+         "duplicate key 'image_width'"),
     Case("width-angle-nan", lambda c: ["calibrate", "width", "--calibration", "paper", "--angle-deg", "nan"], 2,
          "--angle-deg"),
     # ---- calibrate camera / plan / fit / measure outputs
