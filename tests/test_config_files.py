@@ -31,7 +31,7 @@ from drivers.errors import JobError
 from drivers.job import load_job
 from fab.errors import FabError
 from fab.printer_profile import load_profile
-from fab.report_html import _read_job
+from fab.report_inputs import read_job
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -70,7 +70,7 @@ KINDS = [
     Kind("job", "job.yaml", JOB_TEXT, lambda p: load_job(p.parent, check_masks=False), JobError,
          ("name: strip", "nmae: strip"), "{path}: nmae: unknown key 'nmae'; did you mean 'name'?",
          "  feed_mm_min: 60.0", "{path}: "),
-    Kind("job-in-the-report", "job.yaml", JOB_TEXT, lambda p: _read_job(p.parent), FabError, None, None,
+    Kind("job-in-the-report", "job.yaml", JOB_TEXT, lambda p: read_job(p.parent), FabError, None, None,
          "  baud: 115200", "job {path}: "),
     Kind("calibration-run", "run.yaml", (CAL / "example-run1.yaml").read_text(), load_run, CalibrationError,
          ("operator: null", "operater: null"), "{path}: unknown key 'operater'; did you mean 'operator'?",
