@@ -36,7 +36,7 @@ from design.fold_angles import Hinges, fold_angles
 from design.hausdorff import hausdorff
 from design.mesh import Mesh
 from design.panel_fold import HingeFrame, panel_fold
-from design.refold import fold_by_angles, relax_by_angles
+from design.refold import fold_pattern, relax_fold
 from design.rounds import Decision, Reject, RoundOutcome, StopRules, run_rounds
 from design.topology import topology
 
@@ -121,7 +121,7 @@ class PrintableParameters:
     max_failures: int = 40            # rejected rounds in a row before the loop gives up
     solve_iterations: int = 15        # steps of each solve with the pull on ...
     exact_iterations: int = 60        # ... and without it, until exact
-    time_budget_s: float | None = None
+    time_budget_s: float | None = None  # no new round of hinge selection starts after this (None: no limit)
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -162,11 +162,17 @@ class HingeSelection:
         self.unpushable: set[int] = set()   # ... nor held at alpha_min
 
     def band(self, state: SelectionState) -> np.ndarray:
+        """(h,) the free hinges folding by less than alpha_min (the dead band)."""
         th = np.abs(self.frame.angles(state.X))
         return ~state.rigid & (th < self.folds.alpha_min_rad)
 
+    def over(self, state: SelectionState) -> np.ndarray:
+        """(h,) the free hinges folding by more than alpha_max."""
+        th = np.abs(self.frame.angles(state.X))
+        return ~state.rigid & (th > self.folds.alpha_max_rad)
+
     def target_met(self, state: SelectionState) -> bool:
-        return not self.band(state).any()
+        return not (self.band(state).any() or self.over(state).any())
 
     def propose(self, state: SelectionState) -> RigidProposal | None:
         th = np.abs(self.frame.angles(state.X))
@@ -176,12 +182,15 @@ class HingeSelection:
         if len(cand):
             cand = cand[np.argsort(th[cand], kind="stable")]
             return RigidProposal(tuple(int(h) for h in cand[:k]))
-        # every dead-band hinge left was refused as rigid: hold the largest ones at alpha_min instead
-        cand = np.array([h for h in np.flatnonzero(band) if h not in self.unpushable], dtype=np.int64)
+        # every dead-band hinge left was refused as rigid: hold the largest ones at alpha_min instead (and the
+        # folds beyond alpha_max at alpha_max)
+        out = band | self.over(state)
+        cand = np.array([h for h in np.flatnonzero(out) if h not in self.unpushable], dtype=np.int64)
         if not len(cand):
             return None
-        cand = cand[np.argsort(-th[cand], kind="stable")]
-        return RigidProposal(tuple(int(h) for h in cand[:k]), push=True)
+        cand = cand[np.argsort(-np.where(th[cand] > self.folds.alpha_max_rad, 10.0, th[cand]), kind="stable")]
+        return RigidProposal(tuple(int(h) for h in cand[:max(1, int(self.params.batch_fraction * out.sum()))]),
+                             push=True)
 
     def absorb(self, state: SelectionState, h: int) -> tuple[int, ...]:
         """h with the dead-band hinges that share a vertex with it, smallest fold first (a vertex left with
@@ -211,8 +220,12 @@ class HingeSelection:
         trial = SelectionState(P=r.P, X=r.X, rigid=rigid)
         thn = np.abs(self.frame.angles(r.X))
         exact = r.max_rel_error <= 1e-8 and r.rigid_angle_max <= 1e-6
+        lo, hi = self.folds.alpha_min_rad * (1 - 1e-6), self.folds.alpha_max_rad * (1 + 1e-6)
         if proposal.push:
-            exact = exact and bool((thn[list(proposal.hinges)] >= self.folds.alpha_min_rad * (1 - 1e-6)).all())
+            sel = thn[list(proposal.hinges)]
+            exact = exact and bool(((sel >= lo) & (sel <= hi)).all())
+        if push.any() and not proposal.push:   # the last rigid round: every free hinge within the range
+            exact = exact and bool(((thn[~rigid] >= lo) & (thn[~rigid] <= hi)).all())
         reasons = () if exact else (Reject.NOT_ISOMETRIC,)
         why = "" if exact else (f"not exact: edge error {r.max_rel_error:.1e}, rigid hinges folded up to "
                                 f"{np.degrees(r.rigid_angle_max):.2g} deg")
@@ -298,18 +311,27 @@ def select_hinges(P: np.ndarray, X: np.ndarray, F: np.ndarray, folds: PrinterFol
                       time_budget_s=params.time_budget_s)
     res = run_rounds(start, client, rules)
     state = res.state
-    band = client.band(state)
+    band = client.band(state) | client.over(state)
     if band.any():
-        # the last resort: hold every remaining free hinge at alpha_min or more
+        # the last resorts: every remaining dead-band hinge rigid at once; then every free hinge held at
+        # alpha_min or more
+        rigid = state.rigid | client.band(state)
+        r = panel_fold(state.X, state.P, F, rigid, folds.alpha_min_rad, folds.alpha_max_rad, target=target,
+                       w_pull=params.pull, w_band=1.0, iterations=params.solve_iterations,
+                       exact_iterations=params.exact_iterations, frame=frame, push=~rigid, zero_ok=False)
+        if r.converged:
+            state = SelectionState(P=r.P, X=r.X, rigid=rigid)
+            band = client.band(state) | client.over(state)
+    if band.any():
         r = panel_fold(state.X, state.P, F, state.rigid, folds.alpha_min_rad, folds.alpha_max_rad, target=target,
                        w_pull=params.pull, w_band=1.0, iterations=params.solve_iterations,
                        exact_iterations=params.exact_iterations, frame=frame)
         if r.converged:
             state = replace(state, P=r.P, X=r.X)
-            band = client.band(state)
+            band = client.band(state) | client.over(state)
     if band.any():
         th = np.degrees(np.abs(frame.angles(state.X))[band])
-        raise DesignError(f"{int(band.sum())} hinge(s) stay in the printer's dead band "
+        raise DesignError(f"{int(band.sum())} hinge(s) stay outside the printer's folds "
                           f"({th.min():.1f}-{th.max():.1f} deg, printable 0 or "
                           f"{np.degrees(folds.alpha_min_rad):.1f}-{np.degrees(folds.alpha_max_rad):.1f} deg) after "
                           f"{res.tally.kept} rounds ({res.stop.value}); try a larger panel size or cuts")
@@ -328,11 +350,13 @@ def predicted_print(P: np.ndarray, F: np.ndarray, hinges: Hinges, folds: Printer
         k = key[tuple(sorted((int(a), int(b))))]
         edge_angle[k] = ang
         hinge[k] = ang != 0.0
-    tree = fold_by_angles(P, F, edge_angle, topo)
+    tree = fold_pattern(np.asarray(P)[:, :2], F, edge_angle, topo)
     size = float(np.ptp(np.asarray(P)[:, :2], axis=0).max())
     if tree.closure_error_max <= 1e-9 * size:
         return tree.vertices, tree.closure_error_max
-    return relax_by_angles(P, F, edge_angle, hinge, tree, topo), tree.closure_error_max
+    stiff = (topo.EF[:, 1] >= 0) & ~hinge
+    return relax_fold(np.asarray(P)[:, :2], F, edge_angle, topo, tree, iters=60, hinge_weight=0.1,
+                      stiff=stiff), tree.closure_error_max
 
 
 def align_to(A: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -349,3 +373,78 @@ def measure_print(X_design: np.ndarray, X_print: np.ndarray, F: np.ndarray, give
     Xp = align_to(X_print, X_design)
     return {"design": hausdorff(X_design, F, given.V, given.F, samples=samples, tree_b=tree).as_dict(),
             "predicted": hausdorff(Xp, F, given.V, given.F, samples=samples, tree_b=tree).as_dict()}
+
+
+def design_printable(mesh: Mesh, unit_mm: float, folds: PrinterFolds, params=None,
+                     printable: PrintableParameters = PrintableParameters(), cut=None, constraints=None,
+                     given: Mesh | None = None, given_tree: ClosestPoint | None = None, progress=None):
+    """A design of ``mesh`` (model units; one is ``unit_mm`` mm) whose every hinge the printer folds.
+
+    Steps 1-3 of the module docstring: ``mesh`` simplified to the coarse face count (kept when it has fewer
+    faces), designed exactly (with ``cut``, a design.kirigami.CutParameters, and ``constraints``: cuts), the hinge
+    selection, the predicted print. ``given`` is the mesh the designer gave (default ``mesh``), which the figures
+    are measured against as well. Returns a design.optimize.Design whose hinges are rigid (angle exactly 0) or
+    fold by alpha_min to alpha_max, with ``iterations["printable"]`` saying how it was made and
+    ``figures["predicted"]`` the predicted print's figures against ``mesh``.
+
+    Raises
+    ------
+    DesignError
+        When dead-band hinges are left, or the pattern does not fit the build area.
+    """
+    from design.optimize import DesignParameters, design_surface
+    from design.pair_metrics import pair_metrics
+    from design.simplify import simplify
+
+    progress = progress or (lambda *a, **k: None)
+    params = params or DesignParameters()
+    t0 = time.perf_counter()
+    given = given or mesh
+    n_faces = coarse_face_count(mesh, unit_mm, printable)
+    coarse = mesh
+    if len(mesh.F) > n_faces:
+        coarse, _ = simplify(mesh, n_faces, samples=params.hausdorff_samples, tree=given_tree)
+        progress("printable", None, f"simplified to {len(coarse.F)} faces of about {printable.panel_edge_mm:g} mm")
+    if cut is not None:
+        from design.constraints import CutConstraints
+        from design.kirigami import design_kirigami
+
+        cons = constraints if constraints is not None else CutConstraints.none(len(coarse.V))
+        base = design_kirigami(coarse, params, cut, cons, progress=progress)
+    else:
+        base = design_surface(coarse, params, progress=progress)
+    t_base = time.perf_counter() - t0
+    tree = ClosestPoint(coarse.V, coarse.F)
+    sel = select_hinges(base.P, base.X, base.F, folds, ClosestPoint(given.V, given.F) if given_tree is None
+                        else given_tree, printable, progress=progress)
+    hinges = sel.hinges()
+    _check_fits(sel.P, unit_mm, folds)
+    Xp, closure = predicted_print(sel.P, sel.F, hinges, folds)
+    Xp = align_to(Xp, sel.X)
+    final = pair_metrics(sel.P, sel.X, sel.F, coarse, base.vertex_source, tree, params.hausdorff_samples)
+    predicted = pair_metrics(sel.P, Xp, sel.F, coarse, base.vertex_source, tree, params.hausdorff_samples,
+                             overlaps=False)
+    a = np.abs(hinges.angle_rad)
+    free = a > 0
+    info = {"folds": folds.as_dict(), "parameters": printable.as_dict(), "coarse_faces": int(len(coarse.F)),
+            "rigid_hinges": int((~free).sum()), "folding_hinges": int(free.sum()),
+            "fold_min_rad": float(a[free].min()) if free.any() else 0.0, "fold_max_rad": float(a.max(initial=0.0)),
+            "stop": sel.stop, "rounds": sel.rounds, "selection_s": sel.elapsed_s, "base_s": t_base,
+            "predicted_closure_error_max": closure,
+            "base_metrics": base.figures["final"].as_dict()}
+    figures = dict(base.figures, final=final, predicted=predicted)
+    design = replace(base, input=coarse, P=sel.P, X=sel.X, F=sel.F, hinges=hinges, figures=figures,
+                     iterations=dict(base.iterations, printable=info),
+                     timings=dict(base.timings, printable_s=time.perf_counter() - t0),
+                     shapes=dict(base.shapes, predicted=(Xp, sel.F)))
+    return design
+
+
+def _check_fits(P: np.ndarray, unit_mm: float, folds: PrinterFolds) -> None:
+    """The pattern (model units) fits the build area, turned as it fits best (its box or the box turned 90
+    degrees; fab.placement turns it finely)."""
+    size = np.sort(np.ptp(np.asarray(P)[:, :2], axis=0) * unit_mm)[::-1]
+    area = np.sort(np.asarray(folds.build_area_mm, dtype=float))[::-1]
+    if np.any(size > area):
+        raise DesignError(f"the pattern is {size[0]:.1f} x {size[1]:.1f} mm, larger than the build area "
+                          f"{area[0]:g} x {area[1]:g} mm; give a smaller --size-mm or --unit-mm")

@@ -27,7 +27,8 @@ masks:
   fiducial_diameter_mm: 2.0
   fiducial_inset_mm: 3.0    # fiducials sit this far outside the pattern's box
   film_margin_mm: 6.0       # the film piece's outline lies this far outside the pattern's box
-  min_panel_inradius_mm: 0.0
+  min_panel_inradius_mm: 0.3   # solid material beside the hinge gaps of a panel designed for this printer
+  max_fold_deg: 150.0         # the largest fold a design may ask of a hinge (panel thickness)
   cut_clearance_mm: 0.2     # bare film between the panels on the two sides of a cut (a closed slit: one line)
 z_stage:
   min_um: 0

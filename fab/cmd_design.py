@@ -45,6 +45,17 @@ def add_parser(sub) -> None:
                         "go past it is not tried (default: no budget)")
     p.add_argument("--xi-deg", type=finite_float, default=180.0 / 16, metavar="DEG",
                    help="angle-sum band around 360 deg left uncut (paper's xi, default 11.25 = pi/16)")
+    p.add_argument("--printer", metavar="PRINTER.yaml",
+                   help="design for the folds this printer makes (every hinge rigid or within the calibrated "
+                        "law's range; design.printable); without it, a geometric design not checked against a "
+                        "printer")
+    p.add_argument("--calibration", metavar="CAL.yaml",
+                   help="the fold law (with --printer; default: the paper's fit for the printer's layers)")
+    p.add_argument("--size-mm", type=finite_float, metavar="MM",
+                   help="the longest side of the input's bounding box in mm (sets --unit-mm)")
+    p.add_argument("--panel-mm", type=finite_float, default=8.0, metavar="MM",
+                   help="with --printer: the coarse triangles the panels are made of are about this long "
+                        "(default 8)")
     p.add_argument("--constraints", metavar="FILE", help="YAML file of forbidden/preferred regions, edge weights "
                                                           "and hand-picked cuts (see design.constraints)")
     p.set_defaults(run=run)
@@ -74,6 +85,16 @@ def summary_lines(report: dict) -> list[str]:
         label = f"{key}, against the {simp['from_faces']}-face mesh given"
         out.append(f"{label:40s} Hausdorff mean {f['hausdorff_mean']:.4g} ({100 * f['hausdorff_mean_rel']:.3f} %)"
                    f"  max {f['hausdorff_max']:.4g} ({100 * f['hausdorff_max_rel']:.3f} %)")
+    pr = report.get("printable")
+    if pr:
+        out.append(f"{'designed for the printer':40s} {report['printer'].get('name', '')}: {pr['folding_hinges']} "
+                   f"hinges fold by {math.degrees(pr['fold_min_rad']):.1f}-{math.degrees(pr['fold_max_rad']):.1f} "
+                   f"deg, {pr['rigid_hinges']} are rigid (it prints 0 or "
+                   f"{math.degrees(pr['folds']['alpha_min_rad']):.1f}-{math.degrees(pr['folds']['alpha_max_rad']):.1f}"
+                   f" deg)")
+    else:
+        out.append(f"{'not checked against a printer':40s} a geometric design: give --printer to design for the "
+                   f"folds a printer makes")
     return out
 
 
@@ -82,7 +103,8 @@ def options_of(args) -> DesignOptions:
     return DesignOptions(unit_mm=args.unit_mm, lam=args.lam, max_rounds=args.max_rounds, samples=args.samples,
                          max_faces=args.max_faces, accept_flat=args.accept_flat, cuts=args.cuts,
                          tolerance=args.tolerance, max_cut_length=args.max_cut_length, xi_deg=args.xi_deg,
-                         constraints=args.constraints)
+                         constraints=args.constraints, printer=args.printer, calibration=args.calibration,
+                         size_mm=args.size_mm, panel_mm=args.panel_mm)
 
 
 def run(args) -> int:

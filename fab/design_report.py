@@ -100,3 +100,11 @@ def design_report(design, intake, unit_mm: float, elapsed_s: float, simplified: 
                    "fold": angle_summary(design.hinges.angle_rad),
                    "input_dihedral": angle_summary(fold_angles(design.input.V, design.input.F).angle_rad)},
     }
+
+
+def printable_report(design, folds) -> dict:
+    """report.json's ``printable``: how the design was made for the printer (design.printable) and what the
+    printer will make of it: the predicted print's figures against the mesh designed and against the mesh given."""
+    info = dict(design.iterations.get("printable", {}))
+    info["predicted"] = design.figures["predicted"].as_dict()
+    return info

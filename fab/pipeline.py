@@ -23,6 +23,8 @@ import pathlib
 import time
 from dataclasses import dataclass
 
+import numpy as np
+
 from calibration import POLICIES
 from design.errors import DesignError
 from fab.errors import FabError
@@ -61,6 +63,10 @@ class DesignOptions:
     tolerance, max_cut_length : lengths in model units, or percentages of the diagonal ("2%").
     xi_deg : the angle-sum band around 360 degrees left uncut.
     constraints : a constraints YAML file (design.constraints), or None.
+    printer : a printer profile: design for the folds it makes (design.printable); None: a geometric design.
+    calibration : the fold law's file (default: the paper's fit for the printer's film and body layer).
+    size_mm : the longest side of the input's bounding box in mm (sets unit_mm; with ``printer``).
+    panel_mm : the printable design's coarse triangles are about this long (mm).
 
     Raises
     ------
@@ -79,8 +85,18 @@ class DesignOptions:
     max_cut_length: str | None = None
     xi_deg: float = 180.0 / 16
     constraints: str | None = None
+    printer: str | os.PathLike | None = None
+    calibration: str | os.PathLike | None = None
+    size_mm: float | None = None
+    panel_mm: float = 8.0
 
     def __post_init__(self):
+        if self.size_mm is not None and not self.size_mm > 0:
+            raise DesignError(f"--size-mm must be positive, got {self.size_mm}")
+        if not self.panel_mm > 0:
+            raise DesignError(f"--panel-mm must be positive, got {self.panel_mm}")
+        if self.calibration and not self.printer:
+            raise DesignError("--calibration designs for a printer: give --printer too")
         if self.unit_mm <= 0:
             raise DesignError(f"--unit-mm must be positive, got {self.unit_mm}")
         if self.max_faces < 0:
@@ -147,6 +163,8 @@ def design_mesh(mesh_path, out_dir, options: DesignOptions = DesignOptions(), *,
     inputs = [mesh_path] + ([options.constraints] if options.constraints else [])
     check_bundle_target(out_dir, force=force, keep=inputs)  # before the minutes of work, and again at the end
     t0 = time.perf_counter()
+    if options.printer:
+        return _design_for_printer(mesh_path, out_dir, options, cut, inputs, force, progress, t0)
     got = _intake(mesh_path, options, progress)
     design = design_surface_of(got.mesh, options, cut, progress, simplified=got.simplified is not None)
     if got.simplified is not None:
@@ -156,6 +174,48 @@ def design_mesh(mesh_path, out_dir, options: DesignOptions = DesignOptions(), *,
     report = design_report(design, got.report, options.unit_mm, time.perf_counter() - t0, got.simplified)
     progress("writing", None, str(out_dir))
     write_bundle(out_dir, design, report, unit_mm=options.unit_mm, force=force, keep=inputs)
+    return DesignResult(design=design, report=report, out_dir=pathlib.Path(out_dir))
+
+
+def _design_for_printer(mesh_path, out_dir, options: DesignOptions, cut, inputs, force, progress, t0):
+    """``fab design --printer``: the design for the folds the printer makes (design.printable), measured against
+    the mesh given, with the printer's identity in report.json."""
+    from design.bundle import write_bundle
+    from design.closest_point import ClosestPoint
+    from design.intake import load_mesh
+    from design.optimize import DesignParameters
+    from design.printable import PrintableParameters, design_printable
+    from fab.design_report import check_folds, design_report, measure_against_given, printable_report
+    from fab.hinge_widths import load_calibration
+    from fab.printer_design import printer_folds, printer_identity
+    from fab.printer_profile import load_profile
+
+    profile = load_profile(options.printer)
+    cal = load_calibration(options.calibration, profile)
+    mesh, intake = load_mesh(mesh_path)
+    unit_mm = options.unit_mm
+    if options.size_mm is not None:
+        unit_mm = options.size_mm / float(np.ptp(mesh.V, axis=0).max())
+    folds = printer_folds(profile, cal, printer_identity(options.printer, profile, cal, unit_mm))
+    tree = ClosestPoint(mesh.V, mesh.F)
+    params = DesignParameters(lam=options.lam, max_inner_iterations=options.max_rounds,
+                              hausdorff_samples=options.samples)
+    cons = None
+    if options.constraints:
+        from design.constraints import load_constraints
+        cons = load_constraints(options.constraints, mesh.V, mesh.F)
+    design = design_printable(mesh, unit_mm, folds, params, PrintableParameters(panel_edge_mm=options.panel_mm),
+                              cut=cut, constraints=cons, given=mesh, given_tree=tree, progress=progress)
+    check_folds(design, mesh_path, options.accept_flat)
+    simplified = {"from_vertices": int(len(mesh.V)), "from_faces": int(len(mesh.F)),
+                  "vertices": int(len(design.input.V)), "faces": int(len(design.input.F)),
+                  "method": "design.printable: simplified to the printable panel size",
+                  "metrics_vs_input": measure_against_given(design, mesh, tree, options.samples)}
+    report = design_report(design, intake, unit_mm, time.perf_counter() - t0, simplified)
+    report["printer"] = folds.identity
+    report["printable"] = printable_report(design, folds)
+    progress("writing", None, str(out_dir))
+    write_bundle(out_dir, design, report, unit_mm=unit_mm, force=force, keep=inputs)
     return DesignResult(design=design, report=report, out_dir=pathlib.Path(out_dir))
 
 
@@ -238,6 +298,7 @@ def plan_job(design_dir, out_dir, options: PlanOptions, *, force: bool = False, 
     from design.atomic import atomic_directory, check_replaceable
     from fab.bundle_io import read_bundle
     from fab.hinge_widths import load_calibration
+    from fab.printer_design import check_made_for
     from fab.job import is_job_dir, job_name, layer_table, write_job
     from fab.plan import make_plan
     from fab.printer_profile import load_profile
@@ -252,6 +313,7 @@ def plan_job(design_dir, out_dir, options: PlanOptions, *, force: bool = False, 
     layer_table(profile)  # every layer's Z within the travel and rising, before the masks' seconds
     bundle = read_bundle(design_dir)
     cal = load_calibration(options.calibration, profile)
+    check_made_for(bundle.report, options.printer, cal, design_dir, force)
     plan = make_plan(bundle, profile, cal, policy=options.policy, progress=progress)
     progress("distance to input.obj")
     plan.report["predicted"]["to_input"] = distance_to_input(bundle, plan.predicted)

@@ -1,6 +1,6 @@
 """The plan's predicted shape: the pattern folded by the angles the printed hinges make, against the design.
 
-Two folds of the pattern (fab.predicted): by the realized angles (the predicted as-printed shape) and by the
+Two folds of the pattern (design.refold): by the realized angles (the predicted as-printed shape) and by the
 design's own angles (the refold, a check of the folding itself). Each is the spanning-tree fold, or where its
 loops disagree the least-squares state; each is placed on the design's folded shape by a best rigid fit and
 measured against it (design.hausdorff.grid_hausdorff), and its dihedral angles are compared with the angles it
@@ -16,7 +16,7 @@ import numpy as np
 from design.hausdorff import grid_hausdorff
 from design.topology import Topology
 from fab.bundle_io import Bundle
-from fab.predicted import Folded, edge_fold_angles, fold_pattern, relax_fold, rigid_align
+from design.refold import Folded, edge_fold_angles, fold_pattern, relax_fold, rigid_align
 
 TREE = "spanning tree"
 LEAST_SQUARES = "spanning tree + least squares (loops disagree)"

@@ -74,7 +74,11 @@ SCHEMA = {
         "fiducial_inset_mm": Key(float, "the fiducials sit this far outside the pattern's box", 0.0, 100.0, 3.0),
         "film_margin_mm": Key(float, "the film piece's outline lies this far outside the pattern's box",
                               0.0, 100.0, 6.0),
-        "min_panel_inradius_mm": Key(float, "accepted and range-checked, but nothing reads it yet", 0.0, 10.0, 0.0),
+        "min_panel_inradius_mm": Key(float, "solid material a panel designed for this printer keeps beside its "
+                                            "hinge gaps (fab design --printer)", 0.0, 10.0, 0.3),
+        "max_fold_deg": Key(float, "the largest fold a hinge may be designed for: beyond it the panels' resin "
+                                   "(body thickness) meets across the hinge (fab design --printer)", 30.0, 180.0,
+                            150.0),
         "cut_clearance_mm": Key(float, "bare film between the panels on the two sides of a cut", 0.0, 10.0, 0.2),
     }),
     "z_stage": Section("the Z stage: heights of the build plate above the vat floor", {

@@ -4,7 +4,7 @@ import numpy as np
 
 from design.bundle import write_bundle_arrays
 from design.topology import edge_runs, topology
-from fab.predicted import fold_pattern
+from design.refold import fold_pattern
 
 
 def grid(nx, ny, size_mm=10.0):

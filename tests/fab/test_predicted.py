@@ -5,7 +5,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from design.topology import edge_runs, topology
-from fab.predicted import edge_fold_angles, fold_pattern, rigid_align
+from design.refold import edge_fold_angles, fold_pattern, rigid_align
 from synth import grid, hexagon_fan, interior, strip
 
 
@@ -58,7 +58,7 @@ def test_alignment_undoes_a_rigid_motion():
 
 
 def test_least_squares_settles_disagreeing_loops():
-    from fab.predicted import relax_fold
+    from design.refold import relax_fold
 
     P, F = hexagon_fan(10.0)
     em = topology(F, len(P))
@@ -78,7 +78,7 @@ def test_least_squares_settles_disagreeing_loops():
 
 
 def test_least_squares_keeps_a_consistent_fold():
-    from fab.predicted import relax_fold
+    from design.refold import relax_fold
 
     P, F = strip(4, 10.0)
     em = topology(F, len(P))

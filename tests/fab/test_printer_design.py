@@ -1,0 +1,73 @@
+"""``fab design --printer``: the bundle records the printer it was made for, and ``fab plan`` holds it to that."""
+
+import json
+import pathlib
+import shutil
+
+import pytest
+
+from fab.cli import main
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+SADDLE = ROOT / "tests" / "data" / "cut_torus_inner_saddle.obj"
+PRINTER = ROOT / "examples" / "printer.yaml"
+# the saddle at a 95 mm diagonal, with 9 mm panels: a case the hinge selection completes (benchmarks/results_printable.md)
+ARGS = ["--printer", str(PRINTER), "--unit-mm", "49.79", "--panel-mm", "9"]
+
+
+@pytest.fixture(scope="module")
+def printable_bundle(tmp_path_factory):
+    out = tmp_path_factory.mktemp("printable") / "design"
+    assert main(["-q", "design", str(SADDLE), "-o", str(out), *ARGS]) == 0
+    return out
+
+
+def test_the_bundle_records_printer_calibration_and_size(printable_bundle):
+    from fab.hinge_widths import load_calibration
+    from fab.printer_design import file_sha256
+    from fab.printer_profile import load_profile
+
+    rep = json.loads((printable_bundle / "report.json").read_text())
+    made = rep["printer"]
+    assert made["profile_sha256"] == file_sha256(PRINTER)
+    assert made["calibration_sha256"] == load_calibration(None, load_profile(PRINTER)).sha256
+    assert made["model_unit_mm"] == pytest.approx(49.79)
+    pr = rep["printable"]
+    assert pr["fold_min_rad"] >= pr["folds"]["alpha_min_rad"] * (1 - 1e-6)
+    assert pr["folding_hinges"] + pr["rigid_hinges"] == rep["hinges"]["count"]
+    assert "predicted" in rep["metrics"]
+
+
+def test_plan_with_the_default_policy_takes_it_without_an_unreachable_hinge(printable_bundle, tmp_path):
+    job = tmp_path / "job"
+    assert main(["-q", "plan", str(printable_bundle), "--printer", str(PRINTER), "-o", str(job)]) == 0
+    rep = json.loads((job / "report.json").read_text())
+    assert rep["hinges"]["unreachable"] == []
+    assert rep["hinges"]["snapped"] == rep["hinges"]["clamped"] == 0
+
+
+def test_plan_refuses_a_design_made_for_another_printer(printable_bundle, tmp_path, capsys):
+    other = tmp_path / "other.yaml"
+    text = PRINTER.read_text().replace("name: mip-sl-4k", "name: another-printer")
+    other.write_text(text)
+    job = tmp_path / "job"
+    capsys.readouterr()
+    assert main(["-q", "plan", str(printable_bundle), "--printer", str(other), "-o", str(job)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "designed for printer profile" in err[0] and "--force" in err[0]
+    assert not job.exists()
+    assert main(["-q", "plan", str(printable_bundle), "--printer", str(other), "-o", str(job), "--force"]) == 0
+
+
+def test_a_geometric_design_says_it_was_not_checked_against_a_printer(tmp_path, capsys):
+    out = tmp_path / "geo"
+    assert main(["design", str(SADDLE), "-o", str(out), "--unit-mm", "40"]) == 0
+    assert "not checked against a printer" in capsys.readouterr().out
+    assert "printer" not in json.loads((out / "report.json").read_text())
+
+
+def test_calibration_without_a_printer_is_a_usage_problem(tmp_path, capsys):
+    cal = ROOT / "examples" / "calibration" / "example-calibration.yaml"
+    assert main(["design", str(SADDLE), "-o", str(tmp_path / "d"), "--calibration", str(cal)]) == 1
+    assert "give --printer too" in capsys.readouterr().err
+    assert not (tmp_path / "d").exists()
