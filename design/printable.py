@@ -121,7 +121,8 @@ class PrintableParameters:
     max_failures: int = 40            # rejected rounds in a row before the loop gives up
     solve_iterations: int = 15        # steps of each solve with the pull on ...
     exact_iterations: int = 60        # ... and without it, until exact
-    time_budget_s: float | None = None  # no new round of hinge selection starts after this (None: no limit)
+    time_budget_s: float | None = 120.0  # no new round of hinge selection starts after this (None: no limit)
+    stall_rounds: int = 12            # stop when this many proposals in a row left as many hinges to fix
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -160,16 +161,17 @@ class HingeSelection:
         self.rounds: list[dict] = []
         self.banned: set[int] = set()       # hinges that could not be made rigid
         self.unpushable: set[int] = set()   # ... nor held at alpha_min
+        self._left: list[int] = []          # hinges left to fix at each proposal (the stall rule)
 
     def band(self, state: SelectionState) -> np.ndarray:
         """(h,) the free hinges folding by less than alpha_min (the dead band)."""
         th = np.abs(self.frame.angles(state.X))
-        return ~state.rigid & (th < self.folds.alpha_min_rad)
+        return ~state.rigid & (th < self.folds.alpha_min_rad * (1 - 1e-6))
 
     def over(self, state: SelectionState) -> np.ndarray:
         """(h,) the free hinges folding by more than alpha_max."""
         th = np.abs(self.frame.angles(state.X))
-        return ~state.rigid & (th > self.folds.alpha_max_rad)
+        return ~state.rigid & (th > self.folds.alpha_max_rad * (1 + 1e-6))
 
     def target_met(self, state: SelectionState) -> bool:
         return not (self.band(state).any() or self.over(state).any())
@@ -177,6 +179,10 @@ class HingeSelection:
     def propose(self, state: SelectionState) -> RigidProposal | None:
         th = np.abs(self.frame.angles(state.X))
         band = self.band(state)
+        self._left.append(int(band.sum() + self.over(state).sum()))
+        n = self.params.stall_rounds
+        if len(self._left) > n and self._left[-1] >= self._left[-1 - n]:
+            return None   # no progress over the last rounds: the last resorts of select_hinges take over
         k = max(1, int(self.params.batch_fraction * band.sum()))
         cand = np.array([h for h in np.flatnonzero(band) if h not in self.banned], dtype=np.int64)
         if len(cand):
