@@ -24,8 +24,9 @@ import threading
 from dataclasses import dataclass
 
 from drivers.client import State
-from drivers.errors import PortError, PrinterError, ResumeRefused, RunAborted
+from drivers.errors import BoardReset, PortError, PrinterError, ResumeRefused, RunAborted
 from drivers.job import Job, Layer
+from drivers import journal as jr
 
 log = logging.getLogger(__name__)
 
@@ -173,7 +174,7 @@ class Runner:
                 self._report(k + 1, len(layers), planned, t0, layer)
             self.phase = "done"
             self.layer = None
-            self.journal.append("completed", layers=len(self.job.layers))
+            self.journal.append(jr.Completed(layers=len(self.job.layers)))
         return {"layers": len(layers), "elapsed_s": self.clock.monotonic() - t0, "stats": vars(self.client.stats)}
 
     def _report(self, done, total, planned, t0, layer):
@@ -195,48 +196,48 @@ class Runner:
         self._check_controls()
         if self.controls.paused:
             self.phase = "paused"
-            self.journal.append("paused", before_layer=layer.index)
+            self.journal.append(jr.Paused(before_layer=layer.index))
             log.warning("paused before layer %d (resume with r, abort with q)", layer.index)
             while self.controls.paused:
                 self._check_controls()
                 self.clock.sleep(0.2)
-            self.journal.append("resumed", before_layer=layer.index)
+            self.journal.append(jr.Resumed(before_layer=layer.index))
         if layer.operator_step:
             self.phase = "operator"
-            self.journal.append("operator_step", layer=layer.index, text=layer.operator_step,
-                                answer="yes (--yes)" if self.yes else "asked")
+            self.journal.append(jr.OperatorStep(layer=layer.index, text=layer.operator_step,
+                                                answer="yes (--yes)" if self.yes else "asked"))
             if not self.yes:
                 if self.prompt is None or not self.prompt(layer.operator_step):
                     raise RunAborted(f"the operator declined the step before layer {layer.index}: "
                                      f"{layer.operator_step!r}")
-                self.journal.append("operator_done", layer=layer.index)
+                self.journal.append(jr.OperatorDone(layer=layer.index))
 
     def _layer(self, layer: Layer):
         j = self.journal
         mask = self.job.load_mask(layer)  # before any motion: a changed file stops the run here
-        j.append("layer_begin", layer=layer.index, z_um=layer.z_um, exposure_s=layer.exposure_s, mask=layer.mask)
+        j.append(jr.LayerBegin(layer=layer.index, z_um=layer.z_um, exposure_s=layer.exposure_s, mask=layer.mask))
         if layer.home_before:
             self.phase = "homing"
-            j.append("home_start", layer=layer.index)
+            j.append(jr.HomeStart(layer=layer.index))
             z = self.zstage.home()
-            j.append("homed", layer=layer.index, z_um=z)
+            j.append(jr.Homed(layer=layer.index, z_um=z))
         self.phase = "moving"
-        j.append("move", layer=layer.index, z_um=layer.z_um)
+        j.append(jr.Move(layer=layer.index, z_um=layer.z_um))
         self.zstage.move_to(layer.z_um)
         self.zstage.wait()
         self.phase = "verifying"
         reported = self.zstage.verify(layer.z_um)
-        j.append("at_z", layer=layer.index, z_um=layer.z_um, reported_um=reported)
+        j.append(jr.AtZ(layer=layer.index, z_um=layer.z_um, reported_um=reported))
         self._check_controls()
         self.phase = "exposing"
         self.dose_s = None
-        j.append("exposure_start", layer=layer.index)  # on disk before the light can be on
+        j.append(jr.ExposureStart(layer=layer.index))  # on disk before the light can be on
         if self.light.board_bounded:
             exposed = self._expose_bounded(layer, mask)
         else:
             exposed = self._expose_host_timed(layer, mask)
-        j.append("exposure_end", layer=layer.index, exposed_s=round(exposed, 6),
-                 light="board-bounded" if self.light.board_bounded else "host-timed")  # the dose is complete
+        j.append(jr.ExposureEnd(layer=layer.index, exposed_s=round(exposed, 6),
+                                light="board-bounded" if self.light.board_bounded else "host-timed"))  # dose given
         # The exposure was silent on the wire: a board that rebooted meanwhile without saying 'start' (Klipper
         # restarts) shows only now, as a lost position. The layer is done only when the printer agrees.
         self.phase = "checking"
@@ -249,7 +250,7 @@ class Runner:
                                "exposure?)") from None
         self.exposed_s[layer.index] = exposed
         self.phase = "layer_done"
-        j.append("layer_done", layer=layer.index, exposed_s=round(exposed, 6))
+        j.append(jr.LayerDone(layer=layer.index, exposed_s=round(exposed, 6)))
         log.info("layer %d (%s) done: Z %d um, exposed %.3f s", layer.index, layer.name, layer.z_um, exposed)
 
 
@@ -322,8 +323,8 @@ class Runner:
             self.sequence = self.sequence_ends_s = None
             if exposed is not None:
                 return exposed
-            self.journal.append("exposure_retry", layer=layer.index, attempt=attempt,
-                                reason=f"the light-on was not acknowledged within {window_s:.3f} s")
+            self.journal.append(jr.ExposureRetry(layer=layer.index, attempt=attempt,
+                                                 reason=f"the light-on was not acknowledged within {window_s:.3f} s"))
             log.warning("layer %d: the light-on was not acknowledged within %.3f s: nothing was shown (attempt "
                         "%d of %d)", layer.index, window_s, attempt, EXPOSURE_ATTEMPTS)
         raise PrinterError(f"layer {layer.index}: the light-on ({self.light.on_gcode!r}) was not acknowledged "
@@ -425,8 +426,7 @@ class Safety:
         r.sequence = r.sequence_ends_s = None
         layer = r.layer.index if r.layer is not None else None
         try:
-            r.journal.append("stopped", layer=layer, phase=r.phase, reason=str(exc) or exc_type.__name__,
-                             error=exc_type.__name__, partial_exposure_s=exposed, **done)
+            r.journal.append(jr.Stopped.after(exc, layer=layer, phase=r.phase, partial_exposure_s=exposed, **done))
         except BaseException as e:  # noqa: BLE001
             log.error("safe stop: could not write the journal: %s", e)
         log.error("stopped at layer %s (%s): %s", layer, r.phase, exc)
@@ -451,8 +451,15 @@ class ResumePlan:
     expected_z_um: tuple[int, ...]  # the positions the stage may be at (the last layer's, or a move's target)
 
 
-def plan_resume(records: list[dict], job: Job) -> ResumePlan:
+def plan_resume(records: list[jr.Record], job: Job) -> ResumePlan:
     """Decide from a run's journal whether it can continue, and from which layer.
+
+    Parameters
+    ----------
+    records : list of Record
+        The run's journal (:func:`drivers.journal.read_records`).
+    job : Job
+        The run's job, loaded again.
 
     Raises
     ------
@@ -460,42 +467,42 @@ def plan_resume(records: list[dict], job: Job) -> ResumePlan:
         With the reason: another job, already complete, a board reset or emergency stop, an exposure that was
         interrupted (continuing would expose that layer twice or leave it short), a homing that never finished.
     """
-    if not records or records[0].get("event") != "run_start":
-        raise ResumeRefused("the journal has no run_start record: not a run folder of fab print")
-    if records[0].get("job_sha256") != job.sha256:
+    if not records or not isinstance(records[0], jr.RunStart):
+        raise ResumeRefused(f"the journal has no {jr.RunStart.EVENT} record: not a run folder of fab print")
+    if records[0].job_sha256 != job.sha256:
         raise ResumeRefused("job.yaml changed since the run started (its sha256 differs): resuming would mix "
                             "two jobs")
-    done, started = set(), {}
+    done, started = set(), set()
     last_z = None
     in_move = None
     homing = None
     for rec in records:
-        ev = rec["event"]
-        if ev == "completed":
-            raise ResumeRefused("the run already completed: nothing to resume")
-        if ev == "board_reset" or (ev == "stopped" and rec.get("error") == "BoardReset"):
-            raise ResumeRefused("the printer reset during the run: the stage's position is lost "
-                                "(home and start a new run)")
-        if ev == "stopped" and rec.get("emergency_stop"):
-            raise ResumeRefused(f"the run ended with an emergency stop (M112) at layer {rec.get('layer')} "
-                                f"({rec.get('phase')}): the firmware must restart and the position is lost")
-        if ev == "exposure_start":
-            started[rec["layer"]] = rec
-        elif ev in ("layer_done", "exposure_end"):
-            # exposure_end: the dose was given and the light is off; only the position check after it is missing,
-            # and the resume checks the position anyway.
-            done.add(rec["layer"])
-            last_z = job.layers[rec["layer"]].z_um
-            in_move = None
-        elif ev == "home_start":
-            homing = rec["layer"]
-        elif ev == "homed":
-            homing = None
-            last_z = rec["z_um"]
-        elif ev == "move":
-            in_move = rec["z_um"]
-        elif ev == "at_z":
-            last_z, in_move = rec["z_um"], None
+        match rec:
+            case jr.Completed():
+                raise ResumeRefused("the run already completed: nothing to resume")
+            case jr.BoardResetSeen() | jr.Stopped(error=BoardReset.__name__):
+                raise ResumeRefused("the printer reset during the run: the stage's position is lost "
+                                    "(home and start a new run)")
+            case jr.Stopped(emergency_stop=True):
+                raise ResumeRefused(f"the run ended with an emergency stop (M112) at layer {rec.layer} "
+                                    f"({rec.phase}): the firmware must restart and the position is lost")
+            case jr.ExposureStart():
+                started.add(rec.layer)
+            case jr.LayerDone() | jr.ExposureEnd():
+                # ExposureEnd: the dose was given and the light is off; only the position check after it is
+                # missing, and the resume checks the position anyway.
+                done.add(rec.layer)
+                last_z = job.layers[rec.layer].z_um
+                in_move = None
+            case jr.HomeStart():
+                homing = rec.layer
+            case jr.Homed():
+                homing = None
+                last_z = rec.z_um
+            case jr.Move():
+                in_move = rec.z_um
+            case jr.AtZ():
+                last_z, in_move = rec.z_um, None
     for index in sorted(started):
         if index not in done:
             raise ResumeRefused(f"layer {index} was interrupted during its exposure: exposing it again would "

@@ -27,7 +27,8 @@ import platform
 from drivers.client import GcodeClient, open_port
 from drivers.errors import JobError, ResumeRefused, RunFolderError
 from drivers.job import load_job, preflight
-from drivers.journal import JOURNAL_FILE, Journal, read_journal
+from drivers import journal as jr
+from drivers.journal import JOURNAL_FILE, Journal, read_records
 from drivers.projector import open_projector
 from drivers.runner import Controls, Runner, plan_resume
 from drivers.zstage import ZStage
@@ -270,7 +271,7 @@ def resume_job(run_dir, *, clock, port_url: str | None = None, projector_spec: s
     with RunLock(run_dir):
         meta = read_run_file(run_dir)
         try:
-            records = read_journal(run_dir / JOURNAL_FILE)
+            records = read_records(run_dir / JOURNAL_FILE)
         except FileNotFoundError as exc:
             raise RunFolderError(f"{run_dir} is not a run folder ({exc.filename} is missing)") from None
         job = load_job(meta["job_dir"])
@@ -298,11 +299,11 @@ def _run(job, run_dir, meta, start_index, plan, *, clock, yes, prompt, controls,
         projector = open_projector(meta["projector"], clock=clock, size=size)
         projector.black()  # before the port is opened: every connect begins dark
         if plan is None:
-            journal.append("run_start", job_sha256=job.sha256, layers=len(job.layers), port=meta["port"],
-                           projector=meta["projector"])
+            journal.append(jr.RunStart(job_sha256=job.sha256, layers=len(job.layers), port=meta["port"],
+                                       projector=meta["projector"]))
         else:
-            journal.append("resume", from_layer=start_index, expected_z_um=list(plan.expected_z_um),
-                           port=meta["port"], projector=meta["projector"])
+            journal.append(jr.ResumeStart(from_layer=start_index, expected_z_um=plan.expected_z_um,
+                                          port=meta["port"], projector=meta["projector"]))
         phase = "connecting"
         try:
             port = port_opener(meta["port"], meta["baud"])
@@ -311,7 +312,7 @@ def _run(job, run_dir, meta, start_index, plan, *, clock, yes, prompt, controls,
             # the light-off goes first of all, unnumbered: a host that died may have left the light on
             light_off = job.light.off_gcode if job.light.mode == "gcode" else None
             caps = client.connect(light_off=light_off, **(connect_options or {}))
-            journal.append("connected", booted=client.booted, firmware=caps.get("FIRMWARE_NAME", ""))
+            journal.append(jr.Connected(booted=client.booted, firmware=caps.get("FIRMWARE_NAME", "")))
             log.info("connected to %s: %s (capabilities %s)", meta["port"], caps.get("FIRMWARE_NAME", "?"),
                      ", ".join(f"{k}={v}" for k, v in caps.items() if k != "FIRMWARE_NAME"))
             phase = "preparing"
@@ -325,9 +326,8 @@ def _run(job, run_dir, meta, start_index, plan, *, clock, yes, prompt, controls,
         except BaseException as exc:
             # Nothing was lit or moved yet: the projector is black, the light was never switched on.
             projector.black()
-            journal.append("stopped", layer=None, phase=phase, reason=str(exc) or type(exc).__name__,
-                           error=type(exc).__name__, partial_exposure_s=None, projector_black=True,
-                           light_off=True, motion_stopped=True, emergency_stop=False)
+            journal.append(jr.Stopped.after(exc, layer=None, phase=phase, projector_black=True, light_off=True,
+                                            motion_stopped=True))
             raise
         runner = Runner(job, client, zstage, projector, clock, journal, prompt=prompt, yes=yes, controls=controls,
                         progress=progress)
@@ -350,7 +350,7 @@ def _adopt(zstage, client, plan, job, journal):
     """On resume: the printer must not have rebooted, and must still be where the journal left it."""
     nxt = job.layers[plan.next_index]
     if client.booted:
-        journal.append("board_reset", detail="the board sent start when the port was opened for resume")
+        journal.append(jr.BoardResetSeen(detail="the board sent start when the port was opened for resume"))
         raise ResumeRefused("the printer rebooted when the port was opened (it sent 'start'): its position is "
                             "lost; start a new run (see docs/printing.md on DTR resets)")
     if nxt.home_before:
@@ -359,10 +359,10 @@ def _adopt(zstage, client, plan, job, journal):
     if reported.z_um not in plan.expected_z_um and not any(
             abs(reported.z_mm * 1000 - z) <= max(zstage.tolerance_um, reported.resolution_um + 0.5)
             for z in plan.expected_z_um):
-        journal.append("refused", reason="position", reported_um=reported.z_um)
+        journal.append(jr.ResumeRefusal(reason="position", reported_um=reported.z_um))
         raise ResumeRefused(f"the printer reports Z = {reported.z_mm} mm but the journal expects "
                             f"{' or '.join(f'{z / 1000:.3f}' for z in plan.expected_z_um)} mm: "
                             "the stage moved or was re-homed since")
     zstage.homed = True
     zstage.z_um = min(plan.expected_z_um, key=lambda z: abs(z - reported.z_mm * 1000))
-    journal.append("adopted", z_um=zstage.z_um, reported_um=reported.z_um)
+    journal.append(jr.Adopted(z_um=zstage.z_um, reported_um=reported.z_um))

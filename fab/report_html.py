@@ -14,7 +14,6 @@ from __future__ import annotations
 import base64
 import html
 import io
-import json
 import pathlib
 from dataclasses import dataclass
 
@@ -109,9 +108,11 @@ def _read_json(path: pathlib.Path, what: str = "report") -> dict:
 def read_journal_summary(run_dir) -> dict:
     """What a print run's folder says: its start, the layers done, the exposure time, how it ended.
 
-    The journal (drivers' ``journal.jsonl``, one JSON object per line, key ``event``) is read line by line; a
-    torn last line (a crash mid-write) is counted, not fatal.
+    The journal (drivers' ``journal.jsonl``) is read with :func:`drivers.journal.scan_journal`: a line that is
+    not a record (a torn last line, a crash mid-write) is counted, not fatal.
     """
+    from drivers import journal as jr
+
     run_dir = pathlib.Path(run_dir)
     if not run_dir.is_dir():
         raise FabError(f"print run {run_dir} " + ("is a file; give the run's folder (fab print --run-dir)"
@@ -119,45 +120,35 @@ def read_journal_summary(run_dir) -> dict:
     out = {"run_dir": str(run_dir), "present": False}
     rj = run_dir / "run.json"
     info = _read_json(rj, "run description") if rj.exists() else {}
-    jpath = run_dir / "journal.jsonl"
+    jpath = run_dir / jr.JOURNAL_FILE
     if not jpath.is_file():
-        out["note"] = f"no journal.jsonl in {run_dir}"
+        out["note"] = f"no {jr.JOURNAL_FILE} in {run_dir}"
         return out
-    events, bad = [], 0
-    for line in jpath.read_text(errors="replace").splitlines():
-        if line.strip():
-            try:
-                event = json.loads(line)
-            except (json.JSONDecodeError, RecursionError):
-                event = None
-            if isinstance(event, dict):
-                events.append(event)
-            else:
-                bad += 1
-    out.update(present=True, events=len(events), unreadable_lines=bad)
-    start = next((e for e in events if e.get("event") == "run_start"), {})
-    out["started_utc"] = start.get("utc")
-    out["layers_planned"] = start.get("layers")
-    out["port"], out["projector"] = start.get("port"), start.get("projector")
-    out["job_sha256"] = start.get("job_sha256")
-    done = sorted({e.get("layer") for e in events if e.get("event") == "layer_done"} - {None})
-    out["layers_done"] = len(done)
-    out["exposure_s_total"] = round(sum(float(e.get("exposed_s", 0.0)) for e in events
-                                        if e.get("event") == "layer_done"), 3)
-    out["pauses"] = sum(1 for e in events if e.get("event") == "paused")
-    out["resumes"] = sum(1 for e in events if e.get("event") == "resume")
-    out["operator_steps"] = sum(1 for e in events if e.get("event") == "operator_step")
+    scan = jr.scan_journal(jpath)
+    events = scan.records
+    out.update(present=True, events=len(events), unreadable_lines=scan.unreadable_lines)
+    start = next((e for e in events if isinstance(e, jr.RunStart)), None)
+    out["started_utc"] = start.utc if start else None
+    out["layers_planned"] = start.layers if start else None
+    out["port"], out["projector"] = (start.port, start.projector) if start else (None, None)
+    out["job_sha256"] = start.job_sha256 if start else None
+    layers_done = [e for e in events if isinstance(e, jr.LayerDone)]
+    out["layers_done"] = len({e.layer for e in layers_done})
+    out["exposure_s_total"] = round(sum(float(e.exposed_s) for e in layers_done), 3)
+    out["pauses"] = sum(1 for e in events if isinstance(e, jr.Paused))
+    out["resumes"] = sum(1 for e in events if isinstance(e, jr.ResumeStart))
+    out["operator_steps"] = sum(1 for e in events if isinstance(e, jr.OperatorStep))
     if events:
-        out["duration_s"] = round(float(events[-1].get("t", 0.0)) - float(events[0].get("t", 0.0)), 3)
-        out["ended_utc"] = events[-1].get("utc")
-    stopped = [e for e in events if e.get("event") == "stopped"]
-    if any(e.get("event") == "completed" for e in events[-1:]):
+        out["duration_s"] = round(float(events[-1].t or 0.0) - float(events[0].t or 0.0), 3)
+        out["ended_utc"] = events[-1].utc
+    stopped = [e for e in events if isinstance(e, jr.Stopped)]
+    if events and isinstance(events[-1], jr.Completed):
         out["outcome"] = "completed"
     elif stopped:
         s = stopped[-1]
         out["outcome"] = "stopped"
-        out["stopped"] = {k: s.get(k) for k in ("layer", "phase", "reason", "projector_black", "light_off",
-                                                 "motion_stopped", "emergency_stop")}
+        out["stopped"] = {k: getattr(s, k) for k in ("layer", "phase", "reason", "projector_black", "light_off",
+                                                       "motion_stopped", "emergency_stop")}
     else:
         out["outcome"] = "unfinished (no completed or stopped record: the host died, or the run is going on)"
     if info:

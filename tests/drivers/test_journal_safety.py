@@ -13,7 +13,7 @@ import fab.cli  # noqa: E402
 from driver_fakes import FakeClock  # noqa: E402
 from driver_jobs import make_job  # noqa: E402
 from drivers.errors import RunFolderError  # noqa: E402
-from drivers.journal import Journal, read_journal  # noqa: E402
+from drivers.journal import Journal, ResumeStart, read_journal  # noqa: E402
 from drivers.session import print_job, resume_job, write_json_atomic  # noqa: E402
 from fab.cmd_print import ledger_problems  # noqa: E402
 
@@ -74,7 +74,7 @@ def test_opening_a_torn_journal_cuts_the_tail_and_keeps_it_in_a_record(tmp_path)
     before = path.read_text()
     path.write_text(before + TORN)
     journal = Journal(path, FakeClock(7.0))
-    journal.append("resume", from_layer=1)
+    journal.append(ResumeStart(from_layer=1))
     journal.close()
     text = path.read_text()
     assert text.startswith(before)  # everything before the torn line is kept, byte for byte
