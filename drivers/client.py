@@ -8,8 +8,8 @@ The client is a small state machine (:class:`State`) over the pure functions of 
   expected duration; ``busy:`` keep-alives extend the deadline. On expiry the client sends ``M105`` to provoke a
   reply (a lost ``ok`` is then recovered, a dead link is not) and finally raises :class:`PrinterTimeout`.
 - A query's answer is read wherever the firmware puts it: before its ``ok``, on the ``ok`` line, or after it
-  (see :class:`_Exchange`). The probe's answer is recognised the same way, by its temperatures, so a lost ``ok``
-  is recovered on every dialect.
+  (see :class:`drivers.exchange.Exchange`). The probe's answer is recognised the same way, by its temperatures,
+  so a lost ``ok`` is recovered on every dialect.
 - ``Resend: n`` is served from a history of sent lines, after the firmware's trailing ``ok`` (or after a short
   grace when an old firmware forgets it); more than ``resend_limit`` requests for one line raise
   :class:`ResendLoop`.
@@ -19,106 +19,33 @@ The client is a small state machine (:class:`State`) over the pure functions of 
 - ``sequence`` writes several lines as one burst (an exposure's light-on, dwell and light-off, which the board
   then finishes on its own) and returns a :class:`Sequence` whose lines are acknowledged in order.
 
-The port is anything with pyserial's ``read``/``readline``/``write``/``timeout``; :func:`open_port` makes one from a
-URL (a device path, ``spy://...``, ``sim://...``) with :func:`serial.serial_for_url`, exclusively on POSIX.
+The port is anything with pyserial's ``read``/``readline``/``write``/``timeout``; :func:`drivers.port.open_port`
+makes one from a URL (a device path, ``spy://...``, ``sim://...``) with :func:`serial.serial_for_url`, exclusively
+on POSIX. The exchange of one command, a handler for each kind of reply, is :class:`drivers.exchange.Exchange`;
+a burst's is :class:`drivers.sequence.Sequence`.
 """
 
 from __future__ import annotations
 
-import enum
 import logging
-import os
 import re
 from collections import OrderedDict
-from dataclasses import dataclass, field
 
 from drivers import gcode
 from drivers.clock import Clock
-from drivers.errors import BoardReset, PortError, PrinterError, PrinterHalted, PrinterTimeout, ResendLoop
-from drivers.gcode import Kind, Reply
+from drivers.errors import PortError, PrinterError, PrinterHalted
+from drivers.exchange import Exchange
+from drivers.gcode import Kind
+from drivers.link import Response, State, Stats
+from drivers.options import ClientOptions, ConnectOptions
+from drivers.sequence import Sequence
 
 log = logging.getLogger(__name__)
-
-
-class State(enum.Enum):
-    DISCONNECTED = "disconnected"
-    CONNECTING = "connecting"
-    IDLE = "idle"  # handshake done, nothing in flight
-    AWAITING_OK = "awaiting_ok"  # one line in flight
-    RESEND_PENDING = "resend_pending"  # a resend was asked for; waiting for the trailing ok before sending it
-    PROBING = "probing"  # the deadline passed; an M105 is out to provoke a reply
-    AWAITING_DATA = "awaiting_data"  # acknowledged; the answer that follows its ok is still coming
-    FAILED = "failed"  # halted, reset, disconnected or unresponsive: only emergency_stop and close are allowed
 
 
 def _drops_bad_lines(firmware: str) -> bool:
     return "reprapfirmware" in firmware.lower()
 
-
-def open_port(url: str, baud: int, *, timeout_s: float = 0.1):
-    """Open ``url`` with :func:`serial.serial_for_url`, exclusively and without asserting DTR where the platform
-    allows.
-
-    Raises
-    ------
-    PortError
-        If the port cannot be opened; the message says what to check (permissions, device path).
-    """
-    import serial  # pyserial; imported here so that the pure parts of drivers need no serial stack
-
-    # exclusive: a second host on the same port would reset the first one's line numbers mid-print (M110);
-    # pyserial takes an flock on POSIX, the only platform where it can.
-    exclusive = {"exclusive": True} if os.name == "posix" else {}
-    try:
-        port = serial.serial_for_url(url, baudrate=baud, timeout=timeout_s, write_timeout=5.0, do_not_open=True,
-                                     **exclusive)
-        try:
-            port.dtr = False  # many boards reset on DTR; resume depends on not resetting (see docs/printing.md)
-        except (AttributeError, ValueError, serial.SerialException):
-            pass
-        port.open()
-    except serial.SerialException as exc:
-        hint = ""
-        text = str(exc)
-        if "Permission denied" in text or "Errno 13" in text:
-            hint = " (add yourself to the dialout group: sudo usermod -aG dialout $USER, then log in again)"
-        elif "No such file" in text or "Errno 2" in text:
-            hint = " (is the printer plugged in and powered? ls /dev/ttyACM* /dev/ttyUSB*)"
-        elif "exclusively lock" in text:
-            hint = (" (another program has the port open: another fab print, OctoPrint, Pronterface, a serial "
-                    "monitor)")
-        raise PortError(f"cannot open serial port {url}: {exc}{hint}") from None
-    except ValueError as exc:
-        raise PortError(f"cannot open serial port {url}: {exc}") from None
-    return port
-
-
-@dataclass
-class Response:
-    """What came back for one command: its ``ok`` line and its data (``M114``'s position, ``M115``'s report).
-
-    ``lines`` holds the command's data wherever the firmware put it: the lines before its ``ok``, the payload of
-    the ``ok`` line itself (``T:21.3 /0.0``, ``C: X:0.0000 ...``), and the lines after it.
-    """
-
-    command: str
-    line_number: int
-    ok: str = ""
-    lines: list[str] = field(default_factory=list)
-    elapsed_s: float = 0.0
-    sent_s: float = 0.0  # clock time of the line's last transmission: when the firmware (last) received it
-    errors: list[str] = field(default_factory=list)  # non-fatal Error: lines the firmware sent meanwhile
-    retransmitted: bool = False  # sent again after a timeout (firmware that drops bad lines silently)
-
-
-@dataclass
-class Stats:
-    sent: int = 0
-    resends: int = 0
-    lost_oks_recovered: int = 0
-    busy: int = 0
-    probes: int = 0
-    stale_oks: int = 0
 
 
 class GcodeClient:
@@ -130,40 +57,19 @@ class GcodeClient:
         An open pyserial port (or anything with ``readline``, ``write``, ``timeout``, ``close``).
     clock : Clock
         Read for deadlines and waited on for idle reads; the simulator's virtual clock in dry runs.
-    margin_s : float
-        Added to every command's expected duration to make its deadline.
-    keepalive_s : float
-        How far a ``busy:`` keep-alive pushes the deadline out.
-    resend_limit : int
-        Resend requests of one line tolerated before :class:`ResendLoop`.
-    probes : int
-        ``M105`` probes sent after a deadline passes before :class:`PrinterTimeout`.
-    probe_timeout_s : float
-        Deadline of each probe.
-    resend_grace_s : float
-        How long to wait for the ``ok`` that follows a ``Resend:`` before resending anyway.
-    data_grace_s : float
-        After an answer that came behind its ``ok``: how long the line must stay quiet before the answer counts
-        as complete (``M115``'s ``Cap:`` lines follow its name), and the time an extra ``ok`` is taken as stale.
+    options : ClientOptions
+        The client's timing: deadlines, probes, resends, the history kept for resends.
     transcript : callable(direction: str, text: str, t: float) or None
         Called with ``">"`` for every line written and ``"<"`` for every line read (the run's serial log).
     reopen : callable() -> port, or None
         Opens the port again; :meth:`rescue` uses it to reach the firmware after the link failed.
     """
 
-    def __init__(self, port, clock: Clock, *, margin_s: float = 5.0, keepalive_s: float = 10.0,
-                 resend_limit: int = 10, probes: int = 2, probe_timeout_s: float = 5.0,
-                 resend_grace_s: float = 1.0, history: int = 64, transcript=None, reopen=None,
-                 data_grace_s: float = 0.25):
+    def __init__(self, port, clock: Clock, options: ClientOptions = ClientOptions(), *, transcript=None,
+                 reopen=None):
         self.port = port
         self.clock = clock
-        self.margin_s = margin_s
-        self.keepalive_s = keepalive_s
-        self.resend_limit = resend_limit
-        self.probes = probes
-        self.probe_timeout_s = probe_timeout_s
-        self.resend_grace_s = resend_grace_s
-        self.data_grace_s = data_grace_s
+        self.options = options
         self.transcript = transcript
         self.reopen = reopen
         # RepRapFirmware drops a line with a bad checksum without a word: no error, no resend. Against such
@@ -177,7 +83,6 @@ class GcodeClient:
         self.capabilities: dict[str, str] = {}
         self.temperature: str = ""
         self._history: OrderedDict[int, str] = OrderedDict()
-        self._history_size = history
         self._next = 0
         self._partial = b""
         self._last_heard = ("", None)
@@ -237,7 +142,7 @@ class GcodeClient:
     def _remember(self, number: int, command: str) -> str:
         line = gcode.format_line(number, command)
         self._history[number] = command
-        while len(self._history) > self._history_size:
+        while len(self._history) > self.options.history:
             self._history.popitem(last=False)
         return line
 
@@ -248,8 +153,7 @@ class GcodeClient:
         self.stats.sent += 1
 
     # ---------------------------------------------------------------- connection
-    def connect(self, *, boot_wait_s: float = 2.0, settle_s: float = 0.5, max_wait_s: float = 10.0,
-                query_capabilities: bool = True, light_off: str | None = None) -> dict[str, str]:
+    def connect(self, options: ConnectOptions = ConnectOptions(), *, light_off: str | None = None) -> dict[str, str]:
         """Switch the light off, wait for the boot banner to end, reset the line counter with ``M110 N0`` and read
         ``M115``.
 
@@ -257,7 +161,7 @@ class GcodeClient:
         anything is read or sent: a board left with the light on by a host that died gets it switched off
         first. (A board that resets on the open loses it, and comes up dark anyway.) Opening the port resets
         many boards: the banner (``start``, ``echo:...``) is read and dropped until the line goes quiet for
-        ``settle_s`` (at most ``max_wait_s``); with no banner at all, ``boot_wait_s`` of silence is enough. An
+        ``options.settle_s`` (at most ``max_wait_s``); with no banner at all, ``boot_wait_s`` of silence is enough. An
         idle board's ``wait`` lines count as silence. ``M115`` waits for its ``FIRMWARE_NAME`` line, so that the
         oks of lines a dead host left in the board (and of the light-off) are skipped as stale, not taken for
         the answers of this host's lines.
@@ -296,16 +200,17 @@ class GcodeClient:
                 quiet_since = now
                 continue
             quiet = now - quiet_since
-            if (self.booted and quiet >= settle_s) or quiet >= boot_wait_s or now - start >= max_wait_s:
+            if (self.booted and quiet >= options.settle_s) or quiet >= options.boot_wait_s or \
+                    now - start >= options.max_wait_s:
                 break
         self._history.clear()
         self._next = 0
         self.state = State.IDLE
         self.resend_on_timeout = _drops_bad_lines(" ".join(self.banner))
-        self.command("M110 N0", timeout_s=self.probe_timeout_s)
-        if query_capabilities:
+        self.command("M110 N0", timeout_s=self.options.probe_timeout_s)
+        if options.query_capabilities:
             for _ in range(2):  # once more if the answer was lost (the probe's ok carries no capabilities)
-                response = self.command("M115", timeout_s=self.probe_timeout_s, expect=r"FIRMWARE_NAME")
+                response = self.command("M115", timeout_s=self.options.probe_timeout_s, expect=r"FIRMWARE_NAME")
                 self.capabilities = gcode.parse_capabilities(response.lines + [response.ok])
                 if self.capabilities:
                     break
@@ -467,7 +372,7 @@ class GcodeClient:
             number = 0  # M110 N0 is sent as line 0 and sets the next line to 1
             self._next = 1
         self._remember(number, command)
-        deadline_s = timeout_s if timeout_s is not None else duration_s + self.margin_s
+        deadline_s = timeout_s if timeout_s is not None else duration_s + self.options.margin_s
         response = Response(command, number)
         t0 = self.clock.monotonic()
         self._transmit(number)
@@ -529,7 +434,7 @@ class GcodeClient:
             numbers.append(self._next)
             lines.append(self._remember(self._next, gcode.strip_comment(command)))
             self._next += 1
-        seq = Sequence(self, numbers, Response(" | ".join(commands), numbers[-1]), duration_s + self.margin_s)
+        seq = Sequence(self, numbers, Response(" | ".join(commands), numbers[-1]), duration_s + self.options.margin_s)
         try:
             self.port.write("".join(line + "\n" for line in lines).encode("ascii"))
             flush = getattr(self.port, "flush", None)
@@ -554,423 +459,10 @@ class GcodeClient:
         after a duplicated ``M115``) lets the expect rule of :meth:`_await` skip the extra ``ok``.
         """
         if command.split()[0].upper() == "M115":
-            self.command("M114", expect=r"\bZ:", timeout_s=timeout_s + self.margin_s)
+            self.command("M114", expect=r"\bZ:", timeout_s=timeout_s + self.options.margin_s)
         else:
-            self.command("M115", expect=r"FIRMWARE_NAME", timeout_s=timeout_s + self.margin_s)
+            self.command("M115", expect=r"FIRMWARE_NAME", timeout_s=timeout_s + self.options.margin_s)
 
     def _await(self, number: int, response: Response, deadline_s: float, expect) -> None:
-        """Run the exchange of one command until every line sent for it is acknowledged (see :class:`_Exchange`)."""
-        _Exchange(self, number, response, deadline_s, expect).run()
-
-
-class _Exchange:
-    """The state machine of one command on the wire, from its first transmission to its last acknowledgement.
-
-    ``outstanding`` holds the lines on the wire not yet acknowledged, oldest first: normally just ``number``; also
-    the ``M105`` probes sent once the deadline passed. After a ``Resend: r`` the lines from ``r`` on are replayed
-    one at a time from ``replay``. Each reply kind has its handler; :meth:`run` returns when nothing is
-    outstanding and the answer the command expects has come, and raises the client's errors otherwise.
-
-    Where the answer stands is the firmware's choice, and the rules read it in every order without being told:
-
-    - before the ``ok`` (Marlin's ``M114``): the data line is kept, the ``ok`` ends the command;
-    - on the ``ok`` line (``ok T:21.3 /0.0``, ``ok C: X:0.0000 ...``): the ``ok``'s payload is the answer;
-    - after the ``ok`` (``ok`` then ``FIRMWARE_NAME:...``): the ``ok`` acknowledges the line, the answer is awaited
-      until the deadline, and the line must then stay quiet for ``data_grace_s`` (trailing ``Cap:`` lines join
-      the answer). An ``ok`` in that window is the command's own, which makes the first a stale one (a late
-      acknowledgement of an earlier line, the order a firmware that answers first would give): it is consumed,
-      never left to acknowledge the next command early.
-
-    The ``M105`` probe is recognised by its temperatures in the same three places: an ``ok`` that carries them,
-    an ``ok`` that follows them, or an ``ok`` that they follow (then a second ``ok`` may come right behind, and is
-    the probe's). A numbered ``ok`` (ADVANCED_OK ``ok N12``, Repetier ``ok 12``) names the line it acknowledges.
-    """
-
-    def __init__(self, client: GcodeClient, number: int, response: Response, deadline_s: float, expect):
-        self.c = client
-        self.clock = client.clock
-        self.number = number
-        self.response = response
-        self.deadline_s = deadline_s
-        self.expect = expect
-        self.start = self.clock.monotonic()
-        self.deadline = self.start + deadline_s
-        self.outstanding = [number]
-        self.replay: list[int] = []
-        self.probe_lines: list[int] = []
-        self.resend_to: int | None = None  # set by Resend:, served on the trailing ok
-        self.resend_hint: int | None = None  # set by a line error, in case no Resend: follows it
-        self.resend_at = 0.0
-        self.resend_counts: dict[int, int] = {}
-        self.seen_expected = expect is None
-        self.gave_up = False  # the deadline passed after the ok, without the expected answer
-        self.trailing_until: float | None = None  # an answer came after its ok: the end of its quiet window
-        self.heard_own_ok = False
-        self.own_ok_tentative = False  # the line's ok came while a probe was out: it may have been the probe's
-        self.probe_answered = False  # the latest probe's temperatures came before any ok: the next ok is its own
-        self.oks_since_probe = 0  # oks taken since the latest probe was sent
-        self.retransmits = 0
-
-    # ------------------------------------------------------------ helpers
-    def what(self) -> str:
-        return f"line N{self.number} {self.c._history.get(self.number, '?')!r}"
-
-    def last(self) -> int:
-        return max([self.number] + self.probe_lines)
-
-    def send(self, n: int) -> None:
-        self.c._transmit(n)
-        if n == self.number:
-            self.response.sent_s = self.clock.monotonic()
-        self.outstanding.append(n)
-        self.c.state = State.PROBING if self.probe_lines else State.AWAITING_OK
-
-    def new_line(self, command: str) -> int:
-        n = self.c._next
-        self.c._next += 1
-        self.c._remember(n, command)
-        return n
-
-    def ack_through(self, k: int, direct: bool = True) -> None:
-        while self.outstanding and self.outstanding[0] <= k:
-            if self.outstanding.pop(0) == self.number and direct and k == self.number:
-                self.heard_own_ok = True
-
-    def on_wire(self) -> bool:
-        return bool(self.outstanding or self.replay)
-
-    def finished(self) -> bool:
-        return (not self.on_wire() and (self.seen_expected or self.gave_up) and self.trailing_until is None)
-
-    def after_ack(self, now: float) -> None:
-        if self.replay and not self.outstanding:
-            self.send(self.replay.pop(0))
-        elif not self.on_wire() and not self.finished():
-            self.c.state = State.AWAITING_DATA
-
-    def latest_probe_out(self) -> int | None:
-        probe = self.probe_lines[-1] if self.probe_lines else None
-        return probe if probe is not None and probe in self.outstanding else None
-
-    def serve_resend(self, r: int) -> None:
-        if r < self.number - 1:
-            # Lines before the previous one were acknowledged and ran: asking for them again means the firmware
-            # lost its line count, as a board that reset without saying 'start' does. Replaying them would run
-            # them twice.
-            raise BoardReset(f"the firmware asked for line {r} again while waiting for {self.what()}: it lost "
-                             "its line count (a reset without 'start'?); its position and state are lost; the job "
-                             "cannot continue")
-        last = self.last()
-        self.ack_through(r - 1, direct=False)  # the firmware has everything before r
-        self.outstanding.clear()
-        self.replay[:] = list(range(r, last + 1))
-        if self.replay:
-            self.send(self.replay.pop(0))
-
-    # ------------------------------------------------------------ the loop
-    def run(self, until=None) -> None:
-        while not self.finished():
-            if until is not None and until():
-                return  # asked to stop early (Sequence.wait); the exchange can be run on later
-            text = self.c._read_line()
-            now = self.clock.monotonic()
-            if text is None:
-                self.on_silence(now)
-                continue
-            reply = gcode.parse_reply(text)
-            handler = self.HANDLERS.get(reply.kind, _Exchange.on_data)
-            handler(self, reply, text, now)
-        if not self.heard_own_ok and self.probe_lines:
-            self.c.stats.lost_oks_recovered += 1
-            log.warning("recovered a lost ok of %s with M105", self.what())
-
-    def on_silence(self, now: float) -> None:
-        c = self.c
-        if self.resend_to is not None and now - self.resend_at >= c.resend_grace_s:
-            log.warning("no ok after Resend: %d; resending anyway (old firmware quirk)", self.resend_to)
-            target, self.resend_to = self.resend_to, None
-            self.serve_resend(target)
-            return
-        if self.trailing_until is not None and now >= self.trailing_until:
-            self.trailing_until = None  # the answer that followed the ok is complete
-            return
-        if now < self.deadline:
-            return
-        if not self.on_wire():
-            # Every line is acknowledged but the answer has not come: no probe can bring it. The caller sees a
-            # response without it (ZStage.position asks again).
-            self.gave_up = True
-            log.warning("%s was acknowledged, but its answer did not come within %.1f s", self.what(),
-                        now - self.start)
-            return
-        if c.resend_on_timeout:
-            self.retransmit(now)
-            return
-        # once the command's own ok is in, the link is alive and only probe answers are awaited (their oks
-        # lost too, with lossy firmware): allow as many probes again before giving up
-        if len(self.probe_lines) >= c.probes * (2 if self.heard_own_ok else 1):
-            raise PrinterTimeout(
-                f"no reply to {self.what()} within {now - self.start:.1f} s (expected at most "
-                f"{self.deadline_s:.1f} s; {len(self.probe_lines)} M105 probe(s) unanswered); last heard "
-                f"{c._heard()}")
-        # Provoke a reply. A numbered M105 after a lost line makes Marlin ask for what it missed (Resend:);
-        # when only the ok was lost it answers "ok T:..." once everything before it is done.
-        c.stats.probes += 1
-        probe = self.new_line("M105")
-        self.probe_lines.append(probe)
-        self.probe_answered, self.oks_since_probe = False, 0
-        log.warning("no reply to %s within %.1f s; probing with M105 (N%d)", self.what(), now - self.start, probe)
-        if self.replay:
-            self.replay.append(probe)
-        else:
-            self.send(probe)
-        self.deadline = now + c.probe_timeout_s
-
-    def retransmit(self, now: float) -> None:
-        """A probe's answer proves nothing to firmware that drops lines unseen: send the line again."""
-        if self.retransmits >= self.c.probes + 1:
-            raise PrinterTimeout(f"no reply to {self.what()} within {now - self.start:.1f} s, sent "
-                                 f"{self.retransmits + 1} times; last heard {self.c._heard()}")
-        self.retransmits += 1
-        self.response.retransmitted = True
-        log.warning("no reply to %s within %.1f s; sending it again (the firmware drops bad lines silently)",
-                    self.what(), now - self.start)
-        self.outstanding.clear()
-        self.send(self.number)
-        self.deadline = now + self.deadline_s * 2 ** self.retransmits  # the firmware may just be slow: back off
-
-    def on_ok(self, reply: Reply, text: str, now: float) -> None:
-        c = self.c
-        if reply.kind is Kind.ERROR_AS_OK:
-            log.warning("firmware: %s (no resend follows; carrying on as if ok)", text)
-        if self.resend_to is not None or self.resend_hint is not None:
-            # The ok that trails an error report acknowledges nothing: now serve the resend.
-            target = self.resend_to if self.resend_to is not None else self.resend_hint
-            self.resend_to = self.resend_hint = None
-            self.serve_resend(target)
-            return
-        if not self.outstanding:
-            c.stats.stale_oks += 1
-            if self.trailing_until is not None:
-                # an ok right behind an answer that followed an ok: this one was the line's own (or the probe's)
-                # and the first a late one
-                self.trailing_until = None
-                if self.own_ok_tentative:
-                    self.heard_own_ok = True
-                log.debug("an ok behind the answer to %s: the ok before it was a stale one", self.what())
-            return
-        numbered = reply.line is not None
-        if numbered and reply.line < self.outstanding[0]:
-            c.stats.stale_oks += 1  # ADVANCED_OK and Repetier name the line: a late ok of an older one
-            return
-        probe = self.latest_probe_out()
-        own = False
-        if numbered:
-            own = self.number in self.outstanding and reply.line == self.number
-            self.ack_through(reply.line)
-        elif probe is not None and (gcode.parse_temperatures(reply.payload) or self.probe_answered):
-            self.ack_through(probe, direct=False)  # M105's answer: all before the probe is done
-            c.temperature = reply.payload or c.temperature
-        else:
-            own = self.outstanding[0] == self.number
-            self.ack_through(self.outstanding[0])
-            if probe is not None:
-                self.oks_since_probe += 1
-                self.own_ok_tentative = own
-        if self.number not in self.outstanding and self.number not in self.replay and not self.response.ok:
-            self.response.ok = text
-            if own and reply.payload:
-                self.on_data(reply, reply.payload, now)  # the answer on the ok line (ok C: X:... Z:...)
-        self.after_ack(now)
-
-    def on_resend(self, reply: Reply, text: str, now: float) -> None:
-        c = self.c
-        n = reply.line
-        self.resend_counts[n] = self.resend_counts.get(n, 0) + 1
-        c.stats.resends += 1
-        if self.resend_counts[n] > c.resend_limit:
-            raise ResendLoop(f"the firmware asked for line {n} {self.resend_counts[n]} times; the link is too "
-                             f"noisy (check the cable, lower the baud rate); last heard {c._heard()}")
-        last = self.last()
-        if self.number == 0 and (n > last + 1 or n not in c._history):
-            # A resend asked for during the M110 handshake counts the firmware's old lines: what it missed is
-            # our M110 itself (Marlin takes M110 with any line number).
-            n = 0
-        if n > last + 1 or (n <= last and n not in c._history):
-            raise PrinterError(f"the firmware asked to resend line {n}, but the last line sent was {last}")
-        self.resend_to, self.resend_hint = n, None
-        self.resend_at = now
-        c.state = State.RESEND_PENDING
-        self.deadline = max(self.deadline, now + c.probe_timeout_s)
-
-    def on_line_error(self, reply: Reply, text: str, now: float) -> None:
-        log.warning("firmware: %s", text)
-        if reply.line is not None:
-            self.resend_hint = 0 if self.number == 0 and reply.line not in self.c._history else reply.line
-
-    def on_busy(self, reply: Reply, text: str, now: float) -> None:
-        # A keep-alive: the command is still running. Push the deadline out, but never past a hard limit,
-        # except while the firmware waits for its user.
-        self.c.stats.busy += 1
-        if "paused" in reply.data.lower():
-            self.deadline = max(self.deadline, now + self.c.keepalive_s)
-        else:
-            hard = self.start + 4 * self.deadline_s + 300.0
-            self.deadline = max(self.deadline, min(now + self.c.keepalive_s, hard))
-
-    def on_start(self, reply: Reply, text: str, now: float) -> None:
-        raise BoardReset(f"the printer reset (it sent 'start') while waiting for {self.what()}: its position "
-                         "and state are lost; the job cannot continue")
-
-    def on_fatal(self, reply: Reply, text: str, now: float) -> None:
-        raise PrinterHalted(f"the printer halted: {text!r} (while waiting for {self.what()})")
-
-    def on_error(self, reply: Reply, text: str, now: float) -> None:
-        log.warning("firmware error: %s", text)
-        self.response.errors.append(text)
-
-    def on_temperature(self, reply: Reply, text: str, now: float) -> None:
-        self.c.temperature = text
-        probe = self.latest_probe_out()
-        if probe is None:
-            return  # an auto-report, or the answer of an M105 sent as a command, behind its ok
-        if not self.oks_since_probe:
-            self.probe_answered = True  # the answer before its ok (Repetier): the next ok is the probe's
-            return
-        # An ok, then the temperatures: that ok was the probe's, its answer behind it; or it was a late ok of
-        # the line and the probe's own follows at once. Either way all before the probe is done.
-        if self.own_ok_tentative:
-            self.heard_own_ok = False
-        self.ack_through(probe, direct=False)
-        self.trailing_until = now + self.c.data_grace_s
-        self.after_ack(now)
-
-    def on_info(self, reply: Reply, text: str, now: float) -> None:
-        log.info("firmware: %s", reply.data)
-
-    def on_ignore(self, reply: Reply, text: str, now: float) -> None:
-        pass
-
-    def on_data(self, reply: Reply, text: str, now: float) -> None:
-        self.response.lines.append(text)  # the command's output
-        if not self.seen_expected and self.expect.search(text):
-            self.seen_expected = True
-            if not self.on_wire() and reply.kind is not Kind.OK:
-                self.trailing_until = now + self.c.data_grace_s  # the answer came behind its ok
-        elif self.trailing_until is not None:
-            self.trailing_until = now + self.c.data_grace_s  # more of it (M115's Cap: lines)
-
-    HANDLERS = {
-        Kind.OK: on_ok, Kind.ERROR_AS_OK: on_ok, Kind.RESEND: on_resend, Kind.LINE_ERROR: on_line_error,
-        Kind.BUSY: on_busy, Kind.START: on_start, Kind.FATAL: on_fatal, Kind.ERROR: on_error,
-        Kind.TEMPERATURE: on_temperature, Kind.INFO: on_info, Kind.WAIT: on_ignore, Kind.EMPTY: on_ignore,
-        Kind.DATA: on_data,
-    }
-
-
-class Sequence(_Exchange):
-    """A burst of lines on the wire (:meth:`GcodeClient.sequence`), acknowledged in order, that the host may
-    watch line by line: :meth:`acknowledged` says which lines have their ``ok``, :meth:`wait` reads replies
-    until all have, or until the host has something else to do (show a frame, check for an abort).
-    """
-
-    def __init__(self, client: GcodeClient, numbers: list[int], response: Response, deadline_s: float):
-        super().__init__(client, numbers[-1], response, deadline_s, None)
-        self.numbers = tuple(numbers)
-        self.outstanding = list(numbers)
-        self.complete = False  # every line acknowledged, the client idle again
-        self.answered = False  # an ok came for a line of the burst: the board is alive and talking
-
-    def ack_through(self, k: int, direct: bool = True) -> None:
-        before = len(self.outstanding)
-        super().ack_through(k, direct)
-        if direct and len(self.outstanding) < before:
-            self.answered = True
-
-    def on_ok(self, reply: Reply, text: str, now: float) -> None:
-        if self.latest_probe_out() is None and gcode.parse_temperatures(reply.payload):
-            # An M105 answer with no probe of ours out: a late one from before the burst. Taken for the
-            # light-on's ok it would show the mask before the light is on.
-            self.c.stats.stale_oks += 1
-            log.warning("a late M105 answer (%r) before the burst's oks: skipped as stale", text)
-            return
-        super().on_ok(reply, text, now)
-
-    HANDLERS = {**_Exchange.HANDLERS, Kind.OK: on_ok, Kind.ERROR_AS_OK: on_ok}
-
-    def on_silence(self, now: float) -> None:
-        # Plain oks name no line: one lost anywhere in the burst shows as the last line's missing. Once any of
-        # the burst's oks came, the probe budget doubles, as it does for a command once its own ok is in.
-        own = self.heard_own_ok
-        self.heard_own_ok = own or self.answered
-        try:
-            super().on_silence(now)
-        finally:
-            self.heard_own_ok = own
-
-    def acknowledged(self, k: int) -> bool:
-        """Whether the ``k``-th line of the burst (0-based) has been acknowledged (and is not to be sent again)."""
-        n = self.numbers[k]
-        return n not in self.outstanding and n not in self.replay
-
-    def serve_resend(self, r: int) -> None:
-        """As :meth:`_Exchange.serve_resend`, for a burst: lines before the one before the burst's first were
-        acknowledged and ran, and the rest of the burst goes out at once again, as the first time."""
-        first = self.numbers[0]
-        if r < first - 1:
-            raise BoardReset(f"the firmware asked for line {r} again while waiting for the burst N{first}..N"
-                             f"{self.numbers[-1]}: it lost its line count (a reset without 'start'?); its position "
-                             "and state are lost; the job cannot continue")
-        last = self.last()
-        self.ack_through(r - 1, direct=False)  # the firmware has everything before r
-        self.outstanding.clear()
-        self.replay[:] = list(range(r, last + 1))
-        while self.replay:
-            self.send(self.replay.pop(0))
-
-    def wait(self, until=None, *, by_s: float | None = None) -> bool:
-        """Read replies until every line is acknowledged (True), or until ``until()`` is true, or the clock
-        reaches ``by_s``, first (False).
-
-        ``until`` is called before each read (about every ``port.timeout``); it may raise to leave the wait
-        (an abort), and a later :meth:`wait` carries on where this one stopped. With ``by_s``, reads are cut
-        short so that the wait ends at that clock time, not up to a port timeout later.
-
-        Raises
-        ------
-        PrinterTimeout, BoardReset, PrinterHalted, ResendLoop, PortError, PrinterError
-            As :meth:`GcodeClient.command` does (the client has then failed).
-        """
-        c = self.c
-        port = c.port
-        base = getattr(port, "timeout", None)
-
-        def stop() -> bool:
-            if until is not None and until():
-                return True
-            if by_s is None:
-                return False
-            left = by_s - self.clock.monotonic()
-            if left <= 0:
-                return True
-            if base:
-                port.timeout = min(base, left)
-            return False
-        try:
-            self.run(stop)
-        except PrinterError as exc:
-            if c.state is not State.FAILED:
-                c._fail(exc)
-            raise
-        finally:
-            if by_s is not None and base:
-                port.timeout = base
-        if not self.finished():
-            return False
-        self.complete = True
-        c.state = State.IDLE
-        self.response.elapsed_s = self.clock.monotonic() - self.start
-        if self.response.errors:
-            raise c._fail(PrinterError(f"the firmware answered {self.response.command!r} with "
-                                       f"{self.response.errors[0]!r}"))
-        return True
+        """Run the exchange of one command until every line sent for it is acknowledged (:class:`Exchange`)."""
+        Exchange(self, number, response, deadline_s, expect).run()

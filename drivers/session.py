@@ -24,13 +24,16 @@ import os
 import pathlib
 import platform
 
-from drivers.client import GcodeClient, open_port
+from drivers import journal as jr
+from drivers.client import GcodeClient
 from drivers.errors import JobError, ResumeRefused, RunFolderError
 from drivers.job import load_job, preflight
-from drivers import journal as jr
 from drivers.journal import JOURNAL_FILE, Journal, read_records
+from drivers.options import RunOptions
+from drivers.phase import Phase
 from drivers.projector import open_projector
-from drivers.runner import Controls, Runner, plan_resume
+from drivers.resume import plan_resume
+from drivers.runner import Devices, Runner
 from drivers.zstage import ZStage
 
 log = logging.getLogger(__name__)
@@ -202,26 +205,22 @@ def _resolve_projector_spec(spec: str, run_dir: pathlib.Path) -> str:
     return spec
 
 
-def print_job(job_dir, *, port_url: str, projector_spec: str, clock, run_dir=None, yes=False, prompt=None,
-              controls: Controls | None = None, progress=None, baud: int | None = None, config: dict | None = None,
-              client_options: dict | None = None, connect_options: dict | None = None, port_opener=open_port):
+def print_job(job_dir, options: RunOptions, *, run_dir=None):
     """Check the job, then print it; returns ``(run_dir, summary)``.
 
     Parameters
     ----------
     job_dir : path
-    port_opener : callable(url, baud) -> port
-        :func:`drivers.client.open_port` unless a caller (a test, an embedding) supplies its own port.
-    port_url : str
-        For :func:`serial.serial_for_url`: ``/dev/ttyACM0``, ``spy:///dev/ttyACM0``, ``sim://...``.
-    projector_spec : str
-        ``record:DIR``, ``record:@run`` (``RUN_DIR/frames``), ``fb:/dev/fbN``, ``window:N``.
-    clock : Clock
+    options : RunOptions
+        Its ``connection.port_url`` and ``projector_spec`` are required; ``connection.baud`` defaults to the
+        job's ``serial.baud``.
     run_dir : path or None
         Where the run folder goes (created; must not hold a journal yet); ``./runs/<job>-<utc>`` when None.
 
     Raises
     ------
+    ValueError
+        If ``options`` lacks the port URL or the projector.
     JobError
         The job fails its checks (nothing was sent to the printer).
     RunFolderError
@@ -229,6 +228,8 @@ def print_job(job_dir, *, port_url: str, projector_spec: str, clock, run_dir=Non
     PrinterError
         The printer, port or projector failed; the run folder's journal says where it stopped.
     """
+    if not options.connection.port_url or not options.projector_spec:
+        raise ValueError("print_job needs options.connection.port_url and options.projector_spec")
     job = load_job(job_dir)  # every check, before the port is opened
     preflight(job)
     run_dir = pathlib.Path(run_dir) if run_dir else default_run_dir(job.name)
@@ -241,26 +242,26 @@ def print_job(job_dir, *, port_url: str, projector_spec: str, clock, run_dir=Non
     with RunLock(run_dir):
         if (run_dir / JOURNAL_FILE).exists():
             raise JobError(f"{run_dir} already holds a run (journal.jsonl): choose a new --run-dir, or --resume it")
-        projector_spec = _resolve_projector_spec(projector_spec, run_dir)
-        baud = baud or job.baud
         meta = {"job_dir": str(pathlib.Path(job_dir).resolve()), "job_name": job.name, "job_sha256": job.sha256,
-                "port": port_url, "projector": projector_spec, "baud": baud, "started_utc": _utc(),
-                "config": config or {}, "versions": versions()}
+                "port": options.connection.port_url,
+                "projector": _resolve_projector_spec(options.projector_spec, run_dir),
+                "baud": options.connection.baud or job.baud, "started_utc": _utc(),
+                "config": dict(options.config), "versions": versions()}
         write_json_atomic(run_dir / RUN_FILE, meta)
-        return run_dir, _run(job, run_dir, meta, 0, None, clock=clock, yes=yes, prompt=prompt, controls=controls,
-                             progress=progress, client_options=client_options, connect_options=connect_options,
-                             port_opener=port_opener)
+        return run_dir, _run(job, run_dir, meta, None, options)
 
 
-def resume_job(run_dir, *, clock, port_url: str | None = None, projector_spec: str | None = None, yes=False,
-               prompt=None, controls=None, progress=None, client_options=None, connect_options=None,
-               port_opener=open_port):
+def resume_job(run_dir, options: RunOptions):
     """Continue a run that stopped, when its journal and the printer say that is safe; returns ``(run_dir, summary)``.
+
+    ``options.connection.port_url``, ``.baud`` and ``options.projector_spec``, where given, replace the run
+    folder's (the printer on another port after a reboot of the host); ``options.config`` is not used (the run
+    keeps the configuration it began with).
 
     Raises
     ------
     ResumeRefused
-        Saying why it is not safe (see :func:`drivers.runner.plan_resume`, plus: the printer rebooted when the
+        Saying why it is not safe (see :func:`drivers.resume.plan_resume`, plus: the printer rebooted when the
         port was opened, or it reports another Z than the journal).
     RunFolderError
         ``run_dir`` is not a run folder, another ``fab print`` holds it, or its run.json or journal is corrupt.
@@ -277,17 +278,20 @@ def resume_job(run_dir, *, clock, port_url: str | None = None, projector_spec: s
         job = load_job(meta["job_dir"])
         preflight(job)
         plan = plan_resume(records, job)
-        if port_url:
-            meta["port"] = port_url
-        if projector_spec:
-            meta["projector"] = _resolve_projector_spec(projector_spec, run_dir)
-        return run_dir, _run(job, run_dir, meta, plan.next_index, plan, clock=clock, yes=yes, prompt=prompt,
-                             controls=controls, progress=progress, client_options=client_options,
-                             connect_options=connect_options, port_opener=port_opener)
+        if options.connection.port_url:
+            meta["port"] = options.connection.port_url
+        if options.connection.baud:
+            meta["baud"] = options.connection.baud
+        if options.projector_spec:
+            meta["projector"] = _resolve_projector_spec(options.projector_spec, run_dir)
+        return run_dir, _run(job, run_dir, meta, plan, options)
 
 
-def _run(job, run_dir, meta, start_index, plan, *, clock, yes, prompt, controls, progress, client_options,
-         connect_options, port_opener):
+def _run(job, run_dir, meta, plan, options: RunOptions):
+    """Open the projector and the port, connect, prepare the stage (and, on resume, check its position), run."""
+    clock = options.clock
+    conn = options.connection
+    start_index = plan.next_index if plan else 0
     header = {"versions": meta["versions"], "job": meta["job_dir"], "job_sha256": job.sha256, "port": meta["port"],
               "projector": meta["projector"], "baud": meta["baud"], "config": meta["config"],
               "mode": "resume from layer %d" % start_index if plan else "new run"}
@@ -304,33 +308,32 @@ def _run(job, run_dir, meta, start_index, plan, *, clock, yes, prompt, controls,
         else:
             journal.append(jr.ResumeStart(from_layer=start_index, expected_z_um=plan.expected_z_um,
                                           port=meta["port"], projector=meta["projector"]))
-        phase = "connecting"
+        phase = Phase.CONNECTING
         try:
-            port = port_opener(meta["port"], meta["baud"])
-            client = GcodeClient(port, clock, transcript=runlog.transcript,
-                                 reopen=lambda: port_opener(meta["port"], meta["baud"]), **(client_options or {}))
+            port = conn.opener(meta["port"], meta["baud"])
+            client = GcodeClient(port, clock, conn.client, transcript=runlog.transcript,
+                                 reopen=lambda: conn.opener(meta["port"], meta["baud"]))
             # the light-off goes first of all, unnumbered: a host that died may have left the light on
             light_off = job.light.off_gcode if job.light.mode == "gcode" else None
-            caps = client.connect(light_off=light_off, **(connect_options or {}))
+            caps = client.connect(conn.connect, light_off=light_off)
             journal.append(jr.Connected(booted=client.booted, firmware=caps.get("FIRMWARE_NAME", "")))
             log.info("connected to %s: %s (capabilities %s)", meta["port"], caps.get("FIRMWARE_NAME", "?"),
                      ", ".join(f"{k}={v}" for k, v in caps.items() if k != "FIRMWARE_NAME"))
-            phase = "preparing"
+            phase = Phase.PREPARING
             z = job.z_stage
             zstage = ZStage(client, min_um=z.min_um, max_um=z.max_um, feed_mm_min=z.feed_mm_min,
                             home_gcode=z.home_gcode)
             zstage.prepare()
             if plan is not None:
-                phase = "checking resume"
+                phase = Phase.CHECKING_RESUME
                 _adopt(zstage, client, plan, job, journal)
         except BaseException as exc:
             # Nothing was lit or moved yet: the projector is black, the light was never switched on.
             projector.black()
-            journal.append(jr.Stopped.after(exc, layer=None, phase=phase, projector_black=True, light_off=True,
-                                            motion_stopped=True))
+            journal.append(jr.Stopped.after(exc, layer=None, phase=phase.value, projector_black=True,
+                                            light_off=True, motion_stopped=True))
             raise
-        runner = Runner(job, client, zstage, projector, clock, journal, prompt=prompt, yes=yes, controls=controls,
-                        progress=progress)
+        runner = Runner(job, Devices(client, zstage, projector, clock), journal, options.operator)
         summary = runner.run(start_index)
         summary["run_dir"] = str(run_dir)
         return summary

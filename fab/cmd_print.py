@@ -23,8 +23,9 @@ import sys
 import threading
 
 from drivers.clock import RealClock
+from drivers.controls import Controls
 from drivers.errors import JobError, RunFolderError
-from drivers.runner import Controls
+from drivers.options import Connection, Operator, RunOptions
 from fab import __version__
 from fab.progress import Progress
 
@@ -240,24 +241,24 @@ def run(args) -> int:
     # Operator steps are read from stdin, so the key reader only runs when nothing will be asked.
     keyboard = _Keyboard(controls, prompting=not args.yes)
     bar, progress = _progress_callback(args)
-    common = dict(yes=args.yes, prompt=_prompt, controls=controls, progress=progress)
+    operator = Operator(yes=args.yes, prompt=_prompt, controls=controls, progress=progress)
     simulator = None
     heard = _Warnings()
     logging.getLogger("drivers").addHandler(heard)
     try:
         if args.sim:
             simulator, url, clock = _simulator(args)
-            _, summary = session.print_job(args.job_dir, port_url=url, projector_spec="record:@run", clock=clock,
-                                           run_dir=run_dir, baud=args.baud,
-                                           config={"fab": __version__, "sim": True, "faults": args.faults,
-                                                   "seed": args.seed, "dialect": args.dialect}, **common)
+            options = RunOptions(clock, Connection(url, args.baud), "record:@run", operator,
+                                 config={"fab": __version__, "sim": True, "faults": args.faults, "seed": args.seed,
+                                         "dialect": args.dialect})
+            _, summary = session.print_job(args.job_dir, options, run_dir=run_dir)
         elif args.resume:
-            _, summary = session.resume_job(run_dir, clock=RealClock(), port_url=args.port,
-                                            projector_spec=args.projector, **common)
+            options = RunOptions(RealClock(), Connection(args.port), args.projector, operator)
+            _, summary = session.resume_job(run_dir, options)
         else:
-            _, summary = session.print_job(args.job_dir, port_url=args.port, projector_spec=args.projector,
-                                           clock=RealClock(), run_dir=run_dir, baud=args.baud,
-                                           config={"fab": __version__, "sim": False}, **common)
+            options = RunOptions(RealClock(), Connection(args.port, args.baud), args.projector, operator,
+                                 config={"fab": __version__, "sim": False})
+            _, summary = session.print_job(args.job_dir, options, run_dir=run_dir)
     except BaseException as exc:
         bar.done()
         # nothing of this print is in the folder when it was refused (a bad job, a folder in use or corrupt)

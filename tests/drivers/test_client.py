@@ -6,13 +6,14 @@ from driver_fakes import FakeClock, FakePort, MiniMarlin
 from drivers.client import GcodeClient, State
 from drivers.errors import BoardReset, PortError, PrinterError, PrinterHalted, PrinterTimeout, ResendLoop
 from drivers.gcode import format_line
+from drivers.options import ClientOptions, ConnectOptions
 
 
 def connected(script=None, **kw):
     clock = FakeClock()
     fw = MiniMarlin(clock, script=script, **{k: kw.pop(k) for k in ("advanced_ok", "order", "ok_style") if k in kw})
     port = FakePort(fw, disconnect_after_writes=kw.pop("disconnect_after_writes", None))
-    client = GcodeClient(port, clock, **kw)
+    client = GcodeClient(port, clock, ClientOptions(**kw))
     client.connect()
     return client, fw, port, clock
 
@@ -30,7 +31,7 @@ def test_connect_without_a_banner_waits_for_silence_then_handshakes():
     clock = FakeClock()
     fw = MiniMarlin(clock, boot=False)
     client = GcodeClient(FakePort(fw), clock)
-    client.connect(boot_wait_s=1.0)
+    client.connect(ConnectOptions(boot_wait_s=1.0))
     assert not client.booted and fw.raw[0] == "N0 M110 N0*125"
 
 
@@ -211,14 +212,14 @@ def test_one_line_in_flight():
 
 
 def test_open_port_reports_a_missing_device():
-    from drivers.client import open_port
+    from drivers.port import open_port
     with pytest.raises(PortError, match="cannot open serial port"):
         open_port("/dev/does-not-exist-ttyACM9", 115200)
 
 
 def test_open_port_opens_a_real_pty():
     import os
-    from drivers.client import open_port
+    from drivers.port import open_port
     master, slave = os.openpty()
     try:
         port = open_port(os.ttyname(slave), 115200, timeout_s=0.01)
@@ -235,7 +236,7 @@ def test_a_corrupted_handshake_is_resent_even_though_the_firmware_counts_old_lin
     fw = MiniMarlin(clock, script={"M110": "corrupt"}, boot=False)
     fw.expected = 22  # a firmware still counting the lines of an earlier session (a host restart)
     client = GcodeClient(FakePort(fw), clock)
-    client.connect(boot_wait_s=0.5)
+    client.connect(ConnectOptions(boot_wait_s=0.5))
     assert [w for w in fw.raw if "M110" in w] == ["N0 M110 N0*125"] * 2
     assert fw.expected == 2  # M110 N0, then M115 as N1: next is 2
     client.command("G90")
@@ -364,7 +365,7 @@ def test_idle_wait_lines_count_as_silence_while_connecting():
     fw.outbox.extend([(clock.t + 0.9, "wait"), (clock.t + 1.8, "wait")])  # an idle board's keep-alives
     t0 = clock.t
     client = GcodeClient(FakePort(fw), clock)
-    client.connect(boot_wait_s=2.0, max_wait_s=10.0)
+    client.connect(ConnectOptions(boot_wait_s=2.0, max_wait_s=10.0))
     assert fw.raw[0] == "N0 M110 N0*125" and client.banner == []
     assert client.capabilities["FIRMWARE_NAME"].startswith("Marlin")
     assert fw.raw and clock.t - t0 < 2.5  # 2 s of silence from the start: the waits did not restart it

@@ -96,7 +96,7 @@ def test_a_40_minute_job_dry_runs_in_seconds(fab_main, tmp_path, capsys):
 
 
 def test_keys_pause_resume_and_abort(capsys):
-    from drivers.runner import Controls
+    from drivers.controls import Controls
     from fab.cmd_print import _Keyboard
     controls = Controls()
     keyboard = _Keyboard(controls, prompting=True)  # no reader thread: drive it by hand

@@ -10,6 +10,7 @@ import pytest
 
 sim = pytest.importorskip("sim")
 
+from drivers.options import Connection, Operator, RunOptions  # noqa: E402
 from drivers.session import print_job  # noqa: E402
 from driver_jobs import make_job  # noqa: E402
 
@@ -25,8 +26,8 @@ def test_dry_run_transcript(tmp_path, name, faults, seed):
     printer = sim.Simulator(faults=faults, seed=seed)
     url = sim.open_url(printer, name=f"golden-{name}")
     try:
-        print_job(job, port_url=url, projector_spec="record:@run", clock=printer.clock, run_dir=tmp_path / "run",
-                  yes=True)
+        print_job(job, RunOptions(printer.clock, Connection(url), "record:@run", Operator(yes=True)),
+                  run_dir=tmp_path / "run")
     finally:
         sim.forget(url)
     got = (tmp_path / "run" / "serial.log").read_text()

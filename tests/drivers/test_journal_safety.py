@@ -14,6 +14,7 @@ from driver_fakes import FakeClock  # noqa: E402
 from driver_jobs import make_job  # noqa: E402
 from drivers.errors import RunFolderError  # noqa: E402
 from drivers.journal import Journal, ResumeStart, read_journal  # noqa: E402
+from drivers.options import Connection, Operator, RunOptions  # noqa: E402
 from drivers.session import print_job, resume_job, write_json_atomic  # noqa: E402
 from fab.cmd_print import ledger_problems  # noqa: E402
 
@@ -105,11 +106,12 @@ def test_a_torn_journal_then_resume_continues_and_completes_with_exactly_the_pla
         with monkeypatch.context() as mp:
             mp.setattr(runner.Safety, "__exit__", lambda self, *exc: False)  # no safe stop: a hard crash
             with pytest.raises(HostCrash):
-                print_job(job, port_url=url, projector_spec="record:@run", clock=printer.clock, run_dir=run_dir,
-                          yes=True, progress=die_after_two)
+                print_job(job, RunOptions(printer.clock, Connection(url), "record:@run",
+                                          Operator(yes=True, progress=die_after_two)),
+                          run_dir=run_dir)
         journal = run_dir / "journal.jsonl"
         journal.write_text(journal.read_text() + TORN)  # the crash tore the record it was writing
-        _, summary = resume_job(run_dir, clock=printer.clock, yes=True)
+        _, summary = resume_job(run_dir, RunOptions(printer.clock, operator=Operator(yes=True)))
         assert summary["layers"] == 3
         records = read_journal(journal)
         events = [r["event"] for r in records]

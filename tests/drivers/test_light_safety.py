@@ -20,12 +20,14 @@ sim = pytest.importorskip("sim")
 import fab.cli  # noqa: E402
 from driver_fakes import FakeClock, FakePort, MiniMarlin  # noqa: E402
 from driver_jobs import make_job  # noqa: E402
-from drivers import runner  # noqa: E402
-from drivers.client import open_port  # noqa: E402
+from drivers import runner, safe_stop  # noqa: E402
+from drivers.port import open_port  # noqa: E402
 from drivers.errors import PortError, PrinterError, RunAborted, RunFolderError  # noqa: E402
 from drivers.journal import read_journal  # noqa: E402
 from drivers.projector import read_record  # noqa: E402
-from drivers.runner import EXPOSURE_GUARD_S, Controls  # noqa: E402
+from drivers.controls import Controls  # noqa: E402
+from drivers.runner import EXPOSURE_GUARD_S  # noqa: E402
+from drivers.options import Connection, Operator, RunOptions  # noqa: E402
 from drivers.session import RunLock, print_job  # noqa: E402
 from fab.cmd_print import _Keyboard, ledger_problems  # noqa: E402
 
@@ -38,6 +40,7 @@ LIT_HOST = """
 import sys
 from drivers import projector
 from drivers.clock import RealClock
+from drivers.options import Connection, Operator, RunOptions
 from drivers.session import print_job
 shown = []
 show = projector.RecordProjector.show
@@ -47,8 +50,8 @@ def announce(self, frame):
     if len(shown) == int(sys.argv[5]):
         print("lit", flush=True)
 projector.RecordProjector.show = announce
-print_job(sys.argv[1], port_url=sys.argv[2], projector_spec=sys.argv[3], run_dir=sys.argv[4], clock=RealClock(),
-          yes=True)
+print_job(sys.argv[1], RunOptions(RealClock(), Connection(sys.argv[2]), sys.argv[3], Operator(yes=True)),
+          run_dir=sys.argv[4])
 """
 MOTION = ("z", "homed", "motion_aborted")
 
@@ -79,8 +82,9 @@ def test_every_connect_switches_the_light_off_before_anything_else(tmp_path):
     strand_the_light(printer)
     url = sim.open_url(printer)
     try:
-        print_job(make_job(tmp_path / "job", layers=2), port_url=url, projector_spec="record:@run",
-                  clock=printer.clock, run_dir=tmp_path / "run", yes=True)
+        print_job(make_job(tmp_path / "job", layers=2),
+                  RunOptions(printer.clock, Connection(url), "record:@run", Operator(yes=True)),
+                  run_dir=tmp_path / "run")
     finally:
         sim.forget(url)
     stray = printer.ledger.light_intervals()[0]
@@ -108,8 +112,9 @@ def test_the_connect_waits_out_a_dead_hosts_burst_before_its_handshake(tmp_path)
     printer.hangup()
     url = sim.open_url(printer)
     try:
-        print_job(make_job(tmp_path / "job", layers=2), port_url=url, projector_spec="record:@run",
-                  clock=printer.clock, run_dir=tmp_path / "run", yes=True)
+        print_job(make_job(tmp_path / "job", layers=2),
+                  RunOptions(printer.clock, Connection(url), "record:@run", Operator(yes=True)),
+                  run_dir=tmp_path / "run")
     finally:
         sim.forget(url)
     stray = printer.ledger.light_intervals()[0]
@@ -142,8 +147,8 @@ def die_when_lit(printer, job, run_dir):
         mp.setattr(runner.Safety, "__exit__", lambda self, *exc: False)
         try:
             with pytest.raises(Dead):
-                print_job(job, port_url=url, projector_spec="record:@run", clock=printer.clock, run_dir=run_dir,
-                          yes=True)
+                print_job(job, RunOptions(printer.clock, Connection(url), "record:@run", Operator(yes=True)),
+                          run_dir=run_dir)
         finally:
             sim.forget(url)
     assert printer.ledger.light_is_on()
@@ -174,8 +179,8 @@ def test_where_the_firmware_drops_lines_silently_only_the_next_connect_switches_
     assert ledger.light_is_on()  # the limit of a host-timed light
     url = sim.open_url(printer)
     try:
-        print_job(job, port_url=url, projector_spec="record:@run", clock=printer.clock, run_dir=tmp_path / "run2",
-                  yes=True)
+        print_job(job, RunOptions(printer.clock, Connection(url), "record:@run", Operator(yes=True)),
+                  run_dir=tmp_path / "run2")
     finally:
         sim.forget(url)
     lit = ledger.light_intervals()[1]
@@ -188,8 +193,8 @@ def test_each_exposure_is_one_burst_and_the_dose_is_exact(tmp_path):
     url = sim.open_url(printer)
     job = make_job(tmp_path / "job", layers=3, exposures=[2.0, 3.5, 1.25])
     try:
-        print_job(job, port_url=url, projector_spec="record:@run", clock=printer.clock, run_dir=tmp_path / "run",
-                  yes=True)
+        print_job(job, RunOptions(printer.clock, Connection(url), "record:@run", Operator(yes=True)),
+                  run_dir=tmp_path / "run")
     finally:
         sim.forget(url)
     sent = [(t, line) for t, d, line in printer.transcript if d == ">"]
@@ -205,9 +210,10 @@ def test_each_exposure_is_one_burst_and_the_dose_is_exact(tmp_path):
     assert [r["light"] for r in ends] == ["board-bounded"] * 3
 
 
-def run_fake(tmp_path, job_dir, fw, clock, **kw):
-    return print_job(job_dir, port_url="fake://", projector_spec="record:@run", run_dir=tmp_path / "run", clock=clock,
-                     yes=True, port_opener=lambda url, baud: FakePort(fw), **kw)
+def run_fake(tmp_path, job_dir, fw, clock, **operator):
+    connection = Connection("fake://", opener=lambda url, baud: FakePort(fw))
+    return print_job(job_dir, RunOptions(clock, connection, "record:@run", Operator(yes=True, **operator)),
+                     run_dir=tmp_path / "run")
 
 
 def test_a_lost_ok_for_the_light_on_is_exposed_again_with_no_dose_given(tmp_path):
@@ -290,7 +296,7 @@ def test_an_abort_with_a_long_dwell_left_stops_the_board_at_once(tmp_path, monke
     stopped = read_journal(tmp_path / "run" / "journal.jsonl")[-1]
     assert stopped["phase"] == "exposing" and stopped["projector_black"] and stopped["emergency_stop"]
     assert stopped["partial_exposure_s"] == pytest.approx(2.0, abs=0.2)
-    assert stopped["board_dwell_left_s"] > runner.STOP_WAIT_MAX_S
+    assert stopped["board_dwell_left_s"] > safe_stop.STOP_WAIT_MAX_S
     assert fw.raw[-1] == "M112" and not fw.light
     assert fw.light_log[-1] == (pytest.approx(abort_at[0], abs=0.2), False)  # off at once, not 58 s later
 

@@ -10,6 +10,7 @@ sim = pytest.importorskip("sim")
 
 from drivers.journal import read_journal  # noqa: E402
 from drivers.runner import EXPOSURE_GUARD_S  # noqa: E402
+from drivers.options import Connection, Operator, RunOptions  # noqa: E402
 from drivers.session import resume_job  # noqa: E402
 
 FIXTURE = pathlib.Path(__file__).parent / "data" / "run_written_by_cc313dd"
@@ -39,8 +40,7 @@ def test_a_run_stopped_before_the_change_resumes_after_it(old_run):
     printer.firmware.power_on()  # the board ran on while the host was away: no 'start' when the port opens
     url = sim.open_url(printer)
     try:
-        _, summary = resume_job(old_run, clock=printer.clock, port_url=url, projector_spec="record:@run",
-                                yes=True)
+        _, summary = resume_job(old_run, RunOptions(printer.clock, Connection(url), "record:@run", Operator(yes=True)))
     finally:
         sim.forget(url)
     assert summary["layers"] == 2

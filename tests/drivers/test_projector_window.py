@@ -52,6 +52,7 @@ import sim  # noqa: E402
 from driver_jobs import edit_job, make_job  # noqa: E402
 from drivers.errors import PrinterError  # noqa: E402
 from drivers.journal import read_journal  # noqa: E402
+from drivers.options import Connection, Operator, RunOptions  # noqa: E402
 from drivers.projector import WindowProjector  # noqa: E402
 from drivers.session import print_job  # noqa: E402
 
@@ -199,7 +200,7 @@ def window_print(job_dir, run_dir, faults=""):
     printer = sim.Simulator(faults=faults, seed=1)
     url = sim.open_url(printer)
     try:
-        print_job(job_dir, port_url=url, projector_spec="window:0", clock=printer.clock, run_dir=run_dir, yes=True)
+        print_job(job_dir, RunOptions(printer.clock, Connection(url), "window:0", Operator(yes=True)), run_dir=run_dir)
         return printer, None
     except (PrinterError, KeyboardInterrupt) as exc:
         return printer, exc
@@ -292,8 +293,8 @@ def second_light_off_line(job_dir) -> int:
     printer = sim.Simulator()
     url = sim.open_url(printer)
     try:
-        print_job(job_dir, port_url=url, projector_spec="record:@run", clock=printer.clock,
-                  run_dir=pathlib.Path(job_dir).parent / "dry", yes=True)
+        print_job(job_dir, RunOptions(printer.clock, Connection(url), "record:@run", Operator(yes=True)),
+                  run_dir=pathlib.Path(job_dir).parent / "dry")
     finally:
         sim.forget(url)
     off = yaml.safe_load((pathlib.Path(job_dir) / "job.yaml").read_text())["light"]["off_gcode"]

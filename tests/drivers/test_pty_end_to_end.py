@@ -23,12 +23,13 @@ FAB = ("import sys, fab.cli as c; c.COMMANDS = {'print': 'fab.cmd_print'}; sys.e
 CRASHING_HOST = """
 import os, sys
 from drivers.clock import RealClock
+from drivers.options import Connection, Operator, RunOptions
 from drivers.session import print_job
 def progress(done, total, eta, detail):
     if done == int(sys.argv[5]):
         os._exit(137)
-print_job(sys.argv[1], port_url=sys.argv[2], projector_spec=sys.argv[3], run_dir=sys.argv[4],
-          clock=RealClock(), yes=True, progress=progress)
+print_job(sys.argv[1], RunOptions(RealClock(), Connection(sys.argv[2]), sys.argv[3],
+                                  Operator(yes=True, progress=progress)), run_dir=sys.argv[4])
 """
 
 

@@ -11,6 +11,7 @@ from drivers.job import load_job
 from drivers.journal import read_journal
 from drivers.projector import read_record
 from drivers.runner import EXPOSURE_GUARD_S, Controls
+from drivers.options import Connection, Operator, RunOptions
 from drivers.session import print_job, resume_job
 from driver_jobs import make_job
 
@@ -31,15 +32,15 @@ class CrashClock(FakeClock):
             raise Crash(f"host crashed at t={self.t:.2f}")
 
 
-def run(tmp_path, job_dir, fw=None, clock=None, script=None, resume=False, **kw):
+def run(tmp_path, job_dir, fw=None, clock=None, script=None, resume=False, yes=True, **operator):
     clock = clock or FakeClock(0.0)
     fw = fw or MiniMarlin(clock, script=script)
     opener = lambda url, baud: FakePort(fw)  # noqa: E731
-    common = dict(clock=clock, yes=kw.pop("yes", True), port_opener=opener, **kw)
-    if resume:
-        return resume_job(tmp_path / "run", **common), fw, clock
-    return print_job(job_dir, port_url="fake://", projector_spec="record:@run", run_dir=tmp_path / "run",
-                     **common), fw, clock
+    operator = Operator(yes=yes, **operator)
+    if resume:  # the port and the projector are the run folder's
+        return resume_job(tmp_path / "run", RunOptions(clock, Connection(opener=opener), operator=operator)), fw, clock
+    options = RunOptions(clock, Connection("fake://", opener=opener), "record:@run", operator)
+    return print_job(job_dir, options, run_dir=tmp_path / "run"), fw, clock
 
 
 def light_intervals(fw):

@@ -17,6 +17,7 @@ from hypothesis import HealthCheck, event, given, settings, strategies as st  # 
 from drivers.errors import PrinterError  # noqa: E402
 from drivers.journal import read_journal  # noqa: E402
 from drivers.projector import read_record  # noqa: E402
+from drivers.options import Connection, Operator, RunOptions  # noqa: E402
 from drivers.session import print_job  # noqa: E402
 from drivers.job import load_job  # noqa: E402
 from fab.cmd_print import doses, ledger_problems  # noqa: E402
@@ -48,8 +49,8 @@ def dry_run(job_dir, run_dir, faults, seed, dialect="marlin", summary=None):
     printer = sim.Simulator(faults=faults, seed=seed, dialect=dialect)
     url = sim.open_url(printer)
     try:
-        _, result = print_job(job_dir, port_url=url, projector_spec="record:@run", clock=printer.clock,
-                              run_dir=run_dir, yes=True)
+        _, result = print_job(job_dir, RunOptions(printer.clock, Connection(url), "record:@run", Operator(yes=True)),
+                              run_dir=run_dir)
         if summary is not None:
             summary.update(result)
         error = None

@@ -9,6 +9,7 @@ from hypothesis import example, given, settings, strategies as st  # noqa: E402
 from drivers import runner  # noqa: E402
 from drivers.errors import ResumeRefused  # noqa: E402
 from drivers.journal import read_journal  # noqa: E402
+from drivers.options import Connection, Operator, RunOptions  # noqa: E402
 from drivers.session import print_job, resume_job  # noqa: E402
 from fab.cmd_print import ledger_problems  # noqa: E402
 from driver_jobs import make_job  # noqa: E402
@@ -54,11 +55,12 @@ def crash_then_resume(job_dir, run_dir, *, after_layer, hard, faults="", seed=0,
         if hard:
             monkeypatch.setattr(runner.Safety, "__exit__", lambda self, *exc: False)  # kill -9: nothing runs
         with pytest.raises(HostCrash):
-            print_job(job_dir, port_url=url, projector_spec="record:@run", clock=printer.clock, run_dir=run_dir,
-                      yes=True, progress=progress)
+            print_job(job_dir, RunOptions(printer.clock, Connection(url), "record:@run",
+                                          Operator(yes=True, progress=progress)),
+                      run_dir=run_dir)
         if hard:
             monkeypatch.undo()
-        _, summary = resume_job(run_dir, clock=printer.clock, yes=True)
+        _, summary = resume_job(run_dir, RunOptions(printer.clock, operator=Operator(yes=True)))
         return printer, summary
     finally:
         sim.forget(url)
@@ -91,11 +93,11 @@ def test_a_crash_mid_exposure_is_not_resumed(job_dir, tmp_path):
         ledger = printer.ledger
         host_clock = CrashAt(printer.clock, lambda: len(ledger.light_intervals()) == 2 and ledger.light_is_on())
         with pytest.raises(HostCrash):
-            print_job(job_dir, port_url=url, projector_spec="record:@run", clock=host_clock,
-                      run_dir=tmp_path / "run", yes=True)
+            print_job(job_dir, RunOptions(host_clock, Connection(url), "record:@run", Operator(yes=True)),
+                      run_dir=tmp_path / "run")
         assert not printer.ledger.light_is_on()  # the safe stop switched it off
         with pytest.raises(ResumeRefused, match="layer 1 was interrupted during its exposure"):
-            resume_job(tmp_path / "run", clock=printer.clock, yes=True)
+            resume_job(tmp_path / "run", RunOptions(printer.clock, operator=Operator(yes=True)))
         assert len(printer.ledger.light_intervals()) == 2  # nothing more was exposed
     finally:
         sim.forget(url)
@@ -109,12 +111,13 @@ def test_resume_refuses_after_the_board_reset(job_dir, tmp_path):
             if done == 2:
                 raise HostCrash("host died")
         with pytest.raises(HostCrash):
-            print_job(job_dir, port_url=url, projector_spec="record:@run", clock=printer.clock,
-                      run_dir=tmp_path / "run", yes=True, progress=progress)
+            print_job(job_dir, RunOptions(printer.clock, Connection(url), "record:@run",
+                                          Operator(yes=True, progress=progress)),
+                      run_dir=tmp_path / "run")
         with pytest.raises(ResumeRefused, match="rebooted when the port was opened"):
-            resume_job(tmp_path / "run", clock=printer.clock, yes=True)
+            resume_job(tmp_path / "run", RunOptions(printer.clock, operator=Operator(yes=True)))
         with pytest.raises(ResumeRefused, match="reset"):  # and it stays refused
-            resume_job(tmp_path / "run", clock=printer.clock, yes=True)
+            resume_job(tmp_path / "run", RunOptions(printer.clock, operator=Operator(yes=True)))
     finally:
         sim.forget(url)
 
@@ -127,8 +130,8 @@ def test_a_disconnect_anywhere_resumes_exactly_or_is_refused_with_a_reason(job_d
     url = sim.open_url(printer)
     try:
         try:
-            print_job(job_dir, port_url=url, projector_spec="record:@run", clock=printer.clock,
-                      run_dir=tmp_path / "run", yes=True)
+            print_job(job_dir, RunOptions(printer.clock, Connection(url), "record:@run", Operator(yes=True)),
+                      run_dir=tmp_path / "run")
         except PrinterError:
             pass
         else:  # the job has fewer lines than `line`: it completed
@@ -136,7 +139,7 @@ def test_a_disconnect_anywhere_resumes_exactly_or_is_refused_with_a_reason(job_d
             return
         assert not printer.ledger.light_is_on()
         try:
-            resume_job(tmp_path / "run", clock=printer.clock, yes=True)
+            resume_job(tmp_path / "run", RunOptions(printer.clock, operator=Operator(yes=True)))
         except ResumeRefused as exc:
             # a cable pulled during an exposure's burst gets M112 (a light-off would wait behind the dwell)
             assert any(why in str(exc) for why in ("interrupted during its exposure", "every layer is done",
