@@ -27,7 +27,7 @@ from drivers import journal as jr
 from drivers.controls import Controls
 from drivers.errors import PrinterError, RunAborted
 from drivers.job import Job, Layer
-from drivers.journal import Journal
+from drivers.journal_file import Journal
 from drivers.options import Operator
 from drivers.phase import Phase
 from drivers.safe_stop import Safety

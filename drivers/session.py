@@ -5,7 +5,7 @@ The run folder (``--run-dir``) holds everything needed to understand or resume a
 - ``run.json``: job directory and hash, port, projector, baud, the configuration and versions (machine-read by
   ``--resume``);
 - ``run.log``: begins with the versions, configuration and the job's hash, then every log message of the run;
-- ``journal.jsonl``: the per-layer journal (:mod:`drivers.journal`);
+- ``journal.jsonl``: the per-layer journal (:mod:`drivers.journal_file`, its records :mod:`drivers.journal`);
 - ``serial.log``: every line written to and read from the printer, with clock times;
 - ``frames/``: for a ``record:`` projector given as ``record:@run``, the frames shown.
 
@@ -28,7 +28,7 @@ from drivers import journal as jr
 from drivers.client import GcodeClient
 from drivers.errors import JobError, ResumeRefused, RunFolderError
 from drivers.job import load_job, preflight
-from drivers.journal import JOURNAL_FILE, Journal, read_records
+from drivers.journal_file import JOURNAL_FILE, Journal, read_records
 from drivers.options import RunOptions
 from drivers.phase import Phase
 from drivers.projector import open_projector

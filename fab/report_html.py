@@ -108,10 +108,11 @@ def _read_json(path: pathlib.Path, what: str = "report") -> dict:
 def read_journal_summary(run_dir) -> dict:
     """What a print run's folder says: its start, the layers done, the exposure time, how it ended.
 
-    The journal (drivers' ``journal.jsonl``) is read with :func:`drivers.journal.scan_journal`: a line that is
-    not a record (a torn last line, a crash mid-write) is counted, not fatal.
+    The journal (drivers' ``journal.jsonl``) is read with :func:`drivers.journal_file.scan_journal`: a line that
+    is not a record (a torn last line, a crash mid-write) is counted, not fatal.
     """
     from drivers import journal as jr
+    from drivers.journal_file import JOURNAL_FILE, scan_journal
 
     run_dir = pathlib.Path(run_dir)
     if not run_dir.is_dir():
@@ -120,11 +121,11 @@ def read_journal_summary(run_dir) -> dict:
     out = {"run_dir": str(run_dir), "present": False}
     rj = run_dir / "run.json"
     info = _read_json(rj, "run description") if rj.exists() else {}
-    jpath = run_dir / jr.JOURNAL_FILE
+    jpath = run_dir / JOURNAL_FILE
     if not jpath.is_file():
-        out["note"] = f"no {jr.JOURNAL_FILE} in {run_dir}"
+        out["note"] = f"no {JOURNAL_FILE} in {run_dir}"
         return out
-    scan = jr.scan_journal(jpath)
+    scan = scan_journal(jpath)
     events = scan.records
     out.update(present=True, events=len(events), unreadable_lines=scan.unreadable_lines)
     start = next((e for e in events if isinstance(e, jr.RunStart)), None)

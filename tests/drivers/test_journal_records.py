@@ -1,5 +1,5 @@
 """The journal's typed records: each one reads back as it was written, in the order and form the journal has had
-on disk since before the records were typed; and no code but drivers/journal.py spells an event's name."""
+on disk since before the records were typed; and no code but the journal's own modules spells an event's name."""
 
 import ast
 import dataclasses
@@ -8,7 +8,7 @@ import pathlib
 
 import pytest
 
-from drivers import journal as jr
+from drivers import journal as jr, journal_file as jf
 from drivers.errors import RunFolderError
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -92,14 +92,14 @@ def test_read_records_names_the_line_of_a_record_that_lacks_a_field(tmp_path):
     path = tmp_path / "journal.jsonl"
     path.write_text(OLD_JOURNAL.read_text().splitlines()[0] + '\n\n{"event": "homed", "layer": 0}\n')
     with pytest.raises(RunFolderError, match=r"journal.jsonl: line 3: a homed record without its 'z_um'"):
-        jr.read_records(path)
+        jf.read_records(path)
 
 
 def test_the_scan_for_a_report_counts_what_it_cannot_read(tmp_path):
     path = tmp_path / "journal.jsonl"
     good = OLD_JOURNAL.read_text().splitlines()[:3]
     path.write_text("\n".join(good + ["not json", '{"event": "homed", "layer": 0}', '{"event": "lay']))
-    scan = jr.scan_journal(path)
+    scan = jf.scan_journal(path)
     assert [type(r) for r in scan.records] == [jr.RunStart, jr.Connected, jr.OperatorStep]
     assert scan.unreadable_lines == 3
 
@@ -109,11 +109,11 @@ def test_the_journal_stamps_what_it_appends(tmp_path):
         def monotonic(self):
             return 12.3456789
 
-    journal = jr.Journal(tmp_path / "journal.jsonl", Clock())
+    journal = jf.Journal(tmp_path / "journal.jsonl", Clock())
     stamped = journal.append(jr.Paused(before_layer=4))
     journal.close()
     assert stamped.t == 12.345679 and stamped.utc.endswith("+00:00")
-    assert jr.read_records(tmp_path / "journal.jsonl") == [stamped]
+    assert jf.read_records(tmp_path / "journal.jsonl") == [stamped]
 
 
 def _event_literals(path: pathlib.Path, names: set[str]) -> list[str]:
@@ -134,6 +134,6 @@ def test_no_code_but_the_journal_spells_an_event_name():
     found = []
     for package in ("drivers", "fab"):
         for path in sorted((ROOT / package).rglob("*.py")):
-            if path != ROOT / "drivers" / "journal.py":
+            if path.relative_to(ROOT).as_posix() not in ("drivers/journal.py", "drivers/journal_file.py"):
                 found += _event_literals(path, names)
     assert found == []

@@ -13,7 +13,8 @@ import fab.cli  # noqa: E402
 from driver_fakes import FakeClock  # noqa: E402
 from driver_jobs import make_job  # noqa: E402
 from drivers.errors import RunFolderError  # noqa: E402
-from drivers.journal import Journal, ResumeStart, read_journal  # noqa: E402
+from drivers.journal import ResumeStart  # noqa: E402
+from drivers.journal_file import Journal, read_journal  # noqa: E402
 from drivers.options import Connection, Operator, RunOptions  # noqa: E402
 from drivers.session import print_job, resume_job, write_json_atomic  # noqa: E402
 from fab.cmd_print import ledger_problems  # noqa: E402

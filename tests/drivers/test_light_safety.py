@@ -23,7 +23,7 @@ from driver_jobs import make_job  # noqa: E402
 from drivers import runner, safe_stop  # noqa: E402
 from drivers.port import open_port  # noqa: E402
 from drivers.errors import PortError, PrinterError, RunAborted, RunFolderError  # noqa: E402
-from drivers.journal import read_journal  # noqa: E402
+from drivers.journal_file import read_journal  # noqa: E402
 from drivers.projector import read_record  # noqa: E402
 from drivers.controls import Controls  # noqa: E402
 from drivers.runner import EXPOSURE_GUARD_S  # noqa: E402

@@ -8,7 +8,7 @@ import pytest
 
 sim = pytest.importorskip("sim")
 
-from drivers.journal import read_journal  # noqa: E402
+from drivers.journal_file import read_journal  # noqa: E402
 from drivers.runner import EXPOSURE_GUARD_S  # noqa: E402
 from drivers.options import Connection, Operator, RunOptions  # noqa: E402
 from drivers.session import resume_job  # noqa: E402

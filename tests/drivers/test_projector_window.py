@@ -51,7 +51,7 @@ if not features.check("xcb"):
 import sim  # noqa: E402
 from driver_jobs import edit_job, make_job  # noqa: E402
 from drivers.errors import PrinterError  # noqa: E402
-from drivers.journal import read_journal  # noqa: E402
+from drivers.journal_file import read_journal  # noqa: E402
 from drivers.options import Connection, Operator, RunOptions  # noqa: E402
 from drivers.projector import WindowProjector  # noqa: E402
 from drivers.session import print_job  # noqa: E402

@@ -12,7 +12,7 @@ import pytest
 
 sim = pytest.importorskip("sim")
 
-from drivers.journal import read_journal  # noqa: E402
+from drivers.journal_file import read_journal  # noqa: E402
 from driver_jobs import make_job  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]

@@ -8,7 +8,7 @@ import pytest
 from driver_fakes import FakeClock, FakePort, MiniMarlin
 from drivers.errors import BoardReset, PrinterError, ResumeRefused, RunAborted
 from drivers.job import load_job
-from drivers.journal import read_journal
+from drivers.journal_file import read_journal
 from drivers.projector import read_record
 from drivers.runner import EXPOSURE_GUARD_S, Controls
 from drivers.options import Connection, Operator, RunOptions

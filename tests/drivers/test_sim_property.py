@@ -15,7 +15,7 @@ import re  # noqa: E402
 from hypothesis import HealthCheck, event, given, settings, strategies as st  # noqa: E402
 
 from drivers.errors import PrinterError  # noqa: E402
-from drivers.journal import read_journal  # noqa: E402
+from drivers.journal_file import read_journal  # noqa: E402
 from drivers.projector import read_record  # noqa: E402
 from drivers.options import Connection, Operator, RunOptions  # noqa: E402
 from drivers.session import print_job  # noqa: E402

@@ -8,7 +8,7 @@ from hypothesis import example, given, settings, strategies as st  # noqa: E402
 
 from drivers import runner  # noqa: E402
 from drivers.errors import ResumeRefused  # noqa: E402
-from drivers.journal import read_journal  # noqa: E402
+from drivers.journal_file import read_journal  # noqa: E402
 from drivers.options import Connection, Operator, RunOptions  # noqa: E402
 from drivers.session import print_job, resume_job  # noqa: E402
 from fab.cmd_print import ledger_problems  # noqa: E402
