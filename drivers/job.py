@@ -2,33 +2,28 @@
 
 Every check runs and every problem is reported at once: unknown keys (with a did-you-mean), types, Z within the
 stage's travel, each mask present, its sha256 matching, exactly the projector's size, 8-bit grayscale, exposures
-within the limits. The result is a tree of frozen dataclasses; masks are read again (and their hash re-checked)
-only when printed, see :meth:`Job.load_mask`.
+within the limits (the checks are :mod:`drivers.job_checks`). The result is a tree of frozen dataclasses; masks are
+read again (and their hash re-checked) only when printed, see :meth:`Job.load_mask`.
 """
 
 from __future__ import annotations
 
-import difflib
 import hashlib
-import io
-import math
 import pathlib
 from dataclasses import dataclass
 
 import numpy as np
 import yaml
-from PIL import Image
 
 from drivers.errors import JobError
-from drivers.gcode import command_problem
+from drivers.job_checks import (EXPOSURE_CEILING_S, JOB_FILE, NUM, Checker, check_mask_bytes, check_mask_files,
+                                is_sha256, report, safe_relative, yaml_reason, z_problems)
 
 _SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: a 240-layer job.yaml in ms, not 0.5 s
 SCHEMA_VERSION = 1
-JOB_FILE = "job.yaml"
 SIDES = ("front", "back")
 KINDS = ("body", "constraining")
 LIGHT_MODES = ("gcode", "projector")
-EXPOSURE_CEILING_S = 3600.0  # no limits.max_exposure_s above this: an hour of light is a typo, not a dose
 FEED_RANGE_MM_MIN = (0.1, 10000.0)  # the printer profile's range (fab/printer_profile.py)
 
 
@@ -109,101 +104,10 @@ class Job:
             data = path.read_bytes()
         except OSError as exc:
             raise JobError(f"{path}: cannot read mask of layer {layer.index}: {exc.strerror}") from None
-        problem, frame = _check_mask_bytes(data, layer.mask_sha256, self.projector)
+        problem, frame = check_mask_bytes(data, layer.mask_sha256, self.projector)
         if problem:
             raise JobError(f"{path}: layer {layer.index}: {problem}")
         return frame
-
-
-def _check_mask_bytes(data: bytes, sha256: str, projector: ProjectorSpec):
-    digest = hashlib.sha256(data).hexdigest()
-    if digest != sha256.lower():
-        return (f"sha256 mismatch: the file hashes to {digest}, job.yaml says {sha256} "
-                "(the mask changed after the job was planned: plan the job again)"), None
-    try:
-        with Image.open(io.BytesIO(data)) as img:
-            img.load()
-            fmt, mode, size = img.format, img.mode, img.size
-            frame = np.array(img) if mode == "L" else None
-    except Exception as exc:  # noqa: BLE001 - PIL raises many types for a broken file
-        return f"not a readable image ({exc})", None
-    if fmt != "PNG":
-        return f"must be a PNG, is {fmt}", None
-    if mode != "L":
-        return f"must be 8-bit grayscale (PIL mode 'L'), is mode {mode!r}", None
-    if size != (projector.width_px, projector.height_px):
-        return (f"is {size[0]}x{size[1]} px, the projector is {projector.width_px}x{projector.height_px} px "
-                "(masks are rendered at the native mode, never scaled)"), None
-    frame.setflags(write=False)
-    return None, frame
-
-
-class _Checker:
-    """Collects every problem of a job file, each with its key path."""
-
-    def __init__(self, path: pathlib.Path):
-        self.path = path
-        self.problems: list[str] = []
-
-    def fail(self, where: str, message: str) -> None:
-        self.problems.append(f"{where}: {message}" if where else message)
-
-    def mapping(self, value, where: str, required: dict, optional: tuple = ()) -> dict | None:
-        """Check a mapping's keys: the required ones present, nothing unknown (with a did-you-mean)."""
-        if not isinstance(value, dict):
-            self.fail(where, f"must be a mapping, got {type(value).__name__}")
-            return None
-        known = list(required) + list(optional)
-        for key in value:
-            if key not in known:
-                close = difflib.get_close_matches(str(key), known, n=1, cutoff=0.6)
-                hint = f"; did you mean '{close[0]}'?" if close else f" (known keys: {', '.join(known)})"
-                self.fail(_join(where, key), f"unknown key '{key}'{hint}")
-        for key in required:
-            if key not in value:
-                self.fail(_join(where, key), "missing")
-        return value
-
-    def gcode(self, at: str, command) -> None:
-        """Check one G-code string (None: already reported or not given) against the line protocol."""
-        if isinstance(command, str):
-            problem = command_problem(command)
-            if problem:
-                self.fail(at, f"{command!r} {problem}")
-
-    def get(self, mapping, key, where, types, *, check=None, explain="", default=...):
-        if mapping is None:
-            return None
-        if key not in mapping:
-            return None if default is ... else default
-        value = mapping[key]
-        at = _join(where, key)
-        if isinstance(value, bool) and bool not in types:
-            self.fail(at, f"must be {_names(types)}, got {value!r}")
-            return None
-        if not isinstance(value, types):
-            self.fail(at, f"must be {_names(types)}, got {type(value).__name__} {value!r}")
-            return None
-        if isinstance(value, float) and not math.isfinite(value):
-            self.fail(at, f"must be finite, got {value!r}")
-            return None
-        if check is not None and not check(value):
-            self.fail(at, f"{explain}, got {value!r}")
-            return None
-        return float(value) if float in types and int in types and not isinstance(value, bool) else value
-
-
-def _join(where, key):
-    return f"{where}.{key}" if where else str(key)
-
-
-def _names(types):
-    names = {int: "an integer", float: "a number", str: "a string", bool: "true or false", type(None): "null",
-             list: "a list", dict: "a mapping"}
-    return " or ".join(names.get(t, t.__name__) for t in types)
-
-
-NUM = (int, float)
 
 
 def load_job(job_dir: str | pathlib.Path, *, check_masks: bool = True) -> Job:
@@ -236,11 +140,11 @@ def load_job(job_dir: str | pathlib.Path, *, check_masks: bool = True) -> Job:
     try:
         doc = yaml.load(raw, Loader=_SAFE_LOADER)  # noqa: S506 - a safe loader, libyaml's when present
     except yaml.YAMLError as exc:
-        raise JobError(f"{path}: not valid YAML ({_yaml_reason(exc)})") from None
+        raise JobError(f"{path}: not valid YAML ({yaml_reason(exc)})") from None
     except RecursionError:
         raise JobError(f"{path}: not valid YAML (nested too deeply to be a job)") from None
 
-    c = _Checker(path)
+    c = Checker(path)
     top = c.mapping(doc, "", {"schema_version": 0, "projector": 0, "z_stage": 0, "light": 0, "serial": 0,
                               "limits": 0, "layers": 0},
                     ("name", "created_utc", "software_version", "hinges"))
@@ -305,37 +209,22 @@ def load_job(job_dir: str | pathlib.Path, *, check_masks: bool = True) -> Job:
 
     layers = _check_layers(c, top.get("layers"), z_stage, max_exposure)
     if c.problems:
-        raise JobError(_report(path, c.problems))
+        raise JobError(report(path, c.problems))
 
     job = Job(directory, hashlib.sha256(raw).hexdigest(), version, name, created, software, projector, z_stage,
               light, baud, float(max_exposure), tuple(layers), tuple(hinges))
     if check_masks:
-        _check_masks(c, job)
+        check_mask_files(c, job)
         if c.problems:
-            raise JobError(_report(path, c.problems))
+            raise JobError(report(path, c.problems))
     return job
-
-
-def _yaml_reason(exc) -> str:
-    """A YAML error in one line: where (line, column) and what."""
-    mark, problem = getattr(exc, "problem_mark", None), getattr(exc, "problem", None)
-    if mark is not None and problem:
-        return f"line {mark.line + 1}, column {mark.column + 1}: {problem}"
-    return " ".join(str(exc).split())
-
-
-def _report(path, problems, limit=25):
-    shown = problems[:limit]
-    more = f"\n  ... and {len(problems) - limit} more" if len(problems) > limit else ""
-    head = f"{path}: {len(problems)} problem{'s' if len(problems) != 1 else ''}"
-    return head + ":\n  " + "\n  ".join(shown) + more if len(problems) > 1 else f"{path}: {problems[0]}"
 
 
 LAYER_KEYS = ["index", "name", "side", "kind", "z_um", "exposure_s", "mask", "mask_sha256", "home_before",
               "operator_step"]
 
 
-def _check_layers(c: _Checker, value, z_stage: ZStageSpec, max_exposure) -> list[Layer]:
+def _check_layers(c: Checker, value, z_stage: ZStageSpec, max_exposure) -> list[Layer]:
     if not isinstance(value, list) or not value:
         c.fail("layers", "must be a non-empty list")
         return []
@@ -356,9 +245,9 @@ def _check_layers(c: _Checker, value, z_stage: ZStageSpec, max_exposure) -> list
         exposure = c.get(m, "exposure_s", at, NUM, check=lambda v: v > 0, explain="must be > 0")
         if exposure is not None and max_exposure is not None and exposure > max_exposure:
             c.fail(f"{at}.exposure_s", f"{exposure} s exceeds limits.max_exposure_s = {max_exposure} s")
-        mask = c.get(m, "mask", at, (str,), check=_safe_relative,
+        mask = c.get(m, "mask", at, (str,), check=safe_relative,
                      explain="must be a relative path inside the job directory")
-        sha = c.get(m, "mask_sha256", at, (str,), check=_is_sha256, explain="must be 64 hex digits")
+        sha = c.get(m, "mask_sha256", at, (str,), check=is_sha256, explain="must be 64 hex digits")
         side = c.get(m, "side", at, (str,), check=lambda v: v in SIDES, explain=f"must be one of {', '.join(SIDES)}")
         kind = c.get(m, "kind", at, (str,), check=lambda v: v in KINDS, explain=f"must be one of {', '.join(KINDS)}")
         home = c.get(m, "home_before", at, (bool,))
@@ -372,98 +261,3 @@ def _check_layers(c: _Checker, value, z_stage: ZStageSpec, max_exposure) -> list
         for at, problem in z_problems(heights, z_stage.min_um, z_stage.max_um):
             c.fail(at, problem)
     return layers
-
-
-def z_problems(heights, min_um: int, max_um: int) -> list[tuple[str, str]]:
-    """What is wrong with a sequence of layer heights for a bottom-up printer: each within the stage's travel
-    (above ``min_um``, at most ``max_um``) and each above every one before it (a layer at or below one already
-    cured presses the plate into that resin, or into the vat floor).
-
-    Parameters
-    ----------
-    heights : list of (str, int)
-        ``(label, z_um)`` in print order; the label names the layer in the messages.
-    min_um, max_um : int
-        The Z travel.
-
-    Returns
-    -------
-    list of (str, str)
-        ``(label, problem)`` for each bad height; a height outside the travel is not compared with its
-        neighbours.
-
-    >>> z_problems([("a", 50), ("b", 50), ("c", 200)], 0, 150)
-    [('b', '50 um does not rise above a (50 um): Z must rise from layer to layer'), \
-('c', '200 um is outside the Z travel 0..150 um')]
-    """
-    out = []
-    before = None
-    for label, z in heights:
-        if not min_um < z <= max_um:
-            floor = " (a layer at min_um would press the plate onto the vat floor)" if z == min_um else ""
-            out.append((label, f"{z} um is outside the Z travel {min_um}..{max_um} um{floor}"))
-            continue
-        if before is not None and z <= before[1]:
-            out.append((label, f"{z} um does not rise above {before[0]} ({before[1]} um): Z must rise from layer "
-                               "to layer"))
-        else:
-            before = (label, z)  # the highest layer so far: everything after must clear it
-    return out
-
-
-def preflight(job: Job) -> None:
-    """The pre-print checks on a loaded job, once more, before the first byte reaches the port: Z rising and
-    within the travel, every exposure within ``limits.max_exposure_s`` (itself within the ceiling), every G-code
-    string fit for the line protocol. :func:`load_job` makes them too; this covers a :class:`Job` built or
-    changed otherwise.
-
-    Raises
-    ------
-    JobError
-        Listing every problem, each naming the layer or key.
-    """
-    c = _Checker(job.directory / JOB_FILE)
-    z = job.z_stage
-    for at, problem in z_problems([(f"layers[{layer.index}].z_um", layer.z_um) for layer in job.layers],
-                                  z.min_um, z.max_um):
-        c.fail(at, problem)
-    if not 0 < job.max_exposure_s <= EXPOSURE_CEILING_S:
-        c.fail("limits.max_exposure_s", f"must be > 0 and at most {EXPOSURE_CEILING_S:g} s, got "
-               f"{job.max_exposure_s!r}")
-    for layer in job.layers:
-        if not 0 < layer.exposure_s <= min(job.max_exposure_s, EXPOSURE_CEILING_S):
-            c.fail(f"layers[{layer.index}].exposure_s", f"{layer.exposure_s} s is not within 0..{job.max_exposure_s} s "
-                   "(limits.max_exposure_s)")
-    c.gcode("z_stage.home_gcode", z.home_gcode)
-    if job.light.mode == "gcode":
-        c.gcode("light.on_gcode", job.light.on_gcode or "")
-        c.gcode("light.off_gcode", job.light.off_gcode or "")
-    if c.problems:
-        raise JobError(_report(c.path, c.problems))
-
-
-def _safe_relative(text: str) -> bool:
-    p = pathlib.PurePosixPath(text)
-    return bool(text) and not p.is_absolute() and ".." not in p.parts and "\\" not in text
-
-
-def _is_sha256(text: str) -> bool:
-    return len(text) == 64 and all(ch in "0123456789abcdefABCDEF" for ch in text)
-
-
-def _check_masks(c: _Checker, job: Job) -> None:
-    checked: dict[tuple, str | None] = {}
-    for layer in job.layers:
-        key = (layer.mask, layer.mask_sha256)
-        if key not in checked:
-            path = job.mask_path(layer)
-            try:
-                data = path.read_bytes()
-            except FileNotFoundError:
-                checked[key] = "mask file not found"
-            except OSError as exc:
-                checked[key] = f"cannot read mask: {exc.strerror}"
-            else:
-                checked[key] = _check_mask_bytes(data, layer.mask_sha256, job.projector)[0]
-        if checked[key]:
-            c.fail(f"layers[{layer.index}].mask", f"{layer.mask}: {checked[key]}")

@@ -27,7 +27,8 @@ import platform
 from drivers import journal as jr
 from drivers.client import GcodeClient
 from drivers.errors import JobError, ResumeRefused, RunFolderError
-from drivers.job import load_job, preflight
+from drivers.job import load_job
+from drivers.job_checks import preflight
 from drivers.journal_file import JOURNAL_FILE, Journal, read_records
 from drivers.options import RunOptions
 from drivers.phase import Phase

@@ -16,7 +16,8 @@ import fab.cli  # noqa: E402
 from driver_jobs import edit_job, make_job  # noqa: E402
 from drivers.errors import JobError  # noqa: E402
 from drivers.gcode import command_problem  # noqa: E402
-from drivers.job import EXPOSURE_CEILING_S, load_job, preflight, z_problems  # noqa: E402
+from drivers.job import load_job  # noqa: E402
+from drivers.job_checks import EXPOSURE_CEILING_S, preflight, z_problems  # noqa: E402
 from drivers.projector import read_record  # noqa: E402
 from fab.cmd_print import ledger_problems  # noqa: E402
 from fab.errors import FabError  # noqa: E402
