@@ -39,13 +39,13 @@ from drivers.gcode import Kind
 from drivers.link import Response, State, Stats
 from drivers.options import ClientOptions, ConnectOptions
 from drivers.sequence import Sequence
+from drivers.wire import LineIO
 
 log = logging.getLogger(__name__)
 
 
 def _drops_bad_lines(firmware: str) -> bool:
     return "reprapfirmware" in firmware.lower()
-
 
 
 class GcodeClient:
@@ -62,15 +62,15 @@ class GcodeClient:
     transcript : callable(direction: str, text: str, t: float) or None
         Called with ``">"`` for every line written and ``"<"`` for every line read (the run's serial log).
     reopen : callable() -> port, or None
-        Opens the port again; :meth:`rescue` uses it to reach the firmware after the link failed.
+        Opens the port again; the safe stop uses it to reach the firmware after the link failed
+        (:func:`drivers.safe_stop.rescue`).
     """
 
     def __init__(self, port, clock: Clock, options: ClientOptions = ClientOptions(), *, transcript=None,
                  reopen=None):
-        self.port = port
+        self.io = LineIO(port, clock, transcript)
         self.clock = clock
         self.options = options
-        self.transcript = transcript
         self.reopen = reopen
         # RepRapFirmware drops a line with a bad checksum without a word: no error, no resend. Against such
         # firmware a timed-out line is sent again (every command this package sends is idempotent) before the
@@ -84,55 +84,27 @@ class GcodeClient:
         self.temperature: str = ""
         self._history: OrderedDict[int, str] = OrderedDict()
         self._next = 0
-        self._partial = b""
-        self._last_heard = ("", None)
         self._failure: PrinterError | None = None
 
     # ---------------------------------------------------------------- wire
-    def _write(self, text: str) -> None:
+    def _write(self, lines: list[str], what: str) -> None:
         try:
-            self.port.write(text.encode("ascii") + b"\n")
-            flush = getattr(self.port, "flush", None)
-            if flush:
-                flush()
-        except Exception as exc:  # noqa: BLE001 - SerialException, OSError, write timeouts
-            raise self._fail(PortError(f"serial write failed ({exc}) while sending {text!r}")) from None
-        if self.transcript:
-            self.transcript(">", text, self.clock.monotonic())
-        log.debug("> %s", text)
+            self.io.write(lines, what=what)
+        except PortError as exc:
+            raise self._fail(exc) from None
 
     def _read_line(self) -> str | None:
         """One line, or None when the port's timeout passed first (pyserial's silent ``b''``)."""
-        before = self.clock.monotonic()
-        timeout = getattr(self.port, "timeout", None) or 0.05
         try:
-            chunk = self.port.readline()
-        except Exception as exc:  # noqa: BLE001 - SerialException, OSError when the cable goes
-            raise self._fail(PortError(f"serial read failed ({exc}); last heard {self._heard()}")) from None
-        if chunk:
-            self._partial += chunk
-        if not self._partial.endswith(b"\n"):
-            if not chunk:
-                # The read timed out. A virtual clock need not move while we block on a port, so wait the
-                # port's timeout on the clock when it did not pass: deadlines then hold on either clock.
-                rest = timeout - (self.clock.monotonic() - before)
-                if rest > 0:
-                    self.clock.sleep(rest)
-            return None
-        raw, self._partial = self._partial, b""
-        text = raw.decode("ascii", errors="replace").strip()
-        now = self.clock.monotonic()
-        self._last_heard = (text, now)
-        if self.transcript:
-            self.transcript("<", text, now)
-        log.debug("< %s", text)
-        return text
+            return self.io.read_line()
+        except PortError as exc:
+            raise self._fail(exc) from None
 
-    def _heard(self) -> str:
-        text, t = self._last_heard
-        if t is None:
-            return "nothing yet"
-        return f"{text!r} {self.clock.monotonic() - t:.1f} s ago"
+    def _check_idle(self, what, busy: str) -> None:
+        if self.state is State.FAILED:
+            raise PrinterError(f"the printer link failed earlier ({self._failure}); not sending {what!r}")
+        if self.state is not State.IDLE:
+            raise PrinterError(f"cannot send {what!r} in state {self.state.value} ({busy})")
 
     def _fail(self, error: PrinterError) -> PrinterError:
         self.state = State.FAILED
@@ -149,7 +121,8 @@ class GcodeClient:
     def _transmit(self, number: int) -> None:
         if number not in self._history:
             raise self._fail(PrinterError(f"firmware asked for line {number}, which is no longer in the history"))
-        self._write(gcode.format_line(number, self._history[number]))
+        line = gcode.format_line(number, self._history[number])
+        self._write([line], f"sending {line!r}")
         self.stats.sent += 1
 
     # ---------------------------------------------------------------- connection
@@ -179,10 +152,7 @@ class GcodeClient:
         self.state = State.CONNECTING
         self.booted = False
         if light_off:
-            try:
-                self._raw(gcode.strip_comment(light_off))
-            except Exception as exc:  # noqa: BLE001 - SerialException, OSError
-                raise self._fail(PortError(f"serial write failed ({exc}) while switching the light off")) from None
+            self._write([gcode.strip_comment(light_off)], "switching the light off")
         start = self.clock.monotonic()
         quiet_since = start
         while True:
@@ -222,7 +192,7 @@ class GcodeClient:
 
     def close(self) -> None:
         try:
-            self.port.close()
+            self.io.port.close()
         except Exception:  # noqa: BLE001 - closing a dead port must not hide the first error
             pass
         if self.state is not State.FAILED:
@@ -234,67 +204,10 @@ class GcodeClient:
         Never raises: this is the last resort of a failing run.
         """
         try:
-            self.port.write(b"M112\n")
-            if self.transcript:
-                self.transcript(">", "M112", self.clock.monotonic())
-        except Exception as exc:  # noqa: BLE001
+            self.io.write(["M112"], what="sending M112", flush=False)
+        except Exception as exc:  # noqa: BLE001 - a failing port, or a serial log that cannot be written
             log.error("could not send M112: %s", exc)
         self.state = State.FAILED
-
-    def rescue(self, commands: list[str], *, timeout_s: float = 3.0) -> str:
-        """After the link failed (a disconnect): open the port again and send ``commands`` unnumbered.
-
-        For the safe stop only (the light off, an emergency stop): Marlin accepts a line without number and
-        checksum. A board that resets on the reopen (DTR) comes up with the light off, which is as good. When
-        the commands go unacknowledged, ``M112`` follows (the emergency parser acts even on a hung firmware).
-
-        The oks are no proof: a line that was out when the link failed may be answered after the reopen (a busy
-        board answers the exposure's light-on late), and its ok would pass for the light-off's. So ``M115``
-        follows the commands as a fence, as in :meth:`_resync`: the board runs lines in order, and its
-        ``FIRMWARE_NAME`` line, which no line of a run asks for, comes only after ``commands`` have run.
-
-        Returns
-        -------
-        str
-            ``"acknowledged"``, ``"rebooted"``, ``"emergency_stop"`` (M112 sent on the new port), or
-            ``"unreachable"``. Never raises.
-        """
-        if self.reopen is None:
-            return "unreachable"
-        try:
-            try:
-                self.port.close()
-            except Exception:  # noqa: BLE001
-                pass
-            self.port = self.reopen()
-            self._partial = b""
-            for command in commands + ["M115"]:
-                self._raw(command)
-            deadline = self.clock.monotonic() + timeout_s
-            while self.clock.monotonic() < deadline:
-                text = self._read_line()
-                if text is None:
-                    continue
-                kind = gcode.parse_reply(text).kind
-                if kind is Kind.START:
-                    return "rebooted"
-                if kind is Kind.FATAL:
-                    return "emergency_stop" if "M112" in commands else "acknowledged"
-                if "FIRMWARE_NAME" in text:
-                    return "acknowledged"
-            self._raw("M112")
-            return "emergency_stop"
-        except Exception as exc:  # noqa: BLE001 - the link is gone for good
-            log.error("could not reach the printer again: %s", exc)
-            return "unreachable"
-
-    def _raw(self, command: str) -> None:
-        self.port.write(command.encode("ascii") + b"\n")
-        flush = getattr(self.port, "flush", None)
-        if flush:
-            flush()
-        if self.transcript:
-            self.transcript(">", command, self.clock.monotonic())
 
     @property
     def usable(self) -> bool:
@@ -361,10 +274,7 @@ class GcodeClient:
         ------
         PrinterTimeout, BoardReset, PrinterHalted, ResendLoop, PortError
         """
-        if self.state is State.FAILED:
-            raise PrinterError(f"the printer link failed earlier ({self._failure}); not sending {command!r}")
-        if self.state is not State.IDLE:
-            raise PrinterError(f"cannot send {command!r} in state {self.state.value} (one line in flight)")
+        self._check_idle(command, "one line in flight")
         command = gcode.strip_comment(command)
         number = self._next
         self._next += 1
@@ -379,7 +289,7 @@ class GcodeClient:
         response.sent_s = self.clock.monotonic()
         self.state = State.AWAITING_OK
         try:
-            self._await(number, response, deadline_s, re.compile(expect) if expect else None)
+            Exchange(self, number, response, deadline_s, re.compile(expect) if expect else None).run()
         except PrinterError as exc:
             if self.state is not State.FAILED:
                 self._fail(exc)
@@ -422,10 +332,7 @@ class GcodeClient:
         PortError
             If the burst cannot be written.
         """
-        if self.state is State.FAILED:
-            raise PrinterError(f"the printer link failed earlier ({self._failure}); not sending {commands!r}")
-        if self.state is not State.IDLE:
-            raise PrinterError(f"cannot send {commands!r} in state {self.state.value} (one exchange at a time)")
+        self._check_idle(commands, "one exchange at a time")
         if self.resend_on_timeout:
             raise PrinterError("this firmware drops refused lines without a word: a buffered sequence could lose "
                                "a line unseen")
@@ -435,20 +342,9 @@ class GcodeClient:
             lines.append(self._remember(self._next, gcode.strip_comment(command)))
             self._next += 1
         seq = Sequence(self, numbers, Response(" | ".join(commands), numbers[-1]), duration_s + self.options.margin_s)
-        try:
-            self.port.write("".join(line + "\n" for line in lines).encode("ascii"))
-            flush = getattr(self.port, "flush", None)
-            if flush:
-                flush()
-        except Exception as exc:  # noqa: BLE001 - SerialException, OSError, write timeouts
-            raise self._fail(PortError(f"serial write failed ({exc}) while sending {commands!r}")) from None
-        now = self.clock.monotonic()
-        for line in lines:
-            if self.transcript:
-                self.transcript(">", line, now)
-            log.debug("> %s", line)
+        self._write(lines, f"sending {commands!r}")
         self.stats.sent += len(lines)
-        seq.response.sent_s = now
+        seq.response.sent_s = self.clock.monotonic()
         self.state = State.AWAITING_OK
         return seq
 
@@ -456,13 +352,9 @@ class GcodeClient:
         """After a line was sent twice, both copies may run and answer: one ``ok`` too many is on its way.
 
         A query whose answer no stale reply can carry (``M115``'s ``FIRMWARE_NAME``, or ``M114``'s position
-        after a duplicated ``M115``) lets the expect rule of :meth:`_await` skip the extra ``ok``.
+        after a duplicated ``M115``) lets the expect rule of :class:`drivers.exchange.Exchange` skip the extra ``ok``.
         """
         if command.split()[0].upper() == "M115":
             self.command("M114", expect=r"\bZ:", timeout_s=timeout_s + self.options.margin_s)
         else:
             self.command("M115", expect=r"FIRMWARE_NAME", timeout_s=timeout_s + self.options.margin_s)
-
-    def _await(self, number: int, response: Response, deadline_s: float, expect) -> None:
-        """Run the exchange of one command until every line sent for it is acknowledged (:class:`Exchange`)."""
-        Exchange(self, number, response, deadline_s, expect).run()

@@ -169,7 +169,7 @@ class Exchange:
             raise PrinterTimeout(
                 f"no reply to {self.what()} within {now - self.start:.1f} s (expected at most "
                 f"{self.deadline_s:.1f} s; {len(self.probe_lines)} M105 probe(s) unanswered); last heard "
-                f"{c._heard()}")
+                f"{c.io.heard()}")
         # Provoke a reply. A numbered M105 after a lost line makes Marlin ask for what it missed (Resend:);
         # when only the ok was lost it answers "ok T:..." once everything before it is done.
         c.stats.probes += 1
@@ -187,7 +187,7 @@ class Exchange:
         """A probe's answer proves nothing to firmware that drops lines unseen: send the line again."""
         if self.retransmits >= self.c.options.probes + 1:
             raise PrinterTimeout(f"no reply to {self.what()} within {now - self.start:.1f} s, sent "
-                                 f"{self.retransmits + 1} times; last heard {self.c._heard()}")
+                                 f"{self.retransmits + 1} times; last heard {self.c.io.heard()}")
         self.retransmits += 1
         self.response.retransmitted = True
         log.warning("no reply to %s within %.1f s; sending it again (the firmware drops bad lines silently)",
@@ -247,7 +247,7 @@ class Exchange:
         c.stats.resends += 1
         if self.resend_counts[n] > c.options.resend_limit:
             raise ResendLoop(f"the firmware asked for line {n} {self.resend_counts[n]} times; the link is too "
-                             f"noisy (check the cable, lower the baud rate); last heard {c._heard()}")
+                             f"noisy (check the cable, lower the baud rate); last heard {c.io.heard()}")
         last = self.last()
         if self.number == 0 and (n > last + 1 or n not in c._history):
             # A resend asked for during the M110 handshake counts the firmware's old lines: what it missed is

@@ -193,7 +193,7 @@ class Stopped(Record):
     """The run stopped: at which layer (None: before the first) and phase, why, and what the safe stop achieved.
 
     ``partial_exposure_s``: how long the interrupted layer's mask was lit (None: it was not). ``rescue``: the
-    outcome of reaching the board again after the link dropped (:meth:`drivers.client.GcodeClient.rescue`).
+    outcome of reaching the board again after the link dropped (:func:`drivers.safe_stop.rescue`).
     ``board_dwell_left_s``: the dwell the board had left of a board-bounded exposure when the stop began.
     """
 

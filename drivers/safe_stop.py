@@ -2,7 +2,7 @@
 the light off, then motion stops, then the journal records where the run stopped (:class:`drivers.journal.Stopped`).
 
 A board-bounded exposure in flight is let run to its light-off when its dwell is near, and stopped with ``M112``
-otherwise; a link that dropped is opened again for the light-off (:meth:`drivers.client.GcodeClient.rescue`).
+otherwise; a link that dropped is opened again for the light-off (:func:`rescue`).
 """
 
 from __future__ import annotations
@@ -10,12 +10,14 @@ from __future__ import annotations
 import logging
 from typing import TYPE_CHECKING
 
-from drivers import journal as jr
+from drivers import gcode, journal as jr
 from drivers.errors import PortError
+from drivers.gcode import Kind
 from drivers.link import State
 from drivers.phase import Phase
 
 if TYPE_CHECKING:
+    from drivers.client import GcodeClient
     from drivers.runner import Runner
 
 log = logging.getLogger(__name__)
@@ -96,7 +98,7 @@ class Safety:
             wait_s = 5.0 + (r.zstage.pending_s if r.phase is Phase.MOVING else
                             r.zstage.travel_s(None, r.zstage.home_um, r.zstage.home_feed_mm_min) * 1.5
                             if r.phase is Phase.HOMING else 0.0)
-            outcome = client.rescue(commands, timeout_s=wait_s) if commands else "acknowledged"
+            outcome = rescue(client, commands, timeout_s=wait_s) if commands else "acknowledged"
             done["rescue"] = outcome
             done["light_off"] = outcome != "unreachable"
             done["emergency_stop"] = outcome == "emergency_stop"
@@ -129,3 +131,51 @@ class Safety:
         except BaseException as e:  # noqa: BLE001 - the safe stop must run to its end
             log.error("safe stop: waiting for the board's light-off failed: %s", e)
             return False
+
+
+def rescue(client: GcodeClient, commands: list[str], *, timeout_s: float = 3.0) -> str:
+    """After the link failed (a disconnect): open the port again and send ``commands`` unnumbered.
+
+    For the safe stop only (the light off, an emergency stop): Marlin accepts a line without number and
+    checksum. A board that resets on the reopen (DTR) comes up with the light off, which is as good. When the
+    commands go unacknowledged, ``M112`` follows (the emergency parser acts even on a hung firmware).
+
+    The oks are no proof: a line that was out when the link failed may be answered after the reopen (a busy
+    board answers the exposure's light-on late), and its ok would pass for the light-off's. So ``M115`` follows
+    the commands as a fence, as in :meth:`drivers.client.GcodeClient._resync`: the board runs lines in order, and
+    its ``FIRMWARE_NAME`` line, which no line of a run asks for, comes only after ``commands`` have run.
+
+    Returns
+    -------
+    str
+        ``"acknowledged"``, ``"rebooted"``, ``"emergency_stop"`` (M112 sent on the new port), or
+        ``"unreachable"`` (also when the client has no ``reopen``). Never raises.
+    """
+    if client.reopen is None:
+        return "unreachable"
+    io = client.io
+    try:
+        try:
+            io.port.close()
+        except Exception:  # noqa: BLE001
+            pass
+        io.replace_port(client.reopen())
+        for command in commands + ["M115"]:
+            io.write([command], what=f"sending {command!r}")
+        deadline = client.clock.monotonic() + timeout_s
+        while client.clock.monotonic() < deadline:
+            text = io.read_line()
+            if text is None:
+                continue
+            kind = gcode.parse_reply(text).kind
+            if kind is Kind.START:
+                return "rebooted"
+            if kind is Kind.FATAL:
+                return "emergency_stop" if "M112" in commands else "acknowledged"
+            if "FIRMWARE_NAME" in text:
+                return "acknowledged"
+        io.write(["M112"], what="sending M112")
+        return "emergency_stop"
+    except Exception as exc:  # noqa: BLE001 - the link is gone for good
+        log.error("could not reach the printer again: %s", exc)
+        return "unreachable"

@@ -92,7 +92,7 @@ class Sequence(Exchange):
             As :meth:`GcodeClient.command` does (the client has then failed).
         """
         c = self.c
-        port = c.port
+        port = c.io.port
         base = getattr(port, "timeout", None)
 
         def stop() -> bool:
