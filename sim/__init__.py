@@ -13,7 +13,7 @@ Imports no other package of this project: the two ends of the wire are written i
 from sim.clock import RealClock, VirtualClock
 from sim.errors import SimError
 from sim.faults import parse_faults
-from sim.firmware import FirmwareConfig
+from sim.firmware_config import FirmwareConfig
 from sim.ledger import Event, Exposure, Ledger, LightInterval
 from sim.lines import checksum, numbered
 from sim.registry import forget, lookup, open_url, register

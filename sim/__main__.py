@@ -15,7 +15,7 @@ import sys
 from sim.clock import RealClock
 from sim.dialects import DIALECTS
 from sim.errors import SimError
-from sim.firmware import config_from_strings
+from sim.firmware_config import config_from_strings
 from sim.pty import PtyServer
 from sim.simulator import Simulator
 

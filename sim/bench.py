@@ -11,7 +11,7 @@ import time
 
 import serial
 
-from sim.firmware import FirmwareConfig
+from sim.firmware_config import FirmwareConfig
 from sim.lines import numbered
 from sim.registry import forget, open_url
 from sim.simulator import Simulator

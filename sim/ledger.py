@@ -11,10 +11,15 @@ import json
 from dataclasses import asdict, dataclass
 from typing import NamedTuple
 
-__all__ = ["Event", "Exposure", "LightInterval", "Ledger", "EVENT_KINDS"]
+__all__ = ["Event", "Exposure", "LightInterval", "Ledger", "EVENT_KINDS", "to_um"]
 
 EVENT_KINDS = ("power_on", "boot", "connect", "disconnect", "homed", "z", "motion_aborted", "light_on",
                "light_off", "reset", "kill", "fatal", "restart")
+
+
+def to_um(z_mm: float) -> int:
+    """A height in mm as the ledger keeps it: whole micrometres."""
+    return int(round(z_mm * 1000.0))
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ import urllib.parse
 import serial
 
 from sim.errors import SimError
-from sim.firmware import FirmwareConfig, config_from_strings
+from sim.firmware_config import FirmwareConfig, config_from_strings
 from sim.simulator import Simulator, make_clock
 
 __all__ = ["register", "open_url", "lookup", "forget", "simulator_for_url", "URL_OPTIONS"]

@@ -12,11 +12,13 @@ import logging
 
 import serial
 
+from sim.board_state import BoardState
 from sim.clock import RealClock, VirtualClock
 from sim.dialects import Dialect, dialect_named
 from sim.errors import SimError
 from sim.faults import FaultPlan, parse_faults
-from sim.firmware import Firmware, FirmwareConfig
+from sim.firmware import Firmware
+from sim.firmware_config import FirmwareConfig
 from sim.ledger import Ledger
 
 __all__ = ["Simulator"]
@@ -75,7 +77,7 @@ class Simulator:
 
     def __repr__(self) -> str:
         return (f"Simulator(dialect={self.dialect.name!r}, faults={self.fault_spec.text!r}, seed={self.seed}, "
-                f"state={self.firmware.state!r}, t={self.clock.monotonic():.3f})")
+                f"state={self.firmware.state.value!r}, t={self.clock.monotonic():.3f})")
 
     # ------------------------------------------------------------ link
 
@@ -102,7 +104,7 @@ class Simulator:
             self.connected = True
             self._out.clear()
             self.ledger.add(self.clock.event_time(), "connect")
-            if self.firmware.state == "off":  # the first open powers the board: the host sees its banner
+            if self.firmware.state is BoardState.OFF:  # the first open powers the board: the host sees its banner
                 self.firmware.power_on()
             elif self.reset_on_open:
                 self.firmware.reset("port opened (DTR)")

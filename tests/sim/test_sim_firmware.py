@@ -3,6 +3,7 @@
 import pytest
 
 import sim
+from sim.board_state import BoardState
 from sim.lines import checksum, numbered
 
 LAT = sim.FirmwareConfig().line_latency_s
@@ -224,7 +225,7 @@ def test_unnumbered_m112_inside_numbered_stream(ready):
     printer, host = ready()
     host.raw(numbered(3, "M112"))
     assert host.readline(0.1) == "Error:Printer halted. kill() called!"
-    assert printer.firmware.state == "killed"
+    assert printer.firmware.state is BoardState.KILLED
 
 
 def test_relative_moves_and_soft_endstops(ready):
