@@ -19,7 +19,7 @@ from drivers.gcode import command_problem  # noqa: E402
 from drivers.job import load_job  # noqa: E402
 from drivers.job_checks import EXPOSURE_CEILING_S, preflight, z_problems  # noqa: E402
 from drivers.projector import read_record  # noqa: E402
-from fab.cmd_print import ledger_problems  # noqa: E402
+from fab.dry_run import ledger_problems  # noqa: E402
 from fab.errors import FabError  # noqa: E402
 from fab.printer_profile import profile_from_dict  # noqa: E402
 

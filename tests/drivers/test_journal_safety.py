@@ -17,7 +17,7 @@ from drivers.journal import ResumeStart  # noqa: E402
 from drivers.journal_file import Journal, read_journal  # noqa: E402
 from drivers.options import Connection, Operator, RunOptions  # noqa: E402
 from drivers.session import print_job, resume_job, write_json_atomic  # noqa: E402
-from fab.cmd_print import ledger_problems  # noqa: E402
+from fab.dry_run import ledger_problems  # noqa: E402
 
 TORN = '{"event": "layer_begin", "t": 41.2, "utc": "2026-12-21T10:00:0'
 

@@ -29,7 +29,8 @@ from drivers.controls import Controls  # noqa: E402
 from drivers.runner import EXPOSURE_GUARD_S  # noqa: E402
 from drivers.options import Connection, Operator, RunOptions  # noqa: E402
 from drivers.session import RunLock, print_job  # noqa: E402
-from fab.cmd_print import _Keyboard, ledger_problems  # noqa: E402
+from fab.cmd_print import _Keyboard  # noqa: E402
+from fab.dry_run import ledger_problems  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 ENV = {**os.environ, "PYTHONPATH": str(ROOT)}

@@ -20,7 +20,7 @@ from drivers.projector import read_record  # noqa: E402
 from drivers.options import Connection, Operator, RunOptions  # noqa: E402
 from drivers.session import print_job  # noqa: E402
 from drivers.job import load_job  # noqa: E402
-from fab.cmd_print import doses, ledger_problems  # noqa: E402
+from fab.dry_run import doses, ledger_problems  # noqa: E402
 from driver_jobs import make_job  # noqa: E402
 
 RATIO_KINDS = ["checksum", "lost_ok", "resend_no_ok", "busy"]

@@ -11,7 +11,7 @@ from drivers.errors import ResumeRefused  # noqa: E402
 from drivers.journal_file import read_journal  # noqa: E402
 from drivers.options import Connection, Operator, RunOptions  # noqa: E402
 from drivers.session import print_job, resume_job  # noqa: E402
-from fab.cmd_print import ledger_problems  # noqa: E402
+from fab.dry_run import ledger_problems  # noqa: E402
 from driver_jobs import make_job  # noqa: E402
 
 
