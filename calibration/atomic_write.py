@@ -12,11 +12,6 @@ import tempfile
 
 from calibration.errors import CalibrationError
 
-# Test hook: when set to N, the writer kills its own process (SIGKILL-like, no clean-up) after N bytes of the
-# temp file are on disk. Lets a test crash a write at an exact point instead of racing a timer.
-_CRASH_ENV = "FAB4D_CALIBRATION_CRASH_AFTER_BYTES"
-
-
 def atomic_write(path: str | os.PathLike, data: bytes | str) -> None:
     """Replace ``path`` with ``data`` atomically.
 
@@ -43,14 +38,7 @@ def atomic_write(path: str | os.PathLike, data: bytes | str) -> None:
         raise CalibrationError(f"{path}: cannot write ({e.strerror}: {path.parent})") from None
     try:
         os.fchmod(fd, _mode_for(path))
-        crash_at = os.environ.get(_CRASH_ENV)
         with os.fdopen(fd, "wb") as fh:
-            if crash_at is not None:
-                n = min(int(crash_at), len(data))
-                fh.write(data[:n])
-                fh.flush()
-                os.fsync(fh.fileno())
-                os._exit(137)
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())

@@ -1,10 +1,11 @@
-"""Atomic output: a directory appears whole or not at all, and never in place of something the user made."""
+"""Atomic output: a directory or a file appears whole or not at all, and never in place of something the user made."""
 
 from __future__ import annotations
 
 import contextlib
 import os
 import pathlib
+import secrets
 import shutil
 import tempfile
 from typing import Callable, Iterable
@@ -122,3 +123,64 @@ def atomic_directory(target):
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def atomic_write(path, data: bytes | str, *, error: type[Exception] = DesignError) -> None:
+    """Replace the file ``path`` with ``data`` in one rename: a reader sees the old content or the new one, never
+    a torn mix, and a failure leaves the old file and no temporary one.
+
+    The temporary file is made beside ``path`` (a rename is atomic within one file system), fsync'd before the
+    rename, and the folder after it so that the rename survives a power cut. The file keeps the mode of the one
+    it replaces; a new one gets what ``open`` would give it. Missing folders above ``path`` are made.
+
+    Parameters
+    ----------
+    path : path-like
+    data : bytes or str
+        The whole new content (str is written as UTF-8).
+    error : exception type
+        Raised with the one-line reason when the folder cannot take the file (the calling package's type).
+
+    Raises
+    ------
+    error
+        ``cannot write PATH: why`` (a file in the place of a folder, a read-only place).
+    OSError
+        If the write itself fails (a full disk); ``path`` is then as it was.
+    """
+    path = pathlib.Path(path)
+    if isinstance(data, str):
+        data = data.encode("utf-8")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        # 0o666 less the umask, as open() gives a new file; a replaced file keeps its own mode
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0), 0o666)
+    except OSError as exc:
+        raise error(f"cannot write {path}: {unwritable_reason(path, exc)}") from None
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            if path.exists():
+                os.chmod(tmp, path.stat().st_mode & 0o7777)
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    _fsync_folder(path.parent)
+
+
+def _fsync_folder(folder: pathlib.Path) -> None:
+    """Make a rename in ``folder`` durable (where the platform can open a folder)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)

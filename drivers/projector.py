@@ -24,6 +24,7 @@ import pathlib
 import numpy as np
 from PIL import Image
 
+from drivers.atomic import write_atomic
 from drivers.errors import ProjectorError
 
 log = logging.getLogger(__name__)
@@ -138,7 +139,7 @@ class RecordProjector(Projector):
             return
         self._end_current(self.clock.monotonic())
         self._csv.close()
-        (self.directory / "index.json").write_text(json.dumps({"frames": self.entries}, indent=1))
+        write_atomic(self.directory / "index.json", json.dumps({"frames": self.entries}, indent=1))
         self._closed = True
 
 

@@ -25,6 +25,7 @@ import pathlib
 import platform
 
 from drivers import journal as jr
+from drivers.atomic import write_atomic
 from drivers.client import GcodeClient
 from drivers.errors import JobError, ResumeRefused, RunFolderError
 from drivers.job import load_job
@@ -157,21 +158,6 @@ class RunLock:
         return False
 
 
-def write_json_atomic(path, data) -> None:
-    """Write ``data`` as JSON to ``path`` atomically: a temporary file beside it, fsync'd, then renamed over it."""
-    path = pathlib.Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "w", encoding="utf-8") as f:
-            f.write(json.dumps(data, indent=1))
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
 def read_run_file(run_dir: pathlib.Path) -> dict:
     """The run folder's ``run.json``, checked for the keys a resume needs.
 
@@ -248,7 +234,7 @@ def print_job(job_dir, options: RunOptions, *, run_dir=None):
                 "projector": _resolve_projector_spec(options.projector_spec, run_dir),
                 "baud": options.connection.baud or job.baud, "started_utc": _utc(),
                 "config": dict(options.config), "versions": versions()}
-        write_json_atomic(run_dir / RUN_FILE, meta)
+        write_atomic(run_dir / RUN_FILE, json.dumps(meta, indent=1))
         return run_dir, _run(job, run_dir, meta, None, options)
 
 

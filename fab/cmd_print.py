@@ -267,7 +267,7 @@ def run(args) -> int:
         # nothing of this print is in the folder when it was refused (a bad job, a folder in use or corrupt)
         ours = not isinstance(exc, (JobError, RunFolderError))
         if simulator is not None and run_dir.is_dir() and ours:
-            simulator.ledger.save(run_dir / "ledger.json")
+            _save_ledger(simulator, run_dir)
         if (run_dir / "journal.jsonl").exists() and ours:
             sys.stderr.write(f"fab print: the run stopped; its folder (journal, logs) is {run_dir}\n")
         raise
@@ -283,7 +283,7 @@ def run(args) -> int:
                          f"lost oks recovered {stats.get('lost_oks_recovered', 0)}, probes {stats.get('probes', 0)}\n")
     problems = None
     if simulator is not None:
-        simulator.ledger.save(run_dir / "ledger.json")
+        _save_ledger(simulator, run_dir)
         problems = ledger_problems(run_dir, simulator.ledger)
         if problems:
             sys.stderr.write("fab print: the simulator's ledger differs from the job:\n  " + "\n  ".join(problems)
@@ -296,6 +296,14 @@ def run(args) -> int:
     else:
         print(run_dir)
     return 3 if problems else 0
+
+
+def _save_ledger(simulator, run_dir) -> None:
+    """The simulator's ledger (what the board physically did) into the run folder, atomically."""
+    from design.atomic import atomic_write
+    from fab.errors import FabError
+
+    atomic_write(run_dir / "ledger.json", simulator.ledger.to_json() + "\n", error=FabError)
 
 
 class _Warnings(logging.Handler):

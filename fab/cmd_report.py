@@ -6,9 +6,7 @@ The page needs no network: pictures are inlined as data URIs, the style is inlin
 from __future__ import annotations
 
 import json
-import os
 import pathlib
-import tempfile
 
 
 def add_parser(sub) -> None:
@@ -43,28 +41,6 @@ def _check_output(out: pathlib.Path) -> None:
             raise FabError(f"-o {out} exists and is not an HTML page; it is never replaced: choose another name")
 
 
-def _write_atomically(out: pathlib.Path, text: str) -> None:
-    """Replace ``out`` with ``text`` (UTF-8) in one rename; on any failure nothing is left behind."""
-    from design.atomic import unwritable_reason
-    from fab.errors import FabError
-
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
-    except OSError as exc:
-        raise FabError(f"cannot write {out}: {unwritable_reason(out, exc)}") from None
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, out)
-    except BaseException:
-        pathlib.Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def write_report(design_dir, out, job_dir=None, run_dir=None, hinge_rows: int = 40) -> dict:
     """Build the page and write it atomically; returns the summary (images, figures, absent parts).
 
@@ -73,12 +49,14 @@ def write_report(design_dir, out, job_dir=None, run_dir=None, hinge_rows: int = 
     FabError
         For unreadable inputs, or an ``out`` that is a folder, a file other than an HTML page, or unwritable.
     """
+    from design.atomic import atomic_write
+    from fab.errors import FabError
     from fab.report_html import build_report
 
     out = pathlib.Path(out)
     _check_output(out)
     page, summary = build_report(design_dir, job_dir=job_dir, run_dir=run_dir, hinge_rows=hinge_rows)
-    _write_atomically(out, page)
+    atomic_write(out, page, error=FabError)
     summary["report"] = str(out)
     summary["bytes"] = len(page.encode("utf-8"))
     return summary

@@ -113,15 +113,34 @@ def test_killed_inside_the_write_loses_nothing(run, fraction):
     append_records(run, [Record(hinge=k, angle_rad=0.1 * k, source="t", time="t") for k in range(5)])
     before = run.read_bytes()
     n = int(fraction * (len(before) + 150))
-    env = _child_env()
-    env["FAB4D_CALIBRATION_CRASH_AFTER_BYTES"] = str(n)
+    # The child's file writes die (no clean-up) once n bytes of the new file are on disk: os.fdopen, which
+    # the atomic writer opens its temporary file with, hands out a file that does so.
     code = textwrap.dedent(f"""
+        import os
+        real_fdopen = os.fdopen
+
+        class DiesAfter:
+            def __init__(self, fh):
+                self.fh = fh
+            def __enter__(self):
+                return self
+            def __exit__(self, *exc):
+                return False
+            def write(self, data):
+                self.fh.write(data[:{n}])
+                self.fh.flush()
+                os.fsync(self.fh.fileno())
+                os._exit(137)
+
+        os.fdopen = lambda fd, *a, **k: DiesAfter(real_fdopen(fd, *a, **k))
         import fab.cli as c
         c.COMMANDS = {{"calibrate": "fab.cmd_calibrate"}}
         c.main(["calibrate", "record", {str(run)!r}, "--hinge", "7", "--angle-deg", "77"])
     """)
-    p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True)
+    p = subprocess.run([sys.executable, "-c", code], env=_child_env(), capture_output=True)
     assert p.returncode == 137
+    (torn,) = run.parent.glob(".RUN.yaml.*.tmp")  # it died inside the atomic writer, n bytes in
+    assert len(torn.read_bytes()) <= n
     assert run.read_bytes() == before  # the old file, untouched
     assert [r.hinge for r in load_run(run).records] == [0, 1, 2, 3, 4]
     # the next record clears the torn temp file and appends normally

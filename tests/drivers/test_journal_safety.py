@@ -4,6 +4,7 @@ refused. run.json is written atomically, and a corrupt one is refused in one lin
 
 import json
 import logging
+import os
 
 import pytest
 
@@ -12,11 +13,12 @@ sim = pytest.importorskip("sim")
 import fab.cli  # noqa: E402
 from driver_fakes import FakeClock  # noqa: E402
 from driver_jobs import make_job  # noqa: E402
+from drivers.atomic import write_atomic  # noqa: E402
 from drivers.errors import RunFolderError  # noqa: E402
 from drivers.journal import ResumeStart  # noqa: E402
 from drivers.journal_file import Journal, read_journal  # noqa: E402
 from drivers.options import Connection, Operator, RunOptions  # noqa: E402
-from drivers.session import print_job, resume_job, write_json_atomic  # noqa: E402
+from drivers.session import print_job, resume_job  # noqa: E402
 from fab.dry_run import ledger_problems  # noqa: E402
 
 TORN = '{"event": "layer_begin", "t": 41.2, "utc": "2026-12-21T10:00:0'
@@ -143,13 +145,22 @@ def test_a_journal_torn_in_the_middle_refuses_the_resume_in_one_line(tmp_path, f
 
 # ---------------------------------------------------------------- run.json
 
-def test_run_json_is_written_atomically(tmp_path):
+def test_run_json_is_written_atomically(tmp_path, monkeypatch):
     path = tmp_path / "run.json"
-    write_json_atomic(path, {"job_dir": "a"})
-    with pytest.raises(TypeError):
-        write_json_atomic(path, {"job_dir": object()})  # fails half-way through
-    assert json.loads(path.read_text()) == {"job_dir": "a"}  # the old file is whole
-    assert [p.name for p in tmp_path.iterdir()] == ["run.json"]  # and no temporary file is left
+    write_atomic(path, json.dumps({"job_dir": "a"}))
+    assert json.loads(path.read_text()) == {"job_dir": "a"}
+
+    def disk_full(*args):
+        raise OSError(28, "No space left on device")
+    for step in ("fsync", "replace"):  # the temporary file is written but not synced, or not renamed
+        with monkeypatch.context() as mp:
+            mp.setattr(os, step, disk_full)
+            with pytest.raises(OSError, match="No space left"):
+                write_atomic(path, json.dumps({"job_dir": "b"}))
+        assert json.loads(path.read_text()) == {"job_dir": "a"}  # the old file is whole
+        assert [p.name for p in tmp_path.iterdir()] == ["run.json"]  # and no temporary file is left
+    write_atomic(path, b'{"job_dir": "c"}')
+    assert json.loads(path.read_text()) == {"job_dir": "c"}
 
 
 @pytest.mark.parametrize("text, fragment", [

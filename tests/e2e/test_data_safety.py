@@ -190,7 +190,7 @@ def test_a_failed_report_leaves_no_temp_file_and_the_old_page(bundle, tmp_path, 
     def fail(src, dst):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(cmd_report.os, "replace", fail)
+    monkeypatch.setattr(os, "replace", fail)
     with pytest.raises(OSError):
         cmd_report.write_report(bundle, page)
     assert page.read_bytes() == old and [p.name for p in tmp_path.iterdir()] == ["report.html"]
