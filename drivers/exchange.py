@@ -53,6 +53,7 @@ class Exchange:
         self.start = self.clock.monotonic()
         self.deadline = self.start + deadline_s
         self.outstanding = [number]
+        self.numbers: tuple[int, ...] | None = None  # a burst's lines (Sequence), sent and resent at once
         self.replay: list[int] = []
         self.probe_lines: list[int] = []
         self.resend_to: int | None = None  # set by Resend:, served on the trailing ok
@@ -109,20 +110,29 @@ class Exchange:
         probe = self.probe_lines[-1] if self.probe_lines else None
         return probe if probe is not None and probe in self.outstanding else None
 
+    def waited_for(self) -> str:
+        """What is waited for, in messages."""
+        return self.what()
+
     def serve_resend(self, r: int) -> None:
-        if r < self.number - 1:
+        """Send the lines from ``r`` on again: one at a time (a :class:`drivers.sequence.Sequence`, its burst at
+        once, as the first time)."""
+        first = self.number if self.numbers is None else self.numbers[0]
+        if r < first - 1:
             # Lines before the previous one were acknowledged and ran: asking for them again means the firmware
             # lost its line count, as a board that reset without saying 'start' does. Replaying them would run
             # them twice.
-            raise BoardReset(f"the firmware asked for line {r} again while waiting for {self.what()}: it lost "
-                             "its line count (a reset without 'start'?); its position and state are lost; the job "
-                             "cannot continue")
+            raise BoardReset(f"the firmware asked for line {r} again while waiting for {self.waited_for()}: it "
+                             "lost its line count (a reset without 'start'?); its position and state are lost; the "
+                             "job cannot continue")
         last = self.last()
         self.ack_through(r - 1, direct=False)  # the firmware has everything before r
         self.outstanding.clear()
         self.replay[:] = list(range(r, last + 1))
-        if self.replay:
+        while self.replay:
             self.send(self.replay.pop(0))
+            if self.numbers is None:
+                break  # one line at a time: the next goes when this one is acknowledged
 
     # ------------------------------------------------------------ the loop
     def run(self, until=None) -> None:

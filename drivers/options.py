@@ -21,8 +21,9 @@ from drivers.controls import Controls
 from drivers.port import open_port
 
 
-def _check(options, *, counts: tuple[str, ...] = ()) -> None:
-    """Every number of ``options`` is >= 0 (the ``counts`` ones whole numbers).
+def _check(options, *, counts: tuple[str, ...] = (), positive: tuple[str, ...] = ()) -> None:
+    """Every number of ``options`` is >= 0 (> 0 for the ``positive`` ones, whole for the ``counts``); None is
+    left alone (a default from elsewhere).
 
     Raises
     ------
@@ -31,10 +32,16 @@ def _check(options, *, counts: tuple[str, ...] = ()) -> None:
     """
     for f in dataclasses.fields(options):
         value = getattr(options, f.name)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if value is None or (isinstance(value, bool) and f.name not in counts):
             continue
-        if not value >= 0 or (f.name in counts and value != int(value)):
-            what = "a whole number >= 0" if f.name in counts else "a number >= 0"
+        if f.name in counts and (isinstance(value, bool) or not isinstance(value, int)):
+            ok = False
+        elif not isinstance(value, (int, float)):
+            continue
+        else:
+            ok = value > 0 if f.name in positive else value >= 0
+        if not ok:
+            what = ("a whole number" if f.name in counts else "a number") + (" > 0" if f.name in positive else " >= 0")
             raise ValueError(f"{type(options).__name__}.{f.name} must be {what}, got {value!r}")
 
 
@@ -125,8 +132,7 @@ class Connection:
     opener: Callable[[str, int], Any] = open_port
 
     def __post_init__(self):
-        if self.baud is not None and (isinstance(self.baud, bool) or not isinstance(self.baud, int) or self.baud <= 0):
-            raise ValueError(f"Connection.baud must be a whole number > 0, got {self.baud!r}")
+        _check(self, counts=("baud",), positive=("baud",))
 
 
 @dataclass(frozen=True)

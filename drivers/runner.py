@@ -101,9 +101,13 @@ class Devices:
     Attributes
     ----------
     client : GcodeClient
+        Connected: the handshake is done.
     zstage : ZStage
+        Prepared (absolute positioning); homed or adopted on a resume.
     projector : Projector
+        Open, and black.
     clock : Clock
+        The run's: the client's deadlines and the exposures are timed on it.
     """
 
     client: GcodeClient

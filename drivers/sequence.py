@@ -7,7 +7,7 @@ import logging
 from typing import TYPE_CHECKING
 
 from drivers import gcode
-from drivers.errors import BoardReset, PrinterError
+from drivers.errors import PrinterError
 from drivers.exchange import Exchange
 from drivers.gcode import Kind, Reply
 from drivers.link import Response, State
@@ -63,20 +63,8 @@ class Sequence(Exchange):
         n = self.numbers[k]
         return n not in self.outstanding and n not in self.replay
 
-    def serve_resend(self, r: int) -> None:
-        """As :meth:`Exchange.serve_resend`, for a burst: lines before the one before the burst's first were
-        acknowledged and ran, and the rest of the burst goes out at once again, as the first time."""
-        first = self.numbers[0]
-        if r < first - 1:
-            raise BoardReset(f"the firmware asked for line {r} again while waiting for the burst N{first}..N"
-                             f"{self.numbers[-1]}: it lost its line count (a reset without 'start'?); its position "
-                             "and state are lost; the job cannot continue")
-        last = self.last()
-        self.ack_through(r - 1, direct=False)  # the firmware has everything before r
-        self.outstanding.clear()
-        self.replay[:] = list(range(r, last + 1))
-        while self.replay:
-            self.send(self.replay.pop(0))
+    def waited_for(self) -> str:
+        return f"the burst N{self.numbers[0]}..N{self.numbers[-1]}"
 
     def wait(self, until=None, *, by_s: float | None = None) -> bool:
         """Read replies until every line is acknowledged (True), or until ``until()`` is true, or the clock
