@@ -15,11 +15,11 @@ from dataclasses import dataclass
 import numpy as np
 import yaml
 
+from drivers.config_keys import UniqueKeyLoader, yaml_reason
 from drivers.errors import JobError
 from drivers.job_checks import (EXPOSURE_CEILING_S, JOB_FILE, NUM, Checker, check_mask_bytes, check_mask_files,
-                                is_sha256, report, safe_relative, yaml_reason, z_problems)
+                                is_sha256, report, safe_relative, z_problems)
 
-_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: a 240-layer job.yaml in ms, not 0.5 s
 SCHEMA_VERSION = 1
 SIDES = ("front", "back")
 KINDS = ("body", "constraining")
@@ -138,7 +138,7 @@ def load_job(job_dir: str | pathlib.Path, *, check_masks: bool = True) -> Job:
     except OSError as exc:
         raise JobError(f"{path}: cannot read: {exc.strerror}") from None
     try:
-        doc = yaml.load(raw, Loader=_SAFE_LOADER)  # noqa: S506 - a safe loader, libyaml's when present
+        doc = yaml.load(raw, Loader=UniqueKeyLoader)  # noqa: S506 - a safe loader, libyaml's when present
     except yaml.YAMLError as exc:
         raise JobError(f"{path}: not valid YAML ({yaml_reason(exc)})") from None
     except RecursionError:

@@ -8,7 +8,6 @@ them.
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import io
 import math
@@ -18,6 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from PIL import Image
 
+from drivers.config_keys import unknown_key
 from drivers.errors import JobError
 from drivers.gcode import command_problem
 
@@ -70,9 +70,7 @@ class Checker:
         known = list(required) + list(optional)
         for key in value:
             if key not in known:
-                close = difflib.get_close_matches(str(key), known, n=1, cutoff=0.6)
-                hint = f"; did you mean '{close[0]}'?" if close else f" (known keys: {', '.join(known)})"
-                self.fail(_join(where, key), f"unknown key '{key}'{hint}")
+                self.fail(_join(where, key), unknown_key(key, known))
         for key in required:
             if key not in value:
                 self.fail(_join(where, key), "missing")
@@ -118,14 +116,6 @@ def _names(types):
 
 
 NUM = (int, float)
-
-
-def yaml_reason(exc) -> str:
-    """A YAML error in one line: where (line, column) and what."""
-    mark, problem = getattr(exc, "problem_mark", None), getattr(exc, "problem", None)
-    if mark is not None and problem:
-        return f"line {mark.line + 1}, column {mark.column + 1}: {problem}"
-    return " ".join(str(exc).split())
 
 
 def report(path, problems, limit=25):
