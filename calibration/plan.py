@@ -37,24 +37,62 @@ def bundle_dir_for(run_path: str | os.PathLike) -> pathlib.Path:
     return p.with_name(p.stem + ".coupon")
 
 
-def plan_run(run_path: str | os.PathLike, *, widths_mm, replicates: int, h_mm: float, d_mm: float,
-             directions=DIRECTIONS, marker_side_mm: float = 20.0, panel_mm: float | None = None,
-             spacing_mm: float = 6.0, seed: int = 0, law: Calibration | None = None,
-             run_id: str | None = None, overwrite: bool = False, meta: dict | None = None) -> PlannedRun:
+@dataclass(frozen=True)
+class CouponSpec:
+    """What a calibration coupon carries and how it is laid out.
+
+    Attributes
+    ----------
+    widths_mm : tuple of float
+        The designed hinge widths (mm, > 0).
+    replicates : int
+        Copies of each (width, direction).
+    directions : tuple of str
+        ``valley`` and/or ``mountain``.
+    marker_side_mm : float
+        The side of each ArUco marker.
+    panel_mm : float or None
+        The side of each square panel; None: the smallest that holds the marker and half the widest hinge.
+    spacing_mm : float
+        Between panels on the sheet.
+    seed : int
+        Of the shuffle that places the hinges.
+    """
+
+    widths_mm: tuple[float, ...]
+    replicates: int = 1
+    directions: tuple[str, ...] = DIRECTIONS
+    marker_side_mm: float = 20.0
+    panel_mm: float | None = None
+    spacing_mm: float = 6.0
+    seed: int = 0
+
+
+def plan_run(run_path: str | os.PathLike, spec: CouponSpec, *, h_mm: float, d_mm: float,
+             law: Calibration | None = None, run_id: str | None = None, overwrite: bool = False,
+             meta: dict | None = None) -> PlannedRun:
     """Plan a run: hinge k for each (replicate, width, direction), flaps at shuffled positions.
 
     Parameters
     ----------
-    widths_mm : designed hinge widths (mm, > 0). replicates : copies of each (width, direction).
-    h_mm, d_mm : film (active) and resin (passive) thickness, recorded in the run and used for nominal angles.
-    law : the law for the nominal angles of folded.obj (default: the paper's a, b at this h, d).
-    meta : run-file entries to fill in now (operator, film, resin, d_measures...); None values are skipped.
+    run_path : path-like
+        The run file to write; the coupon's bundle goes beside it (:func:`bundle_dir_for`).
+    spec : CouponSpec
+        The hinges and the coupon's layout.
+    h_mm, d_mm : float
+        Film (active) and resin (passive) thickness, recorded in the run and used for nominal angles.
+    law : Calibration or None
+        The law for the nominal angles of folded.obj (default: the paper's a, b at this h, d).
+    meta : dict or None
+        Run-file entries to fill in now (operator, film, resin, d_measures...); None values are skipped.
 
     Raises
     ------
     CalibrationError
         For a non-positive width, too many hinges for DICT_4X4_50, or a marker that does not fit on a panel.
     """
+    widths_mm, replicates, directions = spec.widths_mm, spec.replicates, spec.directions
+    marker_side_mm, panel_mm, spacing_mm, seed = spec.marker_side_mm, spec.panel_mm, spec.spacing_mm, spec.seed
     widths = [number(w, f"--widths-mm {w!r}", lo=0, lo_open=True, what="a hinge width in mm") for w in widths_mm]
     if not widths:
         raise CalibrationError("--widths-mm: expected at least one width")

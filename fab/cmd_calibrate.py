@@ -149,14 +149,15 @@ def _now() -> str:
 
 # ------------------------------------------------------------------------------------------------ plan
 def _plan(args):
-    from calibration.plan import plan_run
+    from calibration.plan import CouponSpec, plan_run
 
     law = _load_cal(args.calibration) if args.calibration else None
-    res = plan_run(args.output, widths_mm=_floats(args.widths_mm, "--widths-mm"), replicates=args.replicates,
-                   h_mm=args.film_mm, d_mm=args.resin_mm, directions=[d.strip() for d in args.directions.split(",")],
-                   marker_side_mm=args.marker_mm, panel_mm=args.panel_mm, seed=args.seed, law=law,
-                   overwrite=args.force, meta={"operator": args.operator, "film": args.film_name,
-                                               "resin": args.resin_name, "d_measures": args.d_measures})
+    spec = CouponSpec(widths_mm=tuple(_floats(args.widths_mm, "--widths-mm")), replicates=args.replicates,
+                      directions=tuple(d.strip() for d in args.directions.split(",")),
+                      marker_side_mm=args.marker_mm, panel_mm=args.panel_mm, seed=args.seed)
+    res = plan_run(args.output, spec, h_mm=args.film_mm, d_mm=args.resin_mm, law=law, overwrite=args.force,
+                   meta={"operator": args.operator, "film": args.film_name, "resin": args.resin_name,
+                         "d_measures": args.d_measures})
     hinges = [{"id": h.id, "width_mm": h.width_mm, "direction": h.direction, "markers": list(h.markers),
                "slot": h.slot, "replicate": h.replicate,
                "nominal_angle_deg": math.degrees(res.nominal_angles_rad[h.id])} for h in res.run.hinges]

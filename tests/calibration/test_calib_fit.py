@@ -13,7 +13,7 @@ from scipy import stats
 
 from calibration import Calibration, CalibrationError
 from calibration.fit import fit_law, fit_runs
-from calibration.plan import plan_run
+from calibration.plan import CouponSpec, plan_run
 from calibration.run_file import Record, append_records, new_run_doc, write_new_run
 
 H, D = 0.3, 0.3
@@ -146,11 +146,11 @@ def test_measured_widths_are_used_where_given(tmp_path):
 
 def test_fit_errors(tmp_path):
     p = tmp_path / "empty.yaml"
-    plan_run(p, widths_mm=[1, 2], replicates=1, h_mm=H, d_mm=D)
+    plan_run(p, CouponSpec(widths_mm=(1, 2)), h_mm=H, d_mm=D)
     with pytest.raises(CalibrationError, match="no recorded angles"):
         fit_runs([p])
     q = tmp_path / "other.yaml"
-    plan_run(q, widths_mm=[1, 2], replicates=1, h_mm=H, d_mm=0.2)
+    plan_run(q, CouponSpec(widths_mm=(1, 2)), h_mm=H, d_mm=0.2)
     append_records(q, [Record(hinge=0, angle_rad=0.6)])
     append_records(p, [Record(hinge=0, angle_rad=0.6)])
     with pytest.raises(CalibrationError, match="differ from"):

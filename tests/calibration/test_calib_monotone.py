@@ -409,10 +409,10 @@ def test_cli_fit_unknown_model_is_a_usage_error(tmp_path, fab_main, capsys):
 
 
 def test_plan_a_coupon_with_a_monotone_law_uses_its_angles(tmp_path):
-    from calibration.plan import plan_run
+    from calibration.plan import CouponSpec, plan_run
 
     cal = Calibration.load(EXAMPLES / "example-monotone-calibration.yaml")
-    res = plan_run(tmp_path / "run.yaml", widths_mm=[0.05, 0.5, 2.0], replicates=1, h_mm=0.3, d_mm=0.3, law=cal)
+    res = plan_run(tmp_path / "run.yaml", CouponSpec(widths_mm=(0.05, 0.5, 2.0)), h_mm=0.3, d_mm=0.3, law=cal)
     for h in res.run.hinges:
         want = cal.angle_rad(h.width_mm) * (1 if h.direction == "valley" else -1)
         assert res.nominal_angles_rad[h.id] == pytest.approx(want)
