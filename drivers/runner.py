@@ -12,9 +12,10 @@ behind black. Elsewhere (``light.mode: projector``, where the image is the light
 refused lines without a word) the light is switched on behind black, the mask shown and timed, black, light off:
 only the host bounds it.
 
-Operator steps are prompts; pause takes effect between layers, abort at once. :class:`Safety` makes the
-shutdown rule true on any failure or interruption: the projector goes black first, then the light off, then
-motion stops, then the journal records where the run stopped.
+Operator steps are prompts; pause takes effect between layers, abort at once. :class:`drivers.safe_stop.Safety`
+makes the shutdown rule true on any failure or interruption: the projector goes black first, then the light off,
+then motion stops, then the journal records where the run stopped. Whether a stopped run can go on is
+:func:`drivers.resume.plan_resume`'s to say.
 """
 
 from __future__ import annotations
