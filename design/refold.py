@@ -1,4 +1,4 @@
-"""The predicted as-printed shape: the pattern folded with the hinge angles the printer will really make.
+"""A pattern folded by given hinge angles: the shape a print makes when each hinge folds by what its width gives.
 
 Folding from dihedral angles (docs/bundle-format.md's sign: positive = valley seen from the front): faces are
 visited breadth-first over a spanning tree of the hinges; a child face takes its parent's rigid transform composed
@@ -16,6 +16,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 from design.fold_angles import fold_angles
+from design.rotations import nearest_rotations
 from design.topology import Topology, edge_runs, topology
 
 
@@ -124,14 +125,16 @@ def rigid_align(A: np.ndarray, B: np.ndarray) -> np.ndarray:
 
 
 def relax_fold(P2: np.ndarray, F: np.ndarray, edge_angle: np.ndarray, topo: Topology, start: Folded,
-               iters: int = 40, hinge_weight: float = 10.0, tol: float = 1e-7) -> np.ndarray:
+               iters: int = 40, hinge_weight: float = 10.0, tol: float = 1e-7,
+               stiff: np.ndarray | None = None, stiff_weight: float = 1e3) -> np.ndarray:
     """A least-squares folded state for angles whose loops disagree (local/global, ARAP style).
 
     Minimizes, over vertex positions V and one rotation R_f per face,
     ``sum_f sum_(i,j) in f |(V_i - V_j) - R_f (P_i - P_j)|^2 + w * sum_hinges |R_f2 - R_f1 Rot(e, -angle)|^2_F``:
     panels stay rigid and each hinge keeps its angle as far as the loops allow. Starts from the tree fold.
-    ``w = hinge_weight * mean squared edge length``. Stops early when no vertex moves by more than
-    ``tol`` times the pattern's size in an iteration. Returns V (n, 3).
+    ``w = hinge_weight * mean squared edge length``, or ``stiff_weight`` times that length at the edges where
+    ``stiff`` (E,) is True: where two faces of one flat panel meet (no hinge: they must not bend apart). Stops
+    early when no vertex moves by more than ``tol`` times the pattern's size in an iteration. Returns V (n, 3).
     """
     from scipy.sparse import csc_matrix
     from scipy.sparse.linalg import splu
@@ -150,6 +153,9 @@ def relax_fold(P2: np.ndarray, F: np.ndarray, edge_angle: np.ndarray, topo: Topo
     jj = F[:, [1, 2, 0]].ravel()
     dP = P[ii] - P[jj]  # (3m, 3)
     w = hinge_weight * float(np.mean(np.sum(dP ** 2, axis=1)))
+    wh = np.full(len(inner), w)
+    if stiff is not None:
+        wh[np.asarray(stiff, dtype=bool)[inner]] = stiff_weight * w / hinge_weight
     scale = float(np.ptp(P2, axis=0).max()) if len(P2) else 1.0
     # global step matrix: the edge Laplacian, with vertex 0 of face 0 pinned (translation is free)
     rows = np.r_[ii, jj, ii, jj]
@@ -168,11 +174,11 @@ def relax_fold(P2: np.ndarray, F: np.ndarray, edge_angle: np.ndarray, topo: Topo
     Pc = P[F] - P[F].mean(1, keepdims=True)
     PcT = Pc  # (m, 3 vertices, 3)
     Vc = fv - fv.mean(1, keepdims=True)
-    R = _procrustes(np.matmul(Vc.transpose(0, 2, 1), PcT))
+    R = nearest_rotations(np.matmul(Vc.transpose(0, 2, 1), PcT))
     # sparse incidence: faces <- hinges (the coupling sums) and vertices <- half-edges (the global right side)
     H = len(inner)
-    S1 = coo_matrix((np.full(H, w), (f1, np.arange(H))), shape=(m, H)).tocsr()
-    S2 = coo_matrix((np.full(H, w), (f2, np.arange(H))), shape=(m, H)).tocsr()
+    S1 = coo_matrix((wh, (f1, np.arange(H))), shape=(m, H)).tocsr()
+    S2 = coo_matrix((wh, (f2, np.arange(H))), shape=(m, H)).tocsr()
     E3 = len(ii)
     D = coo_matrix((np.r_[np.ones(E3), -np.ones(E3)], (np.r_[ii, jj], np.r_[np.arange(E3), np.arange(E3)])),
                    shape=(n, E3)).tocsr()
@@ -183,7 +189,7 @@ def relax_fold(P2: np.ndarray, F: np.ndarray, edge_angle: np.ndarray, topo: Topo
         M = np.matmul(Vc.transpose(0, 2, 1), PcT)
         M += (S1 @ np.matmul(R[f2], RlT).reshape(H, 9)).reshape(m, 3, 3)   # R_f2 Rl^T
         M += (S2 @ np.matmul(R[f1], Rl).reshape(H, 9)).reshape(m, 3, 3)    # R_f1 Rl
-        R = _procrustes(M)
+        R = nearest_rotations(M)
         rhs = np.matmul(R[half_face], dP[:, :, None])[:, :, 0]              # R_f (P_i - P_j) per half-edge
         B = D @ rhs
         B[pin] += V[pin]
@@ -194,39 +200,3 @@ def relax_fold(P2: np.ndarray, F: np.ndarray, edge_angle: np.ndarray, topo: Topo
         if step <= tol * scale:
             break
     return V
-
-
-def _procrustes(M: np.ndarray, iters: int = 6) -> np.ndarray:
-    """The rotations (m, 3, 3) maximizing tr(R^T M) for each M (m, 3, 3).
-
-    The polar factor by Newton's iteration ``X <- (X + X^-T) / 2`` (quadratic, closed-form 3x3 inverses: an order
-    of magnitude faster than a batched SVD); matrices that are near singular or reflect fall back to the SVD.
-    """
-    X = M / np.maximum(np.linalg.norm(M, axis=(1, 2)), 1e-300)[:, None, None] * np.sqrt(3)
-    det0 = _det3(X)
-    good = det0 > 1e-3
-    Xg = X[good]
-    for _ in range(iters):
-        Xg = 0.5 * (Xg + _inv_T3(Xg))
-    out = np.empty_like(M)
-    out[good] = Xg
-    bad = ~good | ~np.all(np.isfinite(out), axis=(1, 2))
-    bad[good] |= np.abs(np.einsum("kij,kil->kjl", Xg, Xg) - np.eye(3)).max(axis=(1, 2)) > 1e-6
-    if np.any(bad):
-        U, _, Vt = np.linalg.svd(M[bad])
-        d = np.sign(np.linalg.det(U @ Vt))
-        U[:, :, 2] *= d[:, None]
-        out[bad] = U @ Vt
-    return out
-
-
-def _det3(A: np.ndarray) -> np.ndarray:
-    return (A[:, 0, 0] * (A[:, 1, 1] * A[:, 2, 2] - A[:, 1, 2] * A[:, 2, 1])
-            - A[:, 0, 1] * (A[:, 1, 0] * A[:, 2, 2] - A[:, 1, 2] * A[:, 2, 0])
-            + A[:, 0, 2] * (A[:, 1, 0] * A[:, 2, 1] - A[:, 1, 1] * A[:, 2, 0]))
-
-
-def _inv_T3(A: np.ndarray) -> np.ndarray:
-    """The inverse transposes of 3x3 matrices: cofactor matrix / determinant."""
-    C = np.cross(A[:, [1, 2, 0], :], A[:, [2, 0, 1], :])  # row i = cross(row i+1, row i+2) = cofactor row i
-    return C / _det3(A)[:, None, None]
