@@ -23,8 +23,9 @@ import sys
 import threading
 
 from drivers.clock import RealClock
+from drivers.controls import Controls
 from drivers.errors import JobError, RunFolderError
-from drivers.runner import Controls
+from drivers.options import Connection, Operator, RunOptions
 from fab import __version__
 from fab.progress import Progress
 
@@ -229,7 +230,9 @@ def run(args) -> int:
     _check_args(args)
     import pathlib
 
+    import sim
     from drivers import session
+    from fab.dry_run import ledger_problems, simulated_printer
 
     if args.resume:
         run_dir = pathlib.Path(args.resume)
@@ -240,30 +243,31 @@ def run(args) -> int:
     # Operator steps are read from stdin, so the key reader only runs when nothing will be asked.
     keyboard = _Keyboard(controls, prompting=not args.yes)
     bar, progress = _progress_callback(args)
-    common = dict(yes=args.yes, prompt=_prompt, controls=controls, progress=progress)
+    operator = Operator(yes=args.yes, prompt=_prompt, controls=controls, progress=progress)
     simulator = None
     heard = _Warnings()
     logging.getLogger("drivers").addHandler(heard)
     try:
         if args.sim:
-            simulator, url, clock = _simulator(args)
-            _, summary = session.print_job(args.job_dir, port_url=url, projector_spec="record:@run", clock=clock,
-                                           run_dir=run_dir, baud=args.baud,
-                                           config={"fab": __version__, "sim": True, "faults": args.faults,
-                                                   "seed": args.seed, "dialect": args.dialect}, **common)
+            simulator = simulated_printer(args.job_dir, dialect=args.dialect, faults=args.faults, seed=args.seed)
+            url, clock = sim.open_url(simulator), simulator.clock
+            options = RunOptions(clock, Connection(url, args.baud), "record:@run", operator,
+                                 config={"fab": __version__, "sim": True, "faults": args.faults, "seed": args.seed,
+                                         "dialect": args.dialect})
+            _, summary = session.print_job(args.job_dir, options, run_dir=run_dir)
         elif args.resume:
-            _, summary = session.resume_job(run_dir, clock=RealClock(), port_url=args.port,
-                                            projector_spec=args.projector, **common)
+            options = RunOptions(RealClock(), Connection(args.port), args.projector, operator)
+            _, summary = session.resume_job(run_dir, options)
         else:
-            _, summary = session.print_job(args.job_dir, port_url=args.port, projector_spec=args.projector,
-                                           clock=RealClock(), run_dir=run_dir, baud=args.baud,
-                                           config={"fab": __version__, "sim": False}, **common)
+            options = RunOptions(RealClock(), Connection(args.port, args.baud), args.projector, operator,
+                                 config={"fab": __version__, "sim": False})
+            _, summary = session.print_job(args.job_dir, options, run_dir=run_dir)
     except BaseException as exc:
         bar.done()
         # nothing of this print is in the folder when it was refused (a bad job, a folder in use or corrupt)
         ours = not isinstance(exc, (JobError, RunFolderError))
         if simulator is not None and run_dir.is_dir() and ours:
-            simulator.ledger.save(run_dir / "ledger.json")
+            _save_ledger(simulator, run_dir)
         if (run_dir / "journal.jsonl").exists() and ours:
             sys.stderr.write(f"fab print: the run stopped; its folder (journal, logs) is {run_dir}\n")
         raise
@@ -279,7 +283,7 @@ def run(args) -> int:
                          f"lost oks recovered {stats.get('lost_oks_recovered', 0)}, probes {stats.get('probes', 0)}\n")
     problems = None
     if simulator is not None:
-        simulator.ledger.save(run_dir / "ledger.json")
+        _save_ledger(simulator, run_dir)
         problems = ledger_problems(run_dir, simulator.ledger)
         if problems:
             sys.stderr.write("fab print: the simulator's ledger differs from the job:\n  " + "\n  ".join(problems)
@@ -292,6 +296,14 @@ def run(args) -> int:
     else:
         print(run_dir)
     return 3 if problems else 0
+
+
+def _save_ledger(simulator, run_dir) -> None:
+    """The simulator's ledger (what the board physically did) into the run folder, atomically."""
+    from design.atomic import atomic_write
+    from fab.errors import FabError
+
+    atomic_write(run_dir / "ledger.json", simulator.ledger.to_json() + "\n", error=FabError)
 
 
 class _Warnings(logging.Handler):
@@ -333,118 +345,3 @@ def run_summary(run_dir, summary: dict, simulated: bool, problems, warnings) -> 
             "stats": dict(summary.get("stats", {})),
             "ledger": None if problems is None else {"matches": not problems, "problems": list(problems)},
             "plan": plan, "warnings": list(warnings)}
-
-
-def _simulator(args):
-    """A simulated board built like the job's machine: its Z travel and its light commands."""
-    import sim
-
-    from drivers.job import load_job
-
-    job = load_job(args.job_dir, check_masks=False)
-    z = job.z_stage
-    machine = {"z_min_mm": z.min_um / 1000.0, "z_max_mm": z.max_um / 1000.0}
-    if job.light.mode == "gcode":
-        machine["light_on"] = (job.light.on_gcode.split()[0].upper(),)
-        machine["light_off"] = (job.light.off_gcode.split()[0].upper(),)
-    try:
-        config = sim.FirmwareConfig(**machine)
-        simulator = sim.Simulator(dialect=args.dialect, faults=args.faults, seed=args.seed, config=config)
-    except sim.SimError as exc:
-        raise JobError(f"--faults/--dialect: {exc}") from None
-    return simulator, sim.open_url(simulator), simulator.clock
-
-
-def frame_doses(frames, ledger) -> list[dict]:
-    """What the resin received when the projector's image is the light (``light.mode: projector``): every layer
-    frame (kind ``frame``, an all-black mask too), for as long as it was shown, at the plate's height then.
-
-    Parameters
-    ----------
-    frames : list of dict
-        From :func:`drivers.projector.read_record`.
-    ledger : sim.Ledger
-        For the plate's height (:meth:`~sim.ledger.Ledger.z_at`) and motion (``moved_between``) meanwhile.
-
-    Returns
-    -------
-    list of dict
-        ``{"sha256", "z_um", "seconds", "moved"}`` in time order.
-    """
-    out = []
-    for frame in frames:
-        if frame["kind"] != "frame":
-            continue
-        end = frame["end_s"] if frame["end_s"] is not None else float("inf")
-        out.append({"sha256": frame["sha256"], "z_um": ledger.z_at(frame["start_s"]),
-                    "seconds": end - frame["start_s"], "moved": ledger.moved_between(frame["start_s"], end)})
-    return out
-
-
-def doses(light_intervals, frames) -> list[dict]:
-    """What the resin received: each overlap of a light-on interval with a layer frame on the projector (an
-    all-black mask too: its layer was exposed, through a mask that lets nothing through).
-
-    Parameters
-    ----------
-    light_intervals : list of sim.LightInterval
-        From the simulator's ledger (``t_on``, ``t_off`` or None, ``z_on_um``, ``moved``).
-    frames : list of dict
-        From :func:`drivers.projector.read_record` (``kind``, ``sha256``, ``start_s``, ``end_s`` or None).
-
-    Returns
-    -------
-    list of dict
-        ``{"sha256", "z_um", "seconds", "moved"}`` in time order; a light on behind a black frame gives none.
-    """
-    out = []
-    for light in light_intervals:
-        l_end = light.t_off if light.t_off is not None else float("inf")
-        for frame in frames:
-            if frame["kind"] != "frame":
-                continue
-            f_end = frame["end_s"] if frame["end_s"] is not None else float("inf")
-            overlap = min(l_end, f_end) - max(light.t_on, frame["start_s"])
-            if overlap > 1e-6:
-                out.append({"sha256": frame["sha256"], "z_um": light.z_on_um, "seconds": overlap,
-                            "moved": light.moved})
-    return out
-
-
-def ledger_problems(run_dir, ledger, tolerance_s: float = 0.01) -> list[str]:
-    """How what the board did (the simulator's ledger) differs from the job; empty when they agree.
-
-    The dose of a layer is the time its mask was on the projector while the light was on (:func:`doses`), or,
-    when the projector's image is the light, the time its mask was shown (:func:`frame_doses`): each layer must
-    receive exactly one, at its Z, without motion, for its exposure time.
-    """
-    import hashlib
-    import json
-    import pathlib
-
-    from drivers.job import load_job
-    from drivers.projector import read_record
-
-    run_dir = pathlib.Path(run_dir)
-    meta = json.loads((run_dir / "run.json").read_text())
-    job = load_job(meta["job_dir"], check_masks=False)
-    frames = read_record(run_dir / "frames")
-    if job.light.mode == "projector":
-        received = frame_doses(frames, ledger)
-    else:
-        received = doses(ledger.light_intervals(), frames)
-    problems = []
-    if ledger.light_is_on():
-        problems.append("the light is still on")
-    if len(received) != len(job.layers):
-        problems.append(f"{len(received)} doses for {len(job.layers)} layers")
-    for layer, dose in zip(job.layers, received):
-        if dose["sha256"] != hashlib.sha256(job.load_mask(layer).tobytes()).hexdigest():
-            problems.append(f"layer {layer.index}: dose {layer.index} was given through another mask")
-        if dose["z_um"] != layer.z_um:
-            problems.append(f"layer {layer.index}: exposed at Z {dose['z_um']} um, planned {layer.z_um} um")
-        if dose["moved"]:
-            problems.append(f"layer {layer.index}: the plate moved while the light was on")
-        if abs(dose["seconds"] - layer.exposure_s) > tolerance_s:
-            problems.append(f"layer {layer.index}: exposed {dose['seconds']:.4f} s, planned {layer.exposure_s} s")
-    return problems

@@ -3,9 +3,7 @@ replaced), and the page replaces an earlier one in one rename."""
 
 from __future__ import annotations
 
-import os
 import pathlib
-import tempfile
 
 from fab.errors import FabError
 
@@ -25,21 +23,8 @@ def check_page_target(out: pathlib.Path) -> None:
 
 
 def write_page(out: pathlib.Path, text: str) -> None:
-    """Replace ``out`` with ``text`` (UTF-8) in one rename; on any failure nothing is left behind."""
-    from design.atomic import unwritable_reason
+    """Replace ``out`` with ``text`` (UTF-8) in one rename (:func:`design.atomic.atomic_write`); on any failure
+    nothing is left behind."""
+    from design.atomic import atomic_write
 
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
-    except OSError as exc:
-        raise FabError(f"cannot write {out}: {unwritable_reason(out, exc)}") from None
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, out)
-    except BaseException:
-        pathlib.Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write(out, text, error=FabError)

@@ -4,6 +4,7 @@ refused. run.json is written atomically, and a corrupt one is refused in one lin
 
 import json
 import logging
+import os
 
 import pytest
 
@@ -12,10 +13,13 @@ sim = pytest.importorskip("sim")
 import fab.cli  # noqa: E402
 from driver_fakes import FakeClock  # noqa: E402
 from driver_jobs import make_job  # noqa: E402
+from drivers.atomic import write_atomic  # noqa: E402
 from drivers.errors import RunFolderError  # noqa: E402
-from drivers.journal import Journal, read_journal  # noqa: E402
-from drivers.session import print_job, resume_job, write_json_atomic  # noqa: E402
-from fab.cmd_print import ledger_problems  # noqa: E402
+from drivers.journal import ResumeStart  # noqa: E402
+from drivers.journal_file import Journal, read_journal  # noqa: E402
+from drivers.options import Connection, Operator, RunOptions  # noqa: E402
+from drivers.session import print_job, resume_job  # noqa: E402
+from fab.dry_run import ledger_problems  # noqa: E402
 
 TORN = '{"event": "layer_begin", "t": 41.2, "utc": "2026-12-21T10:00:0'
 
@@ -74,7 +78,7 @@ def test_opening_a_torn_journal_cuts_the_tail_and_keeps_it_in_a_record(tmp_path)
     before = path.read_text()
     path.write_text(before + TORN)
     journal = Journal(path, FakeClock(7.0))
-    journal.append("resume", from_layer=1)
+    journal.append(ResumeStart(from_layer=1))
     journal.close()
     text = path.read_text()
     assert text.startswith(before)  # everything before the torn line is kept, byte for byte
@@ -105,11 +109,12 @@ def test_a_torn_journal_then_resume_continues_and_completes_with_exactly_the_pla
         with monkeypatch.context() as mp:
             mp.setattr(runner.Safety, "__exit__", lambda self, *exc: False)  # no safe stop: a hard crash
             with pytest.raises(HostCrash):
-                print_job(job, port_url=url, projector_spec="record:@run", clock=printer.clock, run_dir=run_dir,
-                          yes=True, progress=die_after_two)
+                print_job(job, RunOptions(printer.clock, Connection(url), "record:@run",
+                                          Operator(yes=True, progress=die_after_two)),
+                          run_dir=run_dir)
         journal = run_dir / "journal.jsonl"
         journal.write_text(journal.read_text() + TORN)  # the crash tore the record it was writing
-        _, summary = resume_job(run_dir, clock=printer.clock, yes=True)
+        _, summary = resume_job(run_dir, RunOptions(printer.clock, operator=Operator(yes=True)))
         assert summary["layers"] == 3
         records = read_journal(journal)
         events = [r["event"] for r in records]
@@ -140,13 +145,22 @@ def test_a_journal_torn_in_the_middle_refuses_the_resume_in_one_line(tmp_path, f
 
 # ---------------------------------------------------------------- run.json
 
-def test_run_json_is_written_atomically(tmp_path):
+def test_run_json_is_written_atomically(tmp_path, monkeypatch):
     path = tmp_path / "run.json"
-    write_json_atomic(path, {"job_dir": "a"})
-    with pytest.raises(TypeError):
-        write_json_atomic(path, {"job_dir": object()})  # fails half-way through
-    assert json.loads(path.read_text()) == {"job_dir": "a"}  # the old file is whole
-    assert [p.name for p in tmp_path.iterdir()] == ["run.json"]  # and no temporary file is left
+    write_atomic(path, json.dumps({"job_dir": "a"}))
+    assert json.loads(path.read_text()) == {"job_dir": "a"}
+
+    def disk_full(*args):
+        raise OSError(28, "No space left on device")
+    for step in ("fsync", "replace"):  # the temporary file is written but not synced, or not renamed
+        with monkeypatch.context() as mp:
+            mp.setattr(os, step, disk_full)
+            with pytest.raises(OSError, match="No space left"):
+                write_atomic(path, json.dumps({"job_dir": "b"}))
+        assert json.loads(path.read_text()) == {"job_dir": "a"}  # the old file is whole
+        assert [p.name for p in tmp_path.iterdir()] == ["run.json"]  # and no temporary file is left
+    write_atomic(path, b'{"job_dir": "c"}')
+    assert json.loads(path.read_text()) == {"job_dir": "c"}
 
 
 @pytest.mark.parametrize("text, fragment", [
