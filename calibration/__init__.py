@@ -12,8 +12,9 @@ Public API used by fab::
 """
 
 from calibration.errors import CalibrationError
-from calibration.law import POLICIES, STATUSES, Calibration, LawModel, Materials, WidthResult, WidthResults
+from calibration.law import Calibration, LawModel, Materials
 from calibration.reachable import ReachableFolds
+from calibration.widths import POLICIES, STATUSES, WidthResult, WidthResults
 
 __all__ = ["POLICIES", "STATUSES", "Calibration", "CalibrationError", "LawModel", "Materials", "ReachableFolds",
            "WidthResult", "WidthResults"]

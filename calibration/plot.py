@@ -76,9 +76,10 @@ def plot_fit(path: str | os.PathLike, res) -> None:
     ws = np.linspace(*xlim, 100)
     fit_deg = np.degrees(cal.angle_rad(ws))
     mean_sd = np.asarray(cal.angle_fit_sd_rad(ws))
-    from calibration.law import LawModel, _t975
+    from calibration.law_model import LawModel
+    from calibration.widths import t975
 
-    q = _t975(cal.dof)
+    q = t975(cal.dof)
     pred_sd = np.asarray(cal.angle_sd_rad(ws))
     ang = np.degrees(p.angle_rad)
     ylo = min(ang.min(), fit_deg.min() - np.degrees(q * pred_sd.max())) - 5

@@ -8,14 +8,14 @@ whole-pixel widths in range, with either sign (valley or mountain). Between ``ri
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from calibration.config_keys import number
-from calibration.law import EDGE_TOL_RAD
+from calibration.read_only import read_only_arrays
+from calibration.widths import EDGE_TOL_RAD
 
 _PX_TOL = 1e-9  # a width within this many pixels of the range edge counts as inside
 
@@ -62,10 +62,7 @@ class ReachableFolds:
     calibration_sha256: str
 
     def __post_init__(self):
-        for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, np.ndarray):
-                v.flags.writeable = False
+        read_only_arrays(self)
 
     @property
     def dead_band_rad(self) -> tuple[float, float] | None:
@@ -75,13 +72,8 @@ class ReachableFolds:
     def reachable(self, angle_rad) -> np.ndarray:
         """Whether the default policy ("error") accepts each angle: rigid, or within [alpha_min, alpha_max].
 
-        Parameters
-        ----------
-        angle_rad : array_like, any shape, signed radians.
-
-        Returns
-        -------
-        bool array of the same shape (a bool for a scalar).
+        ``angle_rad`` is array_like of signed radians, of any shape; the answer is a bool array of that shape (a
+        bool for a scalar).
         """
         mag = np.abs(np.asarray(angle_rad, dtype=float))
         ok = (mag < self.rigid_below_rad) | ((mag >= self.alpha_min_rad - EDGE_TOL_RAD)
@@ -89,16 +81,8 @@ class ReachableFolds:
         return bool(ok) if ok.ndim == 0 else ok
 
     def nearest_printable(self, angle_rad) -> np.ndarray:
-        """The printable fold nearest each angle, with its sign: 0 (rigid) or +/- a quantized angle.
-
-        Parameters
-        ----------
-        angle_rad : array_like, any shape, signed radians.
-
-        Returns
-        -------
-        float array of the same shape (a float for a scalar).
-        """
+        """The printable fold nearest each of the signed angles ``angle_rad`` (radians, array_like of any shape):
+        0 (rigid) or +/- a quantized angle, as floats of the same shape (a float for a scalar)."""
         a = np.asarray(angle_rad, dtype=float)
         mag = np.abs(a)
         cand = np.concatenate([[0.0], self.quantized_angles_rad])

@@ -13,7 +13,8 @@ import numpy as np
 from design.atomic import atomic_directory, check_replaceable, is_output_folder
 from design.errors import DesignError
 from design.obj import write_obj
-from design.render import render_pattern_svg, render_preview_png
+from design.preview import render_preview_png
+from design.render import render_pattern_svg
 
 # every file of a bundle (docs/bundle-format.md); a folder holding anything else is not one, and is never replaced
 BUNDLE_FILES = ("input.obj", "folded.obj", "pattern.obj", "hinges.csv", "report.json", "pattern.svg", "preview.png")

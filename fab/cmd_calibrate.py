@@ -175,7 +175,8 @@ def _plan(args):
 # ------------------------------------------------------------------------------------------------ record
 def _record(args):
     from calibration import CalibrationError
-    from calibration.run_file import append_records, parse_record, read_records_csv
+    from calibration.records_csv import read_records_csv
+    from calibration.run_file import append_records, parse_record
 
     if args.angle is not None:
         raise CalibrationError(f"--angle {args.angle}: an angle needs a unit; use --angle-deg or --angle-rad")

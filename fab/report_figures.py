@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from PIL import Image, ImageDraw
 
-from design.render import view_basis
+from design.preview import view_basis
 
 GREY = 200
 
@@ -63,8 +63,8 @@ def file_data_uri(path: pathlib.Path, max_width: int = 960) -> str:
 
 def heat_image(items, face_distance_mm: np.ndarray, label: str, size: int, basis, captions=()) -> tuple:
     """Meshes side by side (the last one coloured by ``face_distance_mm``) over a colour bar in mm with labelled
-    ticks; returns (image, the design.render.ColourBar)."""
-    from design.render import colour_bar, colormap, font
+    ticks; returns (image, the design.preview.ColourBar)."""
+    from design.preview import colour_bar, colormap, font
 
     bar = colour_bar(float(np.max(face_distance_mm, initial=0.0)), label)
     V, F, _ = items[-1]

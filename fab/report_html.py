@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from PIL import ImageDraw
 
-from design.render import view_basis
+from design.preview import view_basis
 from fab.errors import FabError
 from fab.report_figures import (distance_to_mesh, face_centre_distance, file_data_uri, heat_image, mesh_image,
                                 png_data_uri)
@@ -121,7 +121,7 @@ class _Inputs:
 
 
 def _pair_section(ctx: _Inputs, summary: dict) -> str:
-    from design.render import font
+    from design.preview import font
 
     size = ctx.size
     pair = mesh_image([(ctx.Vin, ctx.Fin, None), (ctx.Vf, ctx.Ff, None)], size=size, footer=24, basis=ctx.basis)

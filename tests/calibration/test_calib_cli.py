@@ -82,7 +82,8 @@ def test_the_example_files_are_valid_and_fit_to_the_shipped_calibration(tmp_path
 
     from calibration.camera import load_camera
     from calibration.fit import fit_runs
-    from calibration.run_file import load_run, read_records_csv
+    from calibration.records_csv import read_records_csv
+    from calibration.run_file import load_run
 
     ex = pathlib.Path(__file__).resolve().parents[2] / "examples" / "calibration"
     cal = Calibration.load(ex / "example-calibration.yaml")

@@ -1,4 +1,5 @@
-"""design/render.py: the pattern SVG's line styles, contrast, hinge ids, legend and scale bar; the colour bar."""
+"""design/render.py: the pattern SVG's line styles, contrast, hinge ids, legend and scale bar; design/preview.py: the
+colour bar and the preview."""
 
 import re
 import xml.etree.ElementTree as ET
@@ -8,8 +9,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from design.render import (LABEL_MAX, MIN_CONTRAST, STYLES, colormap, colour_bar, contrast_ratio, hinge_kinds,
-                           nice_length, nice_ticks, pattern_svg, render_pattern_svg, render_preview_png, tick_label)
+from design.preview import colormap, colour_bar, nice_ticks, render_preview_png, tick_label
+from design.render import (LABEL_MAX, MIN_CONTRAST, STYLES, contrast_ratio, hinge_kinds, nice_length, pattern_svg,
+                           render_pattern_svg)
 from design.topology import topology
 from tests.conftest import grid_mesh
 from tests.conftest import svg_line_ends as ends
