@@ -12,13 +12,16 @@ step, and the schedule by which mu moves; both are given here as parameters:
   (the gain ratio rho) and doubles, then quadruples, ... on refusals in a row.
 
 A schedule is a small mutable object the finisher keeps across its iterations: mu carries over from one step to
-the next.
+the next. The finishers that move a folded shape and its pattern together (design.joint_isometry,
+design.panel_fold) damp with :func:`per_vertex_scaling`, Marquardt's diagonal shared by each vertex's coordinates.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Callable, Generic, TypeVar
+
+import numpy as np
 
 T = TypeVar("T")
 
@@ -94,3 +97,25 @@ def damped_step(attempt: Callable[[float], Trial[T]], damping: StepDamping | Nie
         if on_refused is not None:
             on_refused(damping.mu)
     return None
+
+
+def per_vertex_scaling(diagonal: np.ndarray, n_folded: int, n_pattern: int) -> np.ndarray:
+    """Marquardt's scaling, one weight per vertex and side: the mean of ``diagonal``'s entries over each vertex's
+    coordinates, repeated over them.
+
+    Parameters
+    ----------
+    diagonal : (3 n_folded + 2 n_pattern,) float
+        The diagonal of J^T J over the unknowns: the folded vertices' x, y, z, then the pattern vertices' x, y.
+    n_folded, n_pattern : int
+        The vertices of the folded shape and of the pattern.
+
+    Returns
+    -------
+    (3 n_folded + 2 n_pattern,) float
+        Per coordinate, the out-of-plane coordinate of a nearly flat vertex, which edge lengths barely see, would
+        hardly be damped, and its long steps be refused one after another; one weight per vertex damps it as its
+        other coordinates.
+    """
+    return np.concatenate([np.repeat(diagonal[:3 * n_folded].reshape(n_folded, 3).mean(1), 3),
+                           np.repeat(diagonal[3 * n_folded:].reshape(n_pattern, 2).mean(1), 2)])

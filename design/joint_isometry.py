@@ -62,7 +62,7 @@ import numpy as np
 
 from design.angle_sums import corner_angles
 from design.cholesky import RowGramAssembly, factor_again
-from design.damping import NielsenDamping, Trial, damped_step
+from design.damping import NielsenDamping, Trial, damped_step, per_vertex_scaling
 from design.flatten import representatives
 from design.metrics import signed_areas_2d
 from design.throttle import Throttled
@@ -186,11 +186,7 @@ def joint_isometry(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, tol: float = 1
             break
         C = jacobian_rows(dx, dp, faces)  # row r of J at its columns cols[r]
         diag = np.bincount(stored, weights=(C * C)[valid], minlength=size)
-        # Marquardt's scaling, but one weight per vertex and side (the mean over its coordinates): per
-        # coordinate, the out-of-plane coordinate of a nearly flat vertex, which the edge lengths barely see,
-        # was hardly damped, and its long steps were refused one after another (the module docstring's figures)
-        diag = np.concatenate([np.repeat(diag[:3 * n].reshape(n, 3).mean(1), 3),
-                               np.repeat(diag[3 * n:].reshape(k, 2).mean(1), 2)])
+        diag = per_vertex_scaling(diag, n, k)  # the module docstring's figures say why per vertex
         floor = 1e-9 * float(diag.mean())
         f0 = norms[-1]
 

@@ -37,8 +37,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from design.cholesky import SparseCholesky
-from design.damping import StepDamping, Trial, damped_step
 from design.closest_point import ClosestPoint
+from design.damping import StepDamping, Trial, damped_step, per_vertex_scaling
+from design.joint_isometry import JointResult
 from design.metrics import signed_areas_2d
 from design.topology import Topology, topology
 
@@ -106,14 +107,11 @@ def dihedral_gradient(xa, xb, xc, xd) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class PanelFoldResult:
-    X: np.ndarray
-    P: np.ndarray
-    iterations: int
-    max_rel_error: float       # largest | |x_i - x_j| / |p_i - p_j| - 1 |
+class PanelFoldResult(JointResult):
+    """The isometric pair (a :class:`design.joint_isometry.JointResult`) and how well it folds as printed."""
+
     rigid_angle_max: float     # largest |theta| over the rigid hinges (rad)
     band_violations: int       # non-rigid hinges left outside [alpha_min, alpha_max]
-    converged: bool
 
 
 def panel_fold(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, rigid: np.ndarray, alpha_min_rad: float,
@@ -251,8 +249,7 @@ def panel_fold(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, rigid: np.ndarray,
             A = (JT @ J).tocsc()
             g = JT @ r
             dg = A.diagonal()
-            dv = np.concatenate([np.repeat(dg[:3 * n].reshape(n, 3).mean(1), 3),
-                                 np.repeat(dg[3 * n:].reshape(n, 2).mean(1), 2)])
+            dv = per_vertex_scaling(dg, n, n)
             floor = 1e-12 * float(dv.mean() or 1.0)
 
             def attempt(mu, X=X, P=P, A=A, g=g, dv=dv, floor=floor, f0=f0, pull=pull):
