@@ -61,13 +61,19 @@ def closest(word, candidates) -> str | None:
     return near[0] if near else None
 
 
+def did_you_mean(word, known) -> str:
+    """The hint after an unknown name: ``; did you mean 'x'?``, or the known names when none is close."""
+    near = closest(word, known)
+    return f"; did you mean '{near}'?" if near else f"; known keys: {', '.join(map(str, known))}"
+
+
 def read_text(path: str | os.PathLike, what: str) -> str:
     """The UTF-8 text of the file ``path`` (a ``what``, e.g. "run file", for the messages).
 
     Raises
     ------
     CalibrationError
-        If ``path`` is missing, a folder, unreadable, UTF-16/32 text, not UTF-8, or holds NUL bytes.
+        If ``path`` is missing, a folder, unreadable, or not UTF-8 text (:func:`decode_text`).
     """
     path = pathlib.Path(path)
     if path.is_dir():
@@ -76,20 +82,36 @@ def read_text(path: str | os.PathLike, what: str) -> str:
         raw = path.read_bytes()
     except OSError as e:
         raise CalibrationError(f"{path}: cannot read {what} ({e.strerror})") from None
+    return decode_text(raw, str(path), what)
+
+
+def decode_text(raw: bytes, where: str, what: str | None = None) -> str:
+    """``raw`` as UTF-8 text, a leading byte-order mark (as Excel and Notepad write) dropped.
+
+    ``where`` begins each message (the file); ``what`` names the kind of file in it ("run file"), None for text
+    of any kind (fab's files: "save it as UTF-8 text").
+
+    Raises
+    ------
+    CalibrationError
+        For UTF-16 or UTF-32 text, bytes that are not UTF-8, or NUL bytes (a binary file, or UTF-16 without a
+        byte-order mark).
+    """
     if raw.startswith(codecs.BOM_UTF8):
         raw = raw[len(codecs.BOM_UTF8):]
     for bom, name in _OTHER_BOMS:
         if raw.startswith(bom):
-            raise CalibrationError(f"{path}: the {what} is {name} text; save it as UTF-8")
+            raise CalibrationError(f"{where}: the {what or 'file'} is {name} text; save it as UTF-8")
     try:
-        text = raw.decode("utf-8")
+        decoded = raw.decode("utf-8")
     except UnicodeDecodeError as e:
-        raise CalibrationError(f"{path}: not UTF-8 text (byte 0x{raw[e.start]:02x} at offset {e.start}); "
-                               f"is it a binary file? save the {what} as UTF-8 text") from None
-    if "\x00" in text:
-        raise CalibrationError(f"{path}: holds NUL bytes: a binary file (or UTF-16 without a byte-order mark), "
-                               f"not a {what}")
-    return text
+        it = f"the {what}" if what else "it"
+        raise CalibrationError(f"{where}: not UTF-8 text (byte 0x{raw[e.start]:02x} at offset {e.start}); "
+                               f"is it a binary file? save {it} as UTF-8 text") from None
+    if "\x00" in decoded:
+        raise CalibrationError(f"{where}: holds NUL bytes: a binary file (or UTF-16 without a byte-order mark), "
+                               f"not {f'a {what}' if what else 'text'}")
+    return decoded
 
 
 def load_yaml(path: str | os.PathLike, what: str) -> Any:
@@ -115,12 +137,17 @@ def parse_yaml(text: str, path: str | os.PathLike, what: str) -> Any:
     try:
         return yaml.load(text, Loader=UniqueKeyLoader)  # noqa: S506 - a safe loader
     except yaml.YAMLError as e:
-        mark, problem = getattr(e, "problem_mark", None), getattr(e, "problem", None)
-        where = f"line {mark.line + 1}, column {mark.column + 1}: {problem}" if mark is not None and problem \
-            else " ".join(str(e).split())
-        raise CalibrationError(f"{path}: not valid YAML ({where})") from None
+        raise CalibrationError(f"{path}: not valid YAML ({yaml_reason(e)})") from None
     except RecursionError:
         raise CalibrationError(f"{path}: nested too deeply to be a {what}") from None
+
+
+def yaml_reason(exc: yaml.YAMLError) -> str:
+    """A YAML error in one line: where (line, column) and what."""
+    mark, problem = getattr(exc, "problem_mark", None), getattr(exc, "problem", None)
+    if mark is not None and problem:
+        return f"line {mark.line + 1}, column {mark.column + 1}: {problem}"
+    return " ".join(str(exc).split())
 
 
 def check_keys(mapping: Any, where: str, required: Iterable[str], optional: Iterable[str] = ()) -> dict:
@@ -137,9 +164,7 @@ def check_keys(mapping: Any, where: str, required: Iterable[str], optional: Iter
     known = required + optional
     for key in mapping:
         if key not in known:
-            hint = closest(key, known)
-            extra = f"; did you mean '{hint}'?" if hint else f"; known keys: {', '.join(known)}"
-            raise CalibrationError(f"{where}: unknown key '{key}'{extra}")
+            raise CalibrationError(f"{where}: unknown key '{key}'{did_you_mean(key, known)}")
     for key in required:
         if key not in mapping:
             raise CalibrationError(f"{where}: missing key '{key}'")

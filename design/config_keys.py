@@ -77,12 +77,7 @@ def load_yaml(path, what: str):
         NUL bytes, invalid YAML (with line and column; a key given twice is invalid), nested too deeply.
     """
     path = pathlib.Path(path)
-    if path.is_dir():
-        raise DesignError(f"{what} {path} is a folder, not a file")
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise DesignError(f"cannot read {what} {path}: {exc.strerror}") from None
+    raw = read_bytes(path, what)
     if raw.startswith(codecs.BOM_UTF8):  # as Notepad writes
         raw = raw[len(codecs.BOM_UTF8):]
     try:
@@ -101,3 +96,20 @@ def load_yaml(path, what: str):
         raise DesignError(f"{path}: not valid YAML ({reason})") from None
     except RecursionError:
         raise DesignError(f"{path}: nested too deeply to be a {what}") from None
+
+
+def read_bytes(path, what: str) -> bytes:
+    """The bytes of the file ``path`` (a ``what``, e.g. "constraints file", for the messages).
+
+    Raises
+    ------
+    DesignError
+        ``{what} {path} is a folder, not a file`` or ``cannot read {what} {path}: {reason}``.
+    """
+    path = pathlib.Path(path)
+    if path.is_dir():
+        raise DesignError(f"{what} {path} is a folder, not a file")
+    try:
+        return path.read_bytes()
+    except OSError as exc:
+        raise DesignError(f"cannot read {what} {path}: {exc.strerror}") from None

@@ -1,71 +1,28 @@
 """Checked reading of fab's configuration: one schema table, one loader, one did-you-mean.
 
-- :class:`UniqueKeyLoader` parses YAML safely and refuses a key given twice in one mapping (PyYAML keeps the
-  last one without a word); :func:`fab.text_files.load_yaml` reads every YAML file fab is given with it.
+- YAML is parsed by calibration's strict loader (fab may use the leaves): :class:`UniqueKeyLoader`, which refuses a
+  key given twice in one mapping (PyYAML keeps the last one without a word), :func:`closest` and
+  :func:`did_you_mean` are :mod:`calibration.config_keys`'; :func:`fab.text_files.load_yaml` reads every YAML file
+  fab is given with them.
 - A schema table is a dict of :class:`Key` (one value: type, range, default, meaning) and :class:`Section`
   (a nested mapping). :func:`check` validates parsed YAML against it, Klipper style: the first unknown key, missing
   key, wrong type or value out of range is a :class:`~fab.errors.FabError` in one line naming the file and the key
   path, with a did-you-mean (:func:`closest`) for a mistyped key.
 - :func:`json_schema` turns the same table into a JSON Schema (draft 2020-12) for editors, so the published schema
   cannot drift from the checks.
-
-The packages import nothing from each other, so design, calibration, drivers and fab each keep their own
-copy of the loader and of :func:`closest`; tests/test_config_files.py runs all four over one table.
 """
 
 from __future__ import annotations
 
-import difflib
 import math
 from dataclasses import dataclass
 from typing import Any
 
-import yaml
-
+from calibration.config_keys import UniqueKeyLoader, closest, did_you_mean
 from fab.errors import FabError
 
-_MERGE_TAG = "tag:yaml.org,2002:merge"
-
-
-class UniqueKeyLoader(yaml.SafeLoader):
-    """PyYAML's safe loader that refuses a mapping holding the same key twice.
-
-    The error is a :class:`yaml.constructor.ConstructorError` whose ``problem_mark`` is the second occurrence and
-    whose ``problem`` names the key and the first one, so the usual one-line YAML error carries both lines. Keys
-    merged in with ``<<: *anchor`` may be overridden, as YAML's merge key intends.
-    """
-
-    def construct_mapping(self, node, deep=False):
-        if isinstance(node, yaml.MappingNode):
-            first: dict = {}
-            for key_node, _ in node.value:
-                if key_node.tag == _MERGE_TAG:
-                    continue
-                key = self.construct_object(key_node, deep=deep)
-                try:
-                    seen = first.setdefault(key, key_node)
-                except TypeError:  # an unhashable key: the base constructor refuses it with its own message
-                    continue
-                if seen is not key_node:
-                    at = seen.start_mark
-                    raise yaml.constructor.ConstructorError(
-                        None, None, f"duplicate key '{key}' (first at line {at.line + 1}, column {at.column + 1})",
-                        key_node.start_mark)
-        return super().construct_mapping(node, deep=deep)
-
-
-def closest(word: str, candidates) -> str | None:
-    """The candidate ``word`` was most likely meant as: the only one it begins, else the nearest by difflib."""
-    word, candidates = str(word), [str(c) for c in candidates]
-    starts = [c for c in candidates if c.startswith(word)] if len(word) > 2 else []
-    near = starts if len(starts) == 1 else difflib.get_close_matches(word, candidates, n=1, cutoff=0.6)
-    return near[0] if near else None
-
-
-def did_you_mean(word: str, known) -> str:
-    """The hint after an unknown name: ``; did you mean 'x'?``, or the known names when none is close."""
-    near = closest(word, known)
-    return f"; did you mean '{near}'?" if near else f"; known keys: {', '.join(map(str, known))}"
+__all__ = ["Key", "SameAs", "Section", "UniqueKeyLoader", "check", "closest", "did_you_mean", "json_schema",
+           "unit_of"]
 
 
 class SameAs:
