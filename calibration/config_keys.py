@@ -6,8 +6,10 @@ are read by :func:`read_text` and :func:`load_yaml`: UTF-8 (a leading byte-order
 write, is dropped); a folder, a binary file, UTF-16 text, YAML nested too deeply, or a mapping that holds a key
 twice (:class:`UniqueKeyLoader`; PyYAML would keep the last one without a word) is refused in one line.
 
-The packages import nothing from each other, so design, calibration, drivers and fab each keep their own
-copy of the loader and of :func:`closest`; tests/test_config_files.py runs all four over one table.
+The leaf packages import nothing from each other, so design, calibration and drivers each keep their own copy of
+the loader and of :func:`closest` (fab uses calibration's); tests/test_config_files.py runs them all over one
+table, so the copies cannot drift apart. No library keeps the message: PyYAML keeps a repeated key's last value
+without a word, and ruamel.yaml, which refuses it, names the mapping's start rather than the key's first place.
 """
 
 from __future__ import annotations

@@ -4,8 +4,10 @@
 YAML, a key given twice in one mapping (:class:`UniqueKeyLoader`; PyYAML would keep the last one without a word),
 nesting too deep. :func:`check_keys` refuses a key nobody reads, with a did-you-mean (:func:`closest`).
 
-The packages import nothing from each other, so design, calibration, drivers and fab each keep their own
-copy of the loader and of :func:`closest`; tests/test_config_files.py runs all four over one table.
+The leaf packages import nothing from each other, so design, calibration and drivers each keep their own copy of
+the loader and of :func:`closest` (fab uses calibration's); tests/test_config_files.py runs them all over one
+table, so the copies cannot drift apart. No library keeps the message: PyYAML keeps a repeated key's last value
+without a word, and ruamel.yaml, which refuses it, names the mapping's start rather than the key's first place.
 """
 
 from __future__ import annotations

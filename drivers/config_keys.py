@@ -6,8 +6,10 @@ milliseconds, not half a second) and refuses a mapping that holds a key twice, w
 without a word. :func:`unknown_key` is the message for a key nobody reads, :func:`yaml_reason` a YAML error in one
 line.
 
-The packages import nothing from each other, so design, calibration, drivers and fab each keep their own
-copy of the loader and of :func:`closest`; tests/test_config_files.py runs all four over one table.
+The leaf packages import nothing from each other, so design, calibration and drivers each keep their own copy of
+the loader and of :func:`closest` (fab uses calibration's); tests/test_config_files.py runs them all over one
+table, so the copies cannot drift apart. No library keeps the message: PyYAML keeps a repeated key's last value
+without a word, and ruamel.yaml, which refuses it, names the mapping's start rather than the key's first place.
 """
 
 from __future__ import annotations

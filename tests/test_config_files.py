@@ -2,9 +2,9 @@
 twice is refused with both lines, each in one line naming the file.
 
 ``KINDS`` is one row a file kind: a valid file, the reader the project uses for it, and the exact messages for a
-mistyped key and for a duplicated line. The packages import nothing from each other, so each has its own helper
-(design, calibration, drivers and fab ``config_keys``); the tests of the helpers run over all four, so the
-copies cannot drift apart.
+mistyped key and for a duplicated line. The leaf packages import nothing from each other, so each has its own
+helper (design, calibration and drivers ``config_keys``; fab ``config_keys`` names calibration's); the tests of the
+helpers run over all of them, so the copies cannot drift apart.
 """
 
 from __future__ import annotations
