@@ -5,7 +5,8 @@ import pytest
 
 from design.closest_point import ClosestPoint
 from design.panel_fold import HingeFrame, dihedral, dihedral_gradient, panel_fold
-from design.printable import PrinterFolds, PrintableParameters, coarse_face_count, predicted_print, select_hinges
+from design.hinge_selection import select_hinges
+from design.printable import PrinterFolds, PrintableParameters, coarse_face_count, predicted_print
 from design.refold import fold_pattern
 from design.topology import topology
 from tests.conftest import grid_mesh
@@ -151,7 +152,7 @@ def test_every_hinge_of_the_printable_saddle_is_rigid_and_flat_or_reachable(sadd
 def test_the_printable_saddle_prints_as_designed(saddle_design):
     mesh, folds, res = saddle_design
     from design.hausdorff import hausdorff
-    from design.printable import align_to
+    from design.refold import rigid_align as align_to
 
     Xp, _ = predicted_print(res.P, res.F, res.hinges(), folds)
     Xp = align_to(Xp, res.X)
