@@ -12,9 +12,7 @@ LIMIT = 400
 REASON = "Over 400 lines:"
 
 # modules allowed past the limit without a reason in their docstring, each with why
-ALLOWED = {
-    "design/printable.py": "being split by the coordinator",
-}
+ALLOWED: dict[str, str] = {}
 
 MODULES = sorted(p for package in PACKAGES for p in (ROOT / package).rglob("*.py"))
 
