@@ -4,8 +4,10 @@
 YAML, a key given twice in one mapping (:class:`UniqueKeyLoader`; PyYAML would keep the last one without a word),
 nesting too deep. :func:`check_keys` refuses a key nobody reads, with a did-you-mean (:func:`closest`).
 
-The packages import nothing from each other, so design, calibration, drivers and fab each keep their own
-copy of the loader and of :func:`closest`; tests/test_config_files.py runs all four over one table.
+The leaf packages import nothing from each other, so design, calibration and drivers each keep their own copy of
+the loader and of :func:`closest` (fab uses calibration's); tests/test_config_files.py runs them all over one
+table, so the copies cannot drift apart. No library keeps the message: PyYAML keeps a repeated key's last value
+without a word, and ruamel.yaml, which refuses it, names the mapping's start rather than the key's first place.
 """
 
 from __future__ import annotations
@@ -77,12 +79,7 @@ def load_yaml(path, what: str):
         NUL bytes, invalid YAML (with line and column; a key given twice is invalid), nested too deeply.
     """
     path = pathlib.Path(path)
-    if path.is_dir():
-        raise DesignError(f"{what} {path} is a folder, not a file")
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise DesignError(f"cannot read {what} {path}: {exc.strerror}") from None
+    raw = read_bytes(path, what)
     if raw.startswith(codecs.BOM_UTF8):  # as Notepad writes
         raw = raw[len(codecs.BOM_UTF8):]
     try:
@@ -101,3 +98,20 @@ def load_yaml(path, what: str):
         raise DesignError(f"{path}: not valid YAML ({reason})") from None
     except RecursionError:
         raise DesignError(f"{path}: nested too deeply to be a {what}") from None
+
+
+def read_bytes(path, what: str) -> bytes:
+    """The bytes of the file ``path`` (a ``what``, e.g. "constraints file", for the messages).
+
+    Raises
+    ------
+    DesignError
+        ``{what} {path} is a folder, not a file`` or ``cannot read {what} {path}: {reason}``.
+    """
+    path = pathlib.Path(path)
+    if path.is_dir():
+        raise DesignError(f"{what} {path} is a folder, not a file")
+    try:
+        return path.read_bytes()
+    except OSError as exc:
+        raise DesignError(f"cannot read {what} {path}: {exc.strerror}") from None
