@@ -118,7 +118,8 @@ def panel_fold(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, rigid: np.ndarray,
                alpha_max_rad: float, target: ClosestPoint | None = None, w_pull: float = 1.0,
                w_band: float = 1.0, iterations: int = 60, exact_iterations: int = 40, tol: float = 1e-10,
                frame: HingeFrame | None = None, debug: bool = False, sign: np.ndarray | None = None,
-               zero_ok: bool = True, push: np.ndarray | None = None) -> PanelFoldResult:
+               zero_ok: bool = True, push: np.ndarray | None = None,
+               keep_area: float | None = None) -> PanelFoldResult:
     """The printable isometric pair nearest ``(X0, P0)`` and the ``target`` surface (module docstring).
 
     Parameters
@@ -129,6 +130,8 @@ def panel_fold(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, rigid: np.ndarray,
     target : closest points on the surface to approximate (None: no pull).
     w_pull, w_band : weights of the pull rows (per vertex) and the band rows, against edge rows of weight 1.
     iterations : steps with the pull on; exact_iterations : steps without it, until ``tol``.
+    keep_area : with a value k in (0, 1), a face whose pattern area falls below k times its area in ``P0`` gets a
+        row that pushes it back (a panel squeezed to a sliver cannot carry its hinges' gaps).
 
     Returns
     -------
@@ -156,6 +159,7 @@ def panel_fold(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, rigid: np.ndarray,
     banded = free if push is None else free & np.asarray(push, dtype=bool)
     size = 5 * n
     ok0 = signed_areas_2d(P, F) > 0
+    area_floor = None if keep_area is None else keep_area * np.abs(signed_areas_2d(P, F))
     diag_len = float(np.linalg.norm(np.ptp(X, axis=0))) or 1.0
 
     def rows(X, P, pull, jacobian=True):
@@ -206,6 +210,24 @@ def panel_fold(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, rigid: np.ndarray,
             vi = (w_band * sgn[:, None, None] * G).reshape(kk, 12).ravel()
             blocks_r.append(w_band * (mag[act] - tgt[act]))
             blocks_J.append((ri, ci, vi, kk))
+        # the faces' areas
+        if area_floor is not None:
+            A = signed_areas_2d(P, F)
+            thin = np.flatnonzero(np.abs(A) < area_floor)
+            if len(thin):
+                i, j, k3 = F[thin, 0], F[thin, 1], F[thin, 2]
+                sgn = np.sign(A[thin])
+                s0 = sgn / area_floor[thin]
+                # dA/dp for A = ((pj - pi) x (pk - pi)) / 2, cyclic in (i, j, k)
+                gi = 0.5 * np.column_stack([P[j, 1] - P[k3, 1], P[k3, 0] - P[j, 0]])
+                gj = 0.5 * np.column_stack([P[k3, 1] - P[i, 1], P[i, 0] - P[k3, 0]])
+                gk = 0.5 * np.column_stack([P[i, 1] - P[j, 1], P[j, 0] - P[i, 0]])
+                kk = len(thin)
+                ri = np.repeat(np.arange(kk), 6)
+                ci = np.column_stack([3 * n + 2 * q[:, None] + np.arange(2) for q in (i, j, k3)]).ravel()
+                vi = (np.column_stack([gi, gj, gk]) * s0[:, None]).ravel()
+                blocks_r.append(np.abs(A[thin]) / area_floor[thin] - 1.0)
+                blocks_J.append((ri, ci, vi, kk))
         # the pull
         if pull > 0 and target is not None:
             _, C, face = target.query(X)

@@ -20,8 +20,9 @@ calibration's reachable set; design imports neither). Lengths there are in milli
 ``unit_mm`` millimetres.
 
 Where it stands (benchmarks/results_printable.md): the selection completes on the saddle and the hemisphere, and
-stops with dead-band hinges left on the faces and the cap; the panel check (solid material beside every gap) is
-not part of it yet.
+stops with dead-band hinges left on the faces and the cap. The panel check (design.panels: solid material beside
+every gap, with the widths of the printer's folds) is part of the selection; the cut clearance beside a cut is
+not in it (fab plan checks it).
 """
 
 from __future__ import annotations
@@ -123,6 +124,7 @@ class PrintableParameters:
     exact_iterations: int = 60        # ... and without it, until exact
     time_budget_s: float | None = 120.0  # no new round of hinge selection starts after this (None: no limit)
     stall_rounds: int = 12            # stop when this many proposals in a row left as many hinges to fix
+    keep_area: float | None = 0.85    # each solve holds every face to this share of its area or more
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -205,8 +207,28 @@ def design_printable(mesh: Mesh, unit_mm: float, folds: PrinterFolds, params=Non
     tree = ClosestPoint(coarse.V, coarse.F)
     from design.hinge_selection import select_hinges
 
-    sel = select_hinges(base.P, base.X, base.F, folds, ClosestPoint(given.V, given.F) if given_tree is None
-                        else given_tree, printable, progress=progress)
+    target = ClosestPoint(given.V, given.F) if given_tree is None else given_tree
+    sel, failure = None, None
+    # the faces held to their areas in every solve first (no sliver for the gaps to consume); where that
+    # selection fails or leaves panels vanished, once more with the faces free, and the better kept
+    budget = printable.time_budget_s
+    for keep in dict.fromkeys((printable.keep_area, None)):
+        # the first pass gets a third of the time budget: where the areas cannot be held, it fails early
+        share = None if budget is None else (budget / 3 if keep is not None and printable.keep_area is not None
+                                             else budget)
+        try:
+            trial = select_hinges(base.P, base.X, base.F, folds, target,
+                                  replace(printable, keep_area=keep, time_budget_s=share),
+                                  progress=progress, unit_mm=unit_mm)
+        except DesignError as exc:
+            failure = failure or exc
+            continue
+        if sel is None or (trial.panels_vanished or 0) < (sel.panels_vanished or 0):
+            sel = trial
+        if not sel.panels_vanished:
+            break
+    if sel is None:
+        raise failure
     hinges = sel.hinges()
     _check_fits(sel.P, unit_mm, folds)
     Xp, closure = predicted_print(sel.P, sel.F, hinges, folds)
@@ -219,7 +241,7 @@ def design_printable(mesh: Mesh, unit_mm: float, folds: PrinterFolds, params=Non
     info = {"folds": folds.as_dict(), "parameters": printable.as_dict(), "coarse_faces": int(len(coarse.F)),
             "rigid_hinges": int((~free).sum()), "folding_hinges": int(free.sum()),
             "fold_min_rad": float(a[free].min()) if free.any() else 0.0, "fold_max_rad": float(a.max(initial=0.0)),
-            "stop": sel.stop, "rounds": sel.rounds, "selection_s": sel.elapsed_s, "base_s": t_base,
+            "stop": sel.stop, "rounds": sel.rounds, "panels_vanished": sel.panels_vanished, "selection_s": sel.elapsed_s, "base_s": t_base,
             "predicted_closure_error_max": closure,
             "base_metrics": base.figures["final"].as_dict()}
     figures = dict(base.figures, final=final, predicted=predicted)

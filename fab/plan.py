@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from design.panels import PanelCheck, check_panels
 from design.topology import Topology, edge_runs
 from fab.bundle_io import Bundle, hinge_edge_ids, pattern_topology
 from fab.hinge_widths import HingeWidths, hinge_widths
@@ -65,11 +66,14 @@ class Placed:
 @dataclass(frozen=True)
 class Geometry:
     """What the masks are drawn from: the mask geometry, each edge's half gap (E,) mm (hinges: half their
-    realized width; the sides of a cut: half the cut clearance), and the cut sides' edge ids."""
+    realized width; the sides of a cut: half the cut clearance), the cut sides' edge ids, and the panels (faces
+    joined across rigid hinges) with the solid material each keeps ``masks.min_panel_inradius_mm`` clear of its
+    gaps (design.panels)."""
 
     masks: MaskGeometry
     half_gap_mm: np.ndarray
     cut_sides: np.ndarray
+    panels: PanelCheck
 
 
 @dataclass
@@ -130,10 +134,12 @@ def make_plan(bundle: Bundle, profile: PrinterProfile, cal, policy: str = "error
     timings["widths_s"] = time.perf_counter() - t0
     progress("geometry")
     geom = geometry(bundle, edges, placed, w, profile)
-    if not np.all(geom.masks.panel_ok):
-        bad = np.flatnonzero(~geom.masks.panel_ok)
-        warnings.append(f"{len(bad)} panel(s) are narrower than their hinges and vanish: faces "
-                        + ", ".join(map(str, bad[:20])) + (" ..." if len(bad) > 20 else ""))
+    gone = geom.panels.vanished
+    if len(gone):
+        first = [int(geom.panels.faces_of(k)[0]) for k in gone[:20]]
+        warnings.append(f"{len(gone)} panel(s) are narrower than their hinges and vanish (no solid material "
+                        f"{profile.masks['min_panel_inradius_mm']:g} mm clear of the gaps): the panels of faces "
+                        + ", ".join(map(str, first)) + (" ..." if len(gone) > 20 else ""))
     progress("masks")
     t1 = time.perf_counter()
     images = masks(geom.masks, profile)
@@ -229,7 +235,8 @@ def geometry(bundle: Bundle, edges: PlanEdges, placed: Placed, w: HingeWidths, p
                         gaps=np.concatenate([
                             hinge_strips(Q, runs[hinges[active]], w.realized_width_mm[active] / 2),
                             hinge_strips(Q, runs[cut_sides], half[cut_sides])]))
-    return Geometry(masks=geom, half_gap_mm=half, cut_sides=cut_sides)
+    return Geometry(masks=geom, half_gap_mm=half, cut_sides=cut_sides,
+                    panels=check_panels(Q, F, edges.topo, half, mk["min_panel_inradius_mm"]))
 
 
 def masks(geom: MaskGeometry, profile: PrinterProfile) -> dict:
@@ -284,7 +291,6 @@ def plan_report(bundle: Bundle, cal, policy: str, placed: Placed, w: HingeWidths
     st = w.status
     active = w.n_px > 0
     dq = w.realized_angle_rad - bundle.hinge_angle_rad
-    ok = geom.masks.panel_ok
     return {
         "policy": policy,
         "calibration": {k: (list(v) if isinstance(v, tuple) else v) for k in CALIBRATION_KEYS
@@ -302,7 +308,7 @@ def plan_report(bundle: Bundle, cal, policy: str, placed: Placed, w: HingeWidths
                    "angle_error_rad_max_abs": float(np.abs(dq).max(initial=0.0)),
                    "angle_error_rad_rms": float(np.sqrt(np.mean(dq ** 2))) if len(dq) else 0.0},
         "gap_measurement": gap,
-        "panels_vanished": int((~ok).sum()),
+        "panels_vanished": int(len(geom.panels.vanished)),
         "predicted": pred.report,
         "warnings": warnings,
         "timings": timings,

@@ -13,48 +13,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from design.panels import offset_polygons, signed_area
+
 SHIFT = 8  # fixed-point bits for vertices on the fine canvas
-
-
-def signed_area(T: np.ndarray) -> np.ndarray:
-    """Signed area (k,) of polygons ``T`` (k, n, 2) (positive = counter-clockwise in a y-up frame)."""
-    x, y = T[..., 0], T[..., 1]
-    return 0.5 * np.sum(x * np.roll(y, -1, -1) - np.roll(x, -1, -1) * y, axis=-1)
-
-
-def offset_polygons(T: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Move each edge of convex polygons inward by its own distance.
-
-    Parameters
-    ----------
-    T : (k, n, 2) float64 convex polygons, either orientation; edge i runs from vertex i to vertex i+1.
-    d : (k, n) float64 inward distance of each edge (same units as ``T``), or a scalar.
-
-    Returns
-    -------
-    (k, n, 2) the offset polygons (vertex i = intersection of offset edges i-1 and i), and (k,) bool: True where
-    the polygon survived (kept its orientation; False where the offsets consumed it).
-    """
-    T = np.asarray(T, float)
-    d = np.broadcast_to(np.asarray(d, float), T.shape[:2])
-    sgn = np.sign(signed_area(T))[:, None, None]
-    e = np.roll(T, -1, 1) - T
-    e = e / np.maximum(np.linalg.norm(e, axis=2, keepdims=True), 1e-300)
-    nrm = np.stack([-e[..., 1], e[..., 0]], 2) * sgn  # inward unit normal
-    c = np.einsum("kni,kni->kn", nrm, T) + d
-    n0, c0 = np.roll(nrm, 1, 1), np.roll(c, 1, 1)
-    det = n0[..., 0] * nrm[..., 1] - n0[..., 1] * nrm[..., 0]
-    det = np.where(np.abs(det) < 1e-12, 1e-12, det)
-    x = (c0 * nrm[..., 1] - c * n0[..., 1]) / det
-    y = (n0[..., 0] * c - nrm[..., 0] * c0) / det
-    out = np.stack([x, y], 2)
-    # consumed polygons turn inside out: an edge reverses (a uniform over-offset of a triangle is a rotation by
-    # 180 degrees, which keeps the orientation, so the area's sign alone would not show it)
-    ok = np.all(np.einsum("kni,kni->kn", np.roll(out, -1, 1) - out, e) > 0, axis=1)
-    # degenerate input (zero area, repeated vertices) has no inside to offset
-    span = np.abs(T).max(axis=(1, 2)) + 1.0
-    ok &= (np.abs(signed_area(T)) > 1e-12 * span ** 2) & np.all(np.abs(out) < 1e6 * span[:, None, None], axis=(1, 2))
-    return out, ok
 
 
 def _bias_corrected(fine: np.ndarray, shared: np.ndarray | None = None) -> np.ndarray:

@@ -128,7 +128,7 @@ def saddle_design():
     coarse, _ = simplify(mesh, coarse_face_count(mesh, 1.0, params))
     base = design_surface(coarse)
     folds = paper_folds()
-    res = select_hinges(base.P, base.X, base.F, folds, ClosestPoint(mesh.V, mesh.F), params)
+    res = select_hinges(base.P, base.X, base.F, folds, ClosestPoint(mesh.V, mesh.F), params, unit_mm=1.0)
     return mesh, folds, res
 
 
@@ -147,6 +147,24 @@ def test_every_hinge_of_the_printable_saddle_is_rigid_and_flat_or_reachable(sadd
     ratio = np.linalg.norm(res.X[E[:, 0]] - res.X[E[:, 1]], axis=1) / np.linalg.norm(res.P[E[:, 0]] - res.P[E[:, 1]],
                                                                                      axis=1)
     assert np.abs(ratio - 1).max() < 1e-8
+
+
+def test_no_panel_of_the_printable_saddle_vanishes(saddle_design):
+    mesh, folds, res = saddle_design
+    from design.panels import check_panels
+
+    assert res.panels_vanished == 0
+    # the same check from the hinges the bundle will hold: every panel keeps material the margin clear of its gaps
+    topo = topology(res.F, len(res.P))
+    h = res.hinges()
+    half = np.zeros(len(topo.E))
+    key = {tuple(e): k for k, e in enumerate(topo.E.tolist())}
+    rows = [key[tuple(sorted((int(a), int(b))))] for a, b in zip(h.v0, h.v1)]
+    half[rows] = folds.width_mm(folds.realized(h.angle_rad)) / 2
+    check = check_panels(res.P, res.F, topo, half, folds.panel_margin_mm)
+    assert check.panel_ok.all()
+    # and the panels are the faces joined across the rigid hinges: as many as the rigid hinges leave
+    assert len(check.panel_ok) < len(res.F)
 
 
 def test_the_printable_saddle_prints_as_designed(saddle_design):

@@ -44,6 +44,8 @@ def test_plan_with_the_default_policy_takes_it_without_an_unreachable_hinge(prin
     rep = json.loads((job / "report.json").read_text())
     assert rep["hinges"]["unreachable"] == []
     assert rep["hinges"]["snapped"] == rep["hinges"]["clamped"] == 0
+    assert rep["panels_vanished"] == 0
+    assert json.loads((printable_bundle / "report.json").read_text())["printable"]["panels_vanished"] == 0
 
 
 def test_plan_refuses_a_design_made_for_another_printer(printable_bundle, tmp_path, capsys):
