@@ -17,11 +17,14 @@ def run() -> int:
     # a print run is a record and is never overwritten: each demo prints into a run directory of its own
     run_dir = OUT / time.strftime("run-%Y%m%d-%H%M%S")
     steps = [
-        ["design", str(mesh), "-o", str(OUT / "design"), "--unit-mm", "40", "--cuts", "hybrid", "--force"],
-        # the paper's law cannot fold less than 26 degrees: small folds are printed rigid, and the job's report
-        # shows the predicted as-printed shape that results
-        ["plan", str(OUT / "design"), "--printer", str(HERE / "printer.yaml"), "--policy", "rigid",
-         "-o", str(OUT / "job"), "--force"],
+        # designed for the printer, at a 95 mm diagonal: the paper's law folds 0 or 31-179 degrees, so every hinge
+        # is made rigid (its two faces one flat panel) or folds by a reachable angle, and every panel keeps
+        # material beside its gaps (benchmarks/results_printable.md)
+        ["design", str(mesh), "-o", str(OUT / "design"), "--printer", str(HERE / "printer.yaml"),
+         "--unit-mm", "49.79", "--panel-mm", "9", "--force"],
+        # the default policy refuses any hinge the calibration cannot fold: this design has none, and the job's
+        # report shows the predicted print against the mesh
+        ["plan", str(OUT / "design"), "--printer", str(HERE / "printer.yaml"), "-o", str(OUT / "job"), "--force"],
         # the whole job against the simulated printer (virtual clock), with some line noise on the wire
         ["print", str(OUT / "job"), "--sim", "--faults", "checksum:0.02,busy:0.05", "--seed", "1", "--yes",
          "--run-dir", str(run_dir)],

@@ -1,7 +1,9 @@
 """``fab make MESH --printer PRINTER.yaml [--sim | --port PORT --projector SPEC] -o OUT_DIR``: the whole way.
 
 design -> plan -> print -> report, each step the subcommand itself (``fab design``, ``fab plan``, ``fab print``,
-``fab report``) run in-process, into one folder:
+``fab report``) run in-process, into one folder. The design is made for the printer (``fab design --printer``:
+every hinge rigid or within the calibration's folds, every panel keeping material beside its gaps); ``--geometric``
+makes the solver's exact design instead, which the plan then prints as well as the calibration allows.
 
     OUT_DIR/design/       the design bundle          OUT_DIR/job/     the print job
     OUT_DIR/run/          the print run's folder     OUT_DIR/report.html
@@ -50,6 +52,11 @@ def add_parser(sub) -> None:
     where.add_argument("--yes", action="store_true", help="answer every operator step with yes")
     p.add_argument("--unit-mm", type=finite_float, default=1.0, metavar="MM", help="size of one model unit in mm")
     p.add_argument("--samples", type=int, default=20000, help="Hausdorff samples per surface (fab design)")
+    p.add_argument("--panel-mm", type=finite_float, default=8.0, metavar="MM",
+                   help="the printable design's coarse triangles are about this long (fab design; default 8)")
+    p.add_argument("--geometric", action="store_true",
+                   help="design without the printer (fab design without --printer): the exact design, whose "
+                        "small folds the plan prints as --policy says")
     p.add_argument("--calibration", metavar="CAL.yaml", help="angle-width calibration (default: the paper's fit)")
     p.add_argument("--policy", default="rigid", choices=POLICIES,
                    help="angles outside the calibrated range (default rigid here: most meshes have folds under "
@@ -123,8 +130,14 @@ def _step(words: list[str], quiet: bool):
 def _design(args, d: pathlib.Path, quiet: bool) -> None:
     force = d.exists()  # _check found any bundle there replaceable
     words = ["design", args.mesh, "-o", str(d), "--unit-mm", repr(args.unit_mm), "--samples", str(args.samples)]
+    printer = None if args.geometric else args.printer
+    if printer:
+        words += ["--printer", printer, "--panel-mm", repr(args.panel_mm)]
+        words += ["--calibration", args.calibration] if args.calibration else []
     with _step(words + (["--force"] if force else []), quiet) as progress:
-        options = pipeline.DesignOptions(unit_mm=args.unit_mm, samples=args.samples)
+        options = pipeline.DesignOptions(unit_mm=args.unit_mm, samples=args.samples, printer=printer,
+                                         calibration=args.calibration if printer else None,
+                                         panel_mm=args.panel_mm)
         result = pipeline.design_mesh(args.mesh, d, options, force=force, progress=progress)
         progress.done()
         cmd_design.show(result, str(d))
