@@ -60,3 +60,15 @@ def test_bad_printer_profile_is_found_first(tmp_path, capsys):
     assert main(["make", str(CUBE), "--printer", str(tmp_path / "p.yaml"), "-o", str(tmp_path / "o")]) == 1
     err = capsys.readouterr().err
     assert err.startswith("fab make: error:") and "$ fab design" not in err
+
+
+def test_make_designs_for_the_printer_unless_geometric(tmp_path):
+    printed = tmp_path / "printer"
+    assert make(printed) == 0
+    rep = json.loads((printed / "design" / "report.json").read_text())
+    assert rep["printer"]["name"] and rep["printable"]["panels_vanished"] == 0
+    job = json.loads((printed / "job" / "report.json").read_text())
+    assert job["hinges"]["unreachable"] == [] and job["panels_vanished"] == 0
+    geo = tmp_path / "geometric"
+    assert make(geo, "--geometric") == 0
+    assert "printer" not in json.loads((geo / "design" / "report.json").read_text())
