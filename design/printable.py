@@ -252,6 +252,60 @@ def design_printable(mesh: Mesh, unit_mm: float, folds: PrinterFolds, params=Non
     return design
 
 
+# the panel sizes ``fab design --printer --panel-mm auto`` tries (mm): the hinges' gaps are absolute lengths
+# (0.25 mm at 31 deg to 6.5 mm at 150 deg with the paper's fit), and so are the panels that carry them; on the
+# five benchmark meshes at a 95 mm diagonal the best lies between 9 and 14 mm (benchmarks/results_printable.md)
+AUTO_PANEL_MM = (9.0, 10.0, 12.0, 14.0)
+
+
+def design_printable_search(mesh: Mesh, unit_mm: float, folds: PrinterFolds, sizes_mm, params=None,
+                            printable: PrintableParameters = PrintableParameters(), cut=None, constraints=None,
+                            given: Mesh | None = None, given_tree: ClosestPoint | None = None, progress=None,
+                            time_budget_s: float | None = 45.0):
+    """:func:`design_printable` at each panel size of ``sizes_mm``; the design kept is the one whose predicted
+    print is nearest the mesh given (mean Hausdorff distance), among those that lose the fewest panels. Each
+    size's hinge selection gets ``time_budget_s``. ``iterations["printable"]["panel_search"]`` lists every size
+    tried and what came of it.
+
+    Raises
+    ------
+    DesignError
+        When no size gives a printable design (the message gives each size's reason).
+    """
+    from design.hausdorff import hausdorff
+
+    progress = progress or (lambda *a, **k: None)
+    given = given or mesh
+    tree = given_tree or ClosestPoint(given.V, given.F)
+    samples = (params.hausdorff_samples if params is not None else 20000)
+    best, best_key, tried = None, None, []
+    for size in sizes_mm:
+        progress("printable", None, f"panels of about {size:g} mm")
+        try:
+            d = design_printable(mesh, unit_mm, folds, params, replace(printable, panel_edge_mm=float(size),
+                                                                        time_budget_s=time_budget_s),
+                                 cut=cut, constraints=constraints, given=given, given_tree=tree,
+                                 progress=progress)
+        except DesignError as exc:
+            tried.append({"panel_edge_mm": float(size), "outcome": str(exc)})
+            continue
+        Xp, Fp = d.shapes["predicted"]
+        h = hausdorff(Xp, Fp, given.V, given.F, samples=samples, tree_b=tree)
+        vanished = int(d.iterations["printable"].get("panels_vanished") or 0)
+        tried.append({"panel_edge_mm": float(size), "outcome": "printable", "panels_vanished": vanished,
+                      "predicted_mean_rel": h.mean_rel, "predicted_max_rel": h.max_rel})
+        progress("printable", None, f"{size:g} mm panels: the print {100 * h.mean_rel:.2f} % from the mesh given"
+                                    + (f", {vanished} panels vanish" if vanished else ""))
+        key = (vanished, h.mean)
+        if best_key is None or key < best_key:
+            best, best_key = d, key
+    if best is None:
+        raise DesignError("no panel size gave a printable design: " + "; ".join(
+            f"{t['panel_edge_mm']:g} mm: {t['outcome']}" for t in tried))
+    info = dict(best.iterations["printable"], panel_search=tried)
+    return replace(best, iterations=dict(best.iterations, printable=info))
+
+
 def _check_fits(P: np.ndarray, unit_mm: float, folds: PrinterFolds) -> None:
     """The pattern (model units) fits the build area, turned as it fits best (its box or the box turned 90
     degrees; fab.placement turns it finely)."""

@@ -6,7 +6,7 @@ import json
 import math
 import sys
 
-from fab.arg_types import finite_float
+from fab.arg_types import finite_float, panel_sizes
 from fab.pipeline import CUT_MODES, DEFAULT_MAX_FACES, DesignOptions, DesignResult, design_mesh
 from fab.progress import Progress
 
@@ -53,9 +53,10 @@ def add_parser(sub) -> None:
                    help="the fold law (with --printer; default: the paper's fit for the printer's layers)")
     p.add_argument("--size-mm", type=finite_float, metavar="MM",
                    help="the longest side of the input's bounding box in mm (sets --unit-mm)")
-    p.add_argument("--panel-mm", type=finite_float, default=8.0, metavar="MM",
-                   help="with --printer: the coarse triangles the panels are made of are about this long "
-                        "(default 8)")
+    p.add_argument("--panel-mm", type=panel_sizes, default="auto", metavar="MM|auto",
+                   help="with --printer: the coarse triangles the panels are made of are about this long; several "
+                        "(9,12) or auto (9, 10, 12 and 14 mm, the default) are each tried, and the design whose "
+                        "predicted print is nearest the mesh is kept")
     p.add_argument("--constraints", metavar="FILE", help="YAML file of forbidden/preferred regions, edge weights "
                                                           "and hand-picked cuts (see design.constraints)")
     p.set_defaults(run=run)

@@ -25,7 +25,8 @@ import sys
 
 from calibration import POLICIES
 from fab import cmd_design, cmd_plan, pipeline
-from fab.arg_types import finite_float
+from fab.arg_types import finite_float, panel_sizes
+from fab.design_step import panel_words
 from fab.errors import FabError
 from fab.progress import Progress
 from fab.verdict import parse_error_limit
@@ -52,8 +53,8 @@ def add_parser(sub) -> None:
     where.add_argument("--yes", action="store_true", help="answer every operator step with yes")
     p.add_argument("--unit-mm", type=finite_float, default=1.0, metavar="MM", help="size of one model unit in mm")
     p.add_argument("--samples", type=int, default=20000, help="Hausdorff samples per surface (fab design)")
-    p.add_argument("--panel-mm", type=finite_float, default=8.0, metavar="MM",
-                   help="the printable design's coarse triangles are about this long (fab design; default 8)")
+    p.add_argument("--panel-mm", type=panel_sizes, default="auto", metavar="MM|auto",
+                   help="the printable design's coarse triangles are about this long (fab design; default auto)")
     p.add_argument("--geometric", action="store_true",
                    help="design without the printer (fab design without --printer): the exact design, whose "
                         "small folds the plan prints as --policy says")
@@ -132,7 +133,7 @@ def _design(args, d: pathlib.Path, quiet: bool) -> None:
     words = ["design", args.mesh, "-o", str(d), "--unit-mm", repr(args.unit_mm), "--samples", str(args.samples)]
     printer = None if args.geometric else args.printer
     if printer:
-        words += ["--printer", printer, "--panel-mm", repr(args.panel_mm)]
+        words += ["--printer", printer, "--panel-mm", panel_words(args.panel_mm)]
         words += ["--calibration", args.calibration] if args.calibration else []
     with _step(words + (["--force"] if force else []), quiet) as progress:
         options = pipeline.DesignOptions(unit_mm=args.unit_mm, samples=args.samples, printer=printer,

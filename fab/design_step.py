@@ -52,7 +52,8 @@ class DesignOptions:
     printer : a printer profile: design for the folds it makes (design.printable); None: a geometric design.
     calibration : the fold law's file (default: the paper's fit for the printer's film and body layer).
     size_mm : the longest side of the input's bounding box in mm (sets unit_mm; with ``printer``).
-    panel_mm : the printable design's coarse triangles are about this long (mm).
+    panel_mm : the printable design's coarse triangles are about this long (mm); a tuple of lengths, or "auto"
+        (design.printable.AUTO_PANEL_MM), are each tried and the best predicted print kept.
 
     Raises
     ------
@@ -74,13 +75,13 @@ class DesignOptions:
     printer: str | os.PathLike | None = None
     calibration: str | os.PathLike | None = None
     size_mm: float | None = None
-    panel_mm: float = 8.0
+    panel_mm: float | tuple | str = "auto"
 
     def __post_init__(self):
         if self.size_mm is not None and not self.size_mm > 0:
             raise DesignError(f"--size-mm must be positive, got {self.size_mm}")
-        if not self.panel_mm > 0:
-            raise DesignError(f"--panel-mm must be positive, got {self.panel_mm}")
+        if not (self.panel_mm == "auto" or all(x > 0 for x in np.atleast_1d(np.asarray(self.panel_mm, float)))):
+            raise DesignError(f"--panel-mm must be auto or positive lengths in mm, got {self.panel_mm}")
         if self.calibration and not self.printer:
             raise DesignError("--calibration designs for a printer: give --printer too")
         if self.unit_mm <= 0:
@@ -163,6 +164,13 @@ def design_mesh(mesh_path, out_dir, options: DesignOptions = DesignOptions(), *,
     return DesignResult(design=design, report=report, out_dir=pathlib.Path(out_dir))
 
 
+def panel_words(panel_mm) -> str:
+    """``--panel-mm`` as the command line spells it (``9.0``, ``9.0,12.0``, ``auto``)."""
+    if isinstance(panel_mm, str):
+        return panel_mm
+    return ",".join(repr(float(x)) for x in np.atleast_1d(panel_mm))
+
+
 def _design_for_printer(mesh_path, out_dir, options: DesignOptions, cut, inputs, force, progress, t0):
     """``fab design --printer``: the design for the folds the printer makes (design.printable), measured against
     the mesh given, with the printer's identity in report.json."""
@@ -170,7 +178,7 @@ def _design_for_printer(mesh_path, out_dir, options: DesignOptions, cut, inputs,
     from design.closest_point import ClosestPoint
     from design.intake import load_mesh
     from design.optimize import DesignParameters
-    from design.printable import PrintableParameters, design_printable
+    from design.printable import AUTO_PANEL_MM, PrintableParameters, design_printable, design_printable_search
     from fab.design_report import check_folds, design_report, measure_against_given, printable_report
     from fab.hinge_widths import load_calibration
     from fab.printer_design import printer_folds, printer_identity
@@ -190,8 +198,13 @@ def _design_for_printer(mesh_path, out_dir, options: DesignOptions, cut, inputs,
     if options.constraints:
         from design.constraints import load_constraints
         cons = load_constraints(options.constraints, mesh.V, mesh.F)
-    design = design_printable(mesh, unit_mm, folds, params, PrintableParameters(panel_edge_mm=options.panel_mm),
-                              cut=cut, constraints=cons, given=mesh, given_tree=tree, progress=progress)
+    if isinstance(options.panel_mm, (int, float)):
+        design = design_printable(mesh, unit_mm, folds, params, PrintableParameters(panel_edge_mm=options.panel_mm),
+                                  cut=cut, constraints=cons, given=mesh, given_tree=tree, progress=progress)
+    else:
+        sizes = AUTO_PANEL_MM if options.panel_mm == "auto" else tuple(options.panel_mm)
+        design = design_printable_search(mesh, unit_mm, folds, sizes, params, cut=cut, constraints=cons,
+                                         given=mesh, given_tree=tree, progress=progress)
     check_folds(design, mesh_path, options.accept_flat)
     simplified = {"from_vertices": int(len(mesh.V)), "from_faces": int(len(mesh.F)),
                   "vertices": int(len(design.input.V)), "faces": int(len(design.input.F)),

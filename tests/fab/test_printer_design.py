@@ -73,3 +73,17 @@ def test_calibration_without_a_printer_is_a_usage_problem(tmp_path, capsys):
     assert main(["design", str(SADDLE), "-o", str(tmp_path / "d"), "--calibration", str(cal)]) == 1
     assert "give --printer too" in capsys.readouterr().err
     assert not (tmp_path / "d").exists()
+
+
+def test_several_panel_sizes_are_tried_and_the_nearest_print_kept(tmp_path):
+    out = tmp_path / "search"
+    args = [a if a != "9" else "12,9" for a in ARGS]
+    assert main(["-q", "design", str(SADDLE), "-o", str(out), *args]) == 0
+    pr = json.loads((out / "report.json").read_text())["printable"]
+    tried = pr["panel_search"]
+    assert [t["panel_edge_mm"] for t in tried] == [12.0, 9.0]
+    done = [t for t in tried if t["outcome"] == "printable"]
+    assert done, tried
+    best = min(done, key=lambda t: (t["panels_vanished"], t["predicted_mean_rel"]))
+    # the bundle is the design of the size kept
+    assert pr["parameters"]["panel_edge_mm"] == best["panel_edge_mm"]
