@@ -19,10 +19,11 @@ The printer's side comes in as :class:`PrinterFolds` (fab builds it from the pri
 calibration's reachable set; design imports neither). Lengths there are in millimetres; the mesh's model unit is
 ``unit_mm`` millimetres.
 
-Where it stands (benchmarks/results_printable.md): the selection completes on the saddle and the hemisphere, and
-stops with dead-band hinges left on the faces and the cap. The panel check (design.panels: solid material beside
-every gap, with the widths of the printer's folds) is part of the selection; the cut clearance beside a cut is
-not in it (fab plan checks it).
+Where it stands (benchmarks/results_printable.md, 2026-12-21): on the five benchmark meshes at a 95 mm diagonal
+every design plans with the default policy, with no hinge unreachable and no panel vanished, and prints as
+designed; with hybrid cuts the print is 1.07-1.26 % of the diagonal from the mesh. Uncut, the cap and the
+hemisphere print worse than the geometric design does. The cut clearance beside a cut is not in the panel check
+(fab plan checks it).
 """
 
 from __future__ import annotations
