@@ -87,3 +87,24 @@ def test_several_panel_sizes_are_tried_and_the_nearest_print_kept(tmp_path):
     best = min(done, key=lambda t: (t["panels_vanished"], t["predicted_mean_rel"]))
     # the bundle is the design of the size kept
     assert pr["parameters"]["panel_edge_mm"] == best["panel_edge_mm"]
+
+
+def test_a_calibration_that_reaches_small_folds_gets_small_folds(tmp_path):
+    # the synthetic monotone fit folds 0 or 4.45-179 deg: the design uses folds the paper's fit (31.1 deg and up)
+    # cannot make, and its own plan takes every one
+    import math
+
+    mono = ROOT / "examples" / "calibration" / "example-monotone-calibration.yaml"
+    out = tmp_path / "mono"
+    assert main(["-q", "design", str(SADDLE), "-o", str(out), *ARGS, "--calibration", str(mono)]) == 0
+    pr = json.loads((out / "report.json").read_text())["printable"]
+    assert pr["fold_min_rad"] < math.radians(31.0)
+    assert pr["fold_min_rad"] >= pr["folds"]["alpha_min_rad"] * (1 - 1e-6)
+    assert pr["folds"]["alpha_min_rad"] < math.radians(5.0)
+    job = tmp_path / "job"
+    assert main(["-q", "plan", str(out), "--printer", str(PRINTER), "--calibration", str(mono), "-o", str(job)]) == 0
+    rep = json.loads((job / "report.json").read_text())
+    assert rep["hinges"]["unreachable"] == []
+    # the design's panel check and the plan's see the same panels (with this fit's wider gaps some vanish:
+    # benchmarks/results_printable.md)
+    assert rep["panels_vanished"] == pr["panels_vanished"]
