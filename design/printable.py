@@ -280,7 +280,14 @@ def design_printable_search(mesh: Mesh, unit_mm: float, folds: PrinterFolds, siz
     tree = given_tree or ClosestPoint(given.V, given.F)
     samples = (params.hausdorff_samples if params is not None else 20000)
     best, best_key, tried = None, None, []
+    coarse_of: dict[int, float] = {}
     for size in sizes_mm:
+        # sizes that give the same coarse mesh (a mesh with fewer faces is kept as it is) give the same design
+        n = min(len(mesh.F), coarse_face_count(mesh, unit_mm, replace(printable, panel_edge_mm=float(size))))
+        if n in coarse_of:
+            tried.append({"panel_edge_mm": float(size), "outcome": f"the coarse mesh of {coarse_of[n]:g} mm"})
+            continue
+        coarse_of[n] = float(size)
         progress("printable", None, f"panels of about {size:g} mm")
         try:
             d = design_printable(mesh, unit_mm, folds, params, replace(printable, panel_edge_mm=float(size),
