@@ -6,7 +6,9 @@ surface (design.panel_fold). A round whose solve is not exact is retried with th
 single hinge that cannot be made rigid is tried once with the dead-band hinges that share a vertex with it, then
 banned. When only banned hinges are left, the largest are held at alpha_min instead (``push``). Once no hinge is
 in the band, a panel that keeps no solid material beside its hinge gaps (design.panels, with the widths the
-printer gives its folds) has its smallest fold made rigid, so that it joins its neighbour. The loop stops when
+printer gives its folds) is joined to its neighbour across its longest free edge, or has its largest fold
+lowered, and every solve holds each face to ``keep_area`` of its area, so that none is squeezed to a sliver the
+gaps consume. The loop stops when
 no hinge is left outside the printer's folds and no panel vanishes, when a dozen proposals in a row left as many
 to fix, or after the time budget; then the last resorts of :func:`select_hinges` (all the remaining dead-band
 hinges rigid at once, every free fold held in range) are tried before it gives up. Panels that still vanish
@@ -27,7 +29,7 @@ from design.panel_fold import HingeFrame, panel_fold
 from design.panels import PanelCheck, check_panels
 from design.printable import PrinterFolds, PrintableParameters
 from design.rounds import Decision, Reject, RoundOutcome, StopRules, run_rounds
-from design.topology import topology
+from design.topology import Topology, topology
 
 
 @dataclass(frozen=True)
@@ -57,11 +59,11 @@ class RigidProposal:
 class HingeSelection:
     """The hinge-selection loop as a client of design.rounds (module docstring, step 2)."""
 
-    def __init__(self, F: np.ndarray, frame: HingeFrame, folds: PrinterFolds, target: ClosestPoint,
-                 params: PrintableParameters, progress=None, unit_mm: float | None = None):
+    def __init__(self, F: np.ndarray, topo: Topology, frame: HingeFrame, folds: PrinterFolds,
+                 target: ClosestPoint, params: PrintableParameters, progress=None, unit_mm: float | None = None):
         self.F = F
         self.frame = frame
-        self.topo = topology(F, int(F.max()) + 1)
+        self.topo = topo
         self.unit_mm = unit_mm
         self.folds = folds
         self.target = target
@@ -185,14 +187,10 @@ class HingeSelection:
             rigid[list(proposal.hinges)] = True
             if not proposal.join and not (~rigid & (th < self.folds.alpha_min_rad)).any():
                 push = ~rigid   # a join may leave folds in the band: the next rounds take them
-        def solve(keep_area):
-            return panel_fold(state.X, state.P, self.F, rigid, self.folds.alpha_min_rad, cap,
-                              target=self.target, w_pull=self.params.pull, w_band=1.0,
-                              iterations=self.params.solve_iterations,
-                              exact_iterations=self.params.exact_iterations, frame=self.frame, push=push,
-                              zero_ok=False, keep_area=keep_area)
-
-        r = solve(self.params.keep_area)
+        r = panel_fold(state.X, state.P, self.F, rigid, self.folds.alpha_min_rad, cap,
+                       target=self.target, w_pull=self.params.pull, w_band=1.0,
+                       iterations=self.params.solve_iterations, exact_iterations=self.params.exact_iterations,
+                       frame=self.frame, push=push, zero_ok=False, keep_area=self.params.keep_area)
         trial = SelectionState(P=r.P, X=r.X, rigid=rigid, cap=None if state.cap is None and not proposal.lower
                                else cap)
         thn = np.abs(self.frame.angles(r.X))
@@ -288,8 +286,9 @@ def select_hinges(P: np.ndarray, X: np.ndarray, F: np.ndarray, folds: PrinterFol
     """
     t0 = time.perf_counter()
     F = np.asarray(F, dtype=np.int64)
-    frame = HingeFrame.of(F, topology(F, len(P)))
-    client = HingeSelection(F, frame, folds, target, params, progress, unit_mm=unit_mm)
+    topo = topology(F, len(P))
+    frame = HingeFrame.of(F, topo)
+    client = HingeSelection(F, topo, frame, folds, target, params, progress, unit_mm=unit_mm)
     start = SelectionState(P=np.asarray(P, float)[:, :2].copy(), X=np.asarray(X, float).copy(),
                            rigid=np.zeros(len(frame.edge), dtype=bool))
     rules = StopRules(max_rounds=10 * len(frame.edge) + 10, max_failures=params.max_failures,

@@ -215,8 +215,7 @@ def design_printable(mesh: Mesh, unit_mm: float, folds: PrinterFolds, params=Non
     budget = printable.time_budget_s
     for keep in dict.fromkeys((printable.keep_area, None)):
         # the first pass gets a third of the time budget: where the areas cannot be held, it fails early
-        share = None if budget is None else (budget / 3 if keep is not None and printable.keep_area is not None
-                                             else budget)
+        share = None if budget is None else (budget / 3 if keep is not None else budget)
         try:
             trial = select_hinges(base.P, base.X, base.F, folds, target,
                                   replace(printable, keep_area=keep, time_budget_s=share),
@@ -242,7 +241,8 @@ def design_printable(mesh: Mesh, unit_mm: float, folds: PrinterFolds, params=Non
     info = {"folds": folds.as_dict(), "parameters": printable.as_dict(), "coarse_faces": int(len(coarse.F)),
             "rigid_hinges": int((~free).sum()), "folding_hinges": int(free.sum()),
             "fold_min_rad": float(a[free].min()) if free.any() else 0.0, "fold_max_rad": float(a.max(initial=0.0)),
-            "stop": sel.stop, "rounds": sel.rounds, "panels_vanished": sel.panels_vanished, "selection_s": sel.elapsed_s, "base_s": t_base,
+            "stop": sel.stop, "rounds": sel.rounds, "panels_vanished": sel.panels_vanished,
+            "selection_s": sel.elapsed_s, "base_s": t_base,
             "predicted_closure_error_max": closure,
             "base_metrics": base.figures["final"].as_dict()}
     figures = dict(base.figures, final=final, predicted=predicted)

@@ -69,7 +69,7 @@ class Reject(Enum):
     FLIPPED = "flipped faces"
     NOT_ISOMETRIC = "isometry"
     WORSE = "Hausdorff mean grew"
-    THIN_PANELS = "more panels vanish under their hinges"
+    THIN_PANELS = "no fewer panels vanish under their hinges"
 
 
 @dataclass(frozen=True)
