@@ -7,7 +7,6 @@ else runs on the simulator's virtual clock or the scripted firmware."""
 
 import json
 import os
-import pathlib
 import signal
 import subprocess
 import sys
@@ -32,9 +31,7 @@ from drivers.session import RunLock, print_job  # noqa: E402
 from fab.cmd_print import _Keyboard  # noqa: E402
 from fab.dry_run import ledger_problems  # noqa: E402
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
-FAB = ("import sys, fab.cli as c; c.COMMANDS = {'print': 'fab.cmd_print'}; sys.exit(c.main(sys.argv[1:]))")
+from pty_sim import ENV, FAB, stop_printer  # noqa: E402
 # A host that says "lit" on stdout once the mask of its n-th exposure is on the projector (the light is on), and
 # goes on printing until it is killed.
 LIT_HOST = """
@@ -78,16 +75,20 @@ def strand_the_light(printer):
     assert printer.ledger.light_is_on()
 
 
+def print_on(printer, job, run_dir):
+    """Print ``job`` on the simulated ``printer`` over its virtual serial port, into ``run_dir``."""
+    url = sim.open_url(printer)
+    try:
+        print_job(job, RunOptions(printer.clock, Connection(url), "record:@run", Operator(yes=True)),
+                  run_dir=run_dir)
+    finally:
+        sim.forget(url)
+
+
 def test_every_connect_switches_the_light_off_before_anything_else(tmp_path):
     printer = sim.Simulator()
     strand_the_light(printer)
-    url = sim.open_url(printer)
-    try:
-        print_job(make_job(tmp_path / "job", layers=2),
-                  RunOptions(printer.clock, Connection(url), "record:@run", Operator(yes=True)),
-                  run_dir=tmp_path / "run")
-    finally:
-        sim.forget(url)
+    print_on(printer, make_job(tmp_path / "job", layers=2), tmp_path / "run")
     stray = printer.ledger.light_intervals()[0]
     second_open = [e.t_s for e in printer.ledger.of_kind("connect")][1]
     first_line_after = next((t, line) for t, d, line in printer.transcript if d == ">" and t >= second_open)
@@ -111,13 +112,7 @@ def test_the_connect_waits_out_a_dead_hosts_burst_before_its_handshake(tmp_path)
         printer.write((sim.numbered(int(line.split()[0][1:]), line.split(" ", 1)[1]) + "\n").encode())
     printer.clock.sleep(1.0)
     printer.hangup()
-    url = sim.open_url(printer)
-    try:
-        print_job(make_job(tmp_path / "job", layers=2),
-                  RunOptions(printer.clock, Connection(url), "record:@run", Operator(yes=True)),
-                  run_dir=tmp_path / "run")
-    finally:
-        sim.forget(url)
+    print_on(printer, make_job(tmp_path / "job", layers=2), tmp_path / "run")
     stray = printer.ledger.light_intervals()[0]
     assert stray.t_off - stray.t_on == pytest.approx(8.0, abs=0.01)  # the dead host's dwell ran its course
     assert stray.t_off < first_motion_after(printer.ledger, stray.t_on)
@@ -178,12 +173,7 @@ def test_where_the_firmware_drops_lines_silently_only_the_next_connect_switches_
     assert "G4" not in " ".join(printer.host_lines())
     printer.clock.sleep(600.0)
     assert ledger.light_is_on()  # the limit of a host-timed light
-    url = sim.open_url(printer)
-    try:
-        print_job(job, RunOptions(printer.clock, Connection(url), "record:@run", Operator(yes=True)),
-                  run_dir=tmp_path / "run2")
-    finally:
-        sim.forget(url)
+    print_on(printer, job, tmp_path / "run2")
     lit = ledger.light_intervals()[1]
     reconnect = ledger.of_kind("connect")[1].t_s
     assert reconnect < lit.t_off < reconnect + 0.01 and lit.t_off < first_motion_after(ledger, reconnect)
@@ -191,13 +181,8 @@ def test_where_the_firmware_drops_lines_silently_only_the_next_connect_switches_
 
 def test_each_exposure_is_one_burst_and_the_dose_is_exact(tmp_path):
     printer = sim.Simulator()
-    url = sim.open_url(printer)
     job = make_job(tmp_path / "job", layers=3, exposures=[2.0, 3.5, 1.25])
-    try:
-        print_job(job, RunOptions(printer.clock, Connection(url), "record:@run", Operator(yes=True)),
-                  run_dir=tmp_path / "run")
-    finally:
-        sim.forget(url)
+    print_on(printer, job, tmp_path / "run")
     sent = [(t, line) for t, d, line in printer.transcript if d == ">"]
     for dwell_ms in (round((e + EXPOSURE_GUARD_S) * 1000) for e in (2.0, 3.5, 1.25)):
         k = next(i for i, (_, line) in enumerate(sent) if line.startswith("N") and f"G4 P{dwell_ms}*" in line)
@@ -393,32 +378,6 @@ def test_no_key_reader_is_left_after_fab_print_returns(tmp_path, fab_main, monke
 
 
 # ---------------------------------------------------------------- kill tests over a real pty
-
-@pytest.fixture
-def pty_printer(tmp_path):
-    servers = []
-
-    def start():
-        ledger = tmp_path / f"ledger{len(servers)}.json"
-        proc = subprocess.Popen([sys.executable, "-m", "sim", "--pty", "--ledger", str(ledger), "--start-z-mm", "1"],
-                                env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        servers.append(proc)
-        path = proc.stdout.readline().strip()
-        assert path.startswith("/dev/"), proc.stderr.read()
-        return proc, path, ledger
-
-    yield start
-    for proc in servers:
-        if proc.poll() is None:
-            proc.terminate()
-            proc.wait(timeout=10)
-
-
-def stop_printer(proc, ledger_path):
-    proc.send_signal(signal.SIGTERM)
-    proc.wait(timeout=10)
-    return sim.Ledger.from_json(ledger_path.read_text())
-
 
 def fab_print(args, **kw):
     return subprocess.run([sys.executable, "-c", FAB, "print", *map(str, args)], env=ENV, capture_output=True,

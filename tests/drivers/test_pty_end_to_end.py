@@ -2,8 +2,6 @@
 and a hard host crash (the process dies mid-job) followed by `fab print --resume`."""
 
 import json
-import os
-import pathlib
 import signal
 import subprocess
 import sys
@@ -15,10 +13,7 @@ sim = pytest.importorskip("sim")
 from drivers.journal_file import read_journal  # noqa: E402
 from driver_jobs import make_job  # noqa: E402
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
-# Only this branch's subcommand is registered: the CLI skeleton lists modules other branches provide.
-FAB = ("import sys, fab.cli as c; c.COMMANDS = {'print': 'fab.cmd_print'}; sys.exit(c.main(sys.argv[1:]))")
+from pty_sim import ENV, FAB, stop_printer  # noqa: E402
 # The host dies hard (no safe stop, no cleanup) once `layers` layers are done.
 CRASHING_HOST = """
 import os, sys
@@ -31,33 +26,6 @@ def progress(done, total, eta, detail):
 print_job(sys.argv[1], RunOptions(RealClock(), Connection(sys.argv[2]), sys.argv[3],
                                   Operator(yes=True, progress=progress)), run_dir=sys.argv[4])
 """
-
-
-@pytest.fixture
-def pty_printer(tmp_path):
-    servers = []
-
-    def start(faults="", seed=0):
-        ledger = tmp_path / f"ledger{len(servers)}.json"
-        proc = subprocess.Popen([sys.executable, "-m", "sim", "--pty", "--faults", faults, "--seed", str(seed),
-                                 "--ledger", str(ledger), "--start-z-mm", "1"], env=ENV, stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True)
-        servers.append(proc)
-        path = proc.stdout.readline().strip()
-        assert path.startswith("/dev/"), proc.stderr.read()
-        return proc, path, ledger
-
-    yield start
-    for proc in servers:
-        if proc.poll() is None:
-            proc.terminate()
-            proc.wait(timeout=10)
-
-
-def stop(proc, ledger_path):
-    proc.send_signal(signal.SIGTERM)
-    proc.wait(timeout=10)
-    return sim.Ledger.from_json(ledger_path.read_text())
 
 
 def check_ledger(ledger, job_dir, exposures_s, frames_dir, run_dir, tolerance_s=0.1, recovery_s=0.0):
@@ -95,7 +63,7 @@ def test_fab_print_over_a_real_pty_with_faults(pty_printer, tmp_path):
                          env=ENV, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == str(run_dir)
-    ledger = stop(proc, ledger_path)
+    ledger = stop_printer(proc, ledger_path)
     # resend_no_ok on a line of a burst: the client waits its 1 s grace for the ok, the light on behind black
     check_ledger(ledger, job, [0.4] * 3, tmp_path / "frames", run_dir, recovery_s=1.0)
     assert read_journal(run_dir / "journal.jsonl")[-1]["event"] == "completed"
@@ -117,7 +85,7 @@ def test_a_hard_host_crash_resumes_with_no_layer_exposed_twice(pty_printer, tmp_
     resumed = subprocess.run([sys.executable, "-c", FAB, "print", "--resume", str(run_dir), "--port", path,
                               "--yes"], env=ENV, capture_output=True, text=True, timeout=120)
     assert resumed.returncode == 0, resumed.stderr
-    ledger = stop(proc, ledger_path)
+    ledger = stop_printer(proc, ledger_path)
     check_ledger(ledger, job, [0.3] * 4, tmp_path / "frames", run_dir)
     journal = read_journal(run_dir / "journal.jsonl")
     assert [r["layer"] for r in journal if r["event"] == "layer_done"] == [0, 1, 2, 3]
@@ -133,7 +101,7 @@ def test_resume_is_refused_when_the_printer_was_restarted(pty_printer, tmp_path)
                               f"record:{tmp_path / 'frames'}", str(run_dir), "1"],
                              env=ENV, capture_output=True, text=True, timeout=120)
     assert crashed.returncode == 137
-    stop(proc, ledger_path)
+    stop_printer(proc, ledger_path)
     proc2, path2, _ = pty_printer()  # a new board: powered on again, its plate somewhere else
     resumed = subprocess.run([sys.executable, "-c", FAB, "print", "--resume", str(run_dir), "--port", path2,
                               "--yes"], env=ENV, capture_output=True, text=True, timeout=120)
@@ -163,6 +131,6 @@ def test_ctrl_c_stops_safely_over_a_real_pty(pty_printer, tmp_path):
     stopped = journal[-1]
     assert stopped["event"] == "stopped" and stopped["error"] == "KeyboardInterrupt"
     assert stopped["projector_black"] and stopped["light_off"]
-    ledger = stop(proc, ledger_path)
+    ledger = stop_printer(proc, ledger_path)
     assert not ledger.light_is_on()
     assert len(ledger.light_intervals()) in (1, 2)  # layer 0, and maybe part of layer 1
