@@ -1,6 +1,7 @@
 """Designing for the printer against today's geometric pipeline, in one run: error of the part printed, and time.
 
-    python -m benchmarks.bench_printable [--cuts none,hybrid] [--panel-mm auto] [--no-reference] [MESH ...]
+    python -m benchmarks.bench_printable [--cuts none,hybrid] [--panel-mm auto] [--no-reference] [--stages]
+                                         [MESH ...]
 
 Each mesh of ../shared/meshes is scaled to a 95 mm bounding-box diagonal and made twice, each step in a process
 of its own (the fab command line):
@@ -14,6 +15,11 @@ Both are measured by ../shared/tools/check_printed.py (the design's folded shape
 against the mesh given, mean and max in % of its diagonal), which shares no code with the project. The table
 gives each pair side by side, the printable plan's unreachable hinges and vanished panels, and the printable
 design's time over the reference design's (the same run, the same machine; run it with nothing else running).
+
+``--stages``: after the timed runs, the paper's four stages (before optimization, shape optimization, interior
+cuts, both) of each mesh at the panel size its hybrid printable design kept (`fab design --printer --panel-mm P
+--cuts hybrid --stages`, design.printable_stages): each stage's exact pair and its predicted print against the
+mesh given, as design.printable_stages measures them (not check_printed: these designs are not planned).
 """
 
 from __future__ import annotations
@@ -103,6 +109,7 @@ def main(argv=None) -> None:
     ap.add_argument("--cuts", default="none,hybrid")
     ap.add_argument("--panel-mm", default="auto")
     ap.add_argument("--no-reference", action="store_true", help="the printable designs only")
+    ap.add_argument("--stages", action="store_true", help="then the four stages at each hybrid design's panel size")
     args = ap.parse_args(argv)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -122,6 +129,41 @@ def main(argv=None) -> None:
         print(f"| {row['mesh']} | {row['cuts']} | {figures(ref)} | {figures(new)} | "
               f"{new.get('panel_mm', '-') if ok else '-'} | {new.get('unreachable', '-')} | "
               f"{new.get('vanished', '-')} | {ratio} ({new['design_s']:.0f} s) |")
+    if args.stages:
+        stage_table(rows)
+
+
+def stage_table(rows: list[dict]) -> None:
+    """The four stages of each mesh at its hybrid printable design's panel size (module docstring)."""
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for row in rows:
+            new = row["printable"]
+            if row["cuts"] != "hybrid" or new.get("outcome") != "planned":
+                continue
+            mesh = SHARED / "meshes" / f"{row['mesh']}.obj"
+            d = pathlib.Path(tmp) / row["mesh"]
+            rc, t, last = fab("design", mesh, "-o", d, "--unit-mm", repr(unit_for(mesh)), "--cuts", "hybrid", "-q",
+                              "--printer", PRINTER, "--panel-mm", repr(new["panel_mm"]), "--stages")
+            if rc:
+                print(f"{row['mesh']}: stages failed: {last}", flush=True)
+                continue
+            stages = json.loads((d / "report.json").read_text())["printable"]["stages"]
+            print(json.dumps({"mesh": row["mesh"], "seconds": t, "stages": stages}), flush=True)
+            out.append((row["mesh"], new["panel_mm"], stages))
+    print("\n| mesh | panel mm | stage | cuts | exact pair (mean / max %) | printable design | predicted print | "
+          "folding hinges |")
+    print("|---|---:|---|---:|---|---|---|---:|")
+    pct = lambda f: f"{100 * f['mean_rel']:.2f} / {100 * f['max_rel']:.1f}"  # noqa: E731
+    for mesh, panel, stages in out:
+        for s in stages:
+            if s["outcome"] != "printable":
+                print(f"| {mesh} | {panel:g} | {s['name']} | {s['cuts']} | {pct(s['exact'])} | "
+                      f"{s['outcome'][:50]} | | |")
+                continue
+            same = f" (as {s['same_as']})" if s.get("same_as") else ""
+            print(f"| {mesh} | {panel:g} | {s['name']}{same} | {s['cuts']} | {pct(s['exact'])} | "
+                  f"{pct(s['printable'])} | {pct(s['predicted'])} | {s['folding_hinges']} |")
 
 
 if __name__ == "__main__":

@@ -92,6 +92,7 @@ class Design:
     cuts: list = field(default_factory=list)
     stages: list = field(default_factory=list)
     shapes: dict = field(default_factory=dict)   # other folded shapes by name, as (X, F): "M1"
+    patterns: dict = field(default_factory=dict)  # the patterns of other exact pairs by name, as (P, F): "M1"
     cut_parameters: dict = field(default_factory=dict)  # design.kirigami.CutParameters of a cut design
     final_method: ExactMethod | None = None  # how the final pair was made exact
 
@@ -237,4 +238,5 @@ def _design_surface(mesh: Mesh, params: DesignParameters, progress) -> Design:
     return Design(input=mesh, P=kept.P, X=kept.X, F=F.copy(), vertex_source=source,
                   hinges=fold_angles(kept.X, F), figures={"M1": m1, "M1_weak": weak, "final": mf},
                   iterations=iterations, timings=timings, parameters=params,
-                  shapes={"M1": (one_step.X, F.copy())}, final_method=kept.method)
+                  shapes={"M1": (one_step.X, F.copy())}, patterns={"M1": (one_step.P, F.copy())},
+                  final_method=kept.method)

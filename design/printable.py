@@ -15,6 +15,10 @@ is made in three steps:
    whole-pixel width, the calibration's quantized angles) and measured against the surface, as ``fab plan``
    will (design.refold).
 
+With cuts, the uncut design of step 1 goes through steps 2 and 3 as well, and the cuts are kept only where the
+print with them is nearer the mesh given. design.printable_search runs all this at several panel sizes, and
+design.printable_stages at the paper's four stages.
+
 The printer's side comes in as :class:`PrinterFolds` (fab builds it from the printer profile and the
 calibration's reachable set; design imports neither). Lengths there are in millimetres; the mesh's model unit is
 ``unit_mm`` millimetres.
@@ -166,17 +170,37 @@ def measure_print(X_design: np.ndarray, X_print: np.ndarray, F: np.ndarray, give
             "predicted": hausdorff(Xp, F, given.V, given.F, samples=samples, tree_b=tree).as_dict()}
 
 
+def coarse_mesh(mesh: Mesh, unit_mm: float, printable: PrintableParameters, samples: int,
+                given_tree: ClosestPoint | None = None, progress=None) -> Mesh:
+    """Step 1's coarse mesh: ``mesh`` simplified to :func:`coarse_face_count` faces (kept when it has fewer)."""
+    from design.simplify import simplify
+
+    n_faces = coarse_face_count(mesh, unit_mm, printable)
+    if len(mesh.F) <= n_faces:
+        return mesh
+    coarse, _ = simplify(mesh, n_faces, samples=samples, tree=given_tree)
+    if progress:
+        progress("printable", None, f"simplified to {len(coarse.F)} faces of about {printable.panel_edge_mm:g} mm")
+    return coarse
+
+
 def design_printable(mesh: Mesh, unit_mm: float, folds: PrinterFolds, params=None,
                      printable: PrintableParameters = PrintableParameters(), cut=None, constraints=None,
-                     given: Mesh | None = None, given_tree: ClosestPoint | None = None, progress=None):
+                     given: Mesh | None = None, given_tree: ClosestPoint | None = None, progress=None,
+                     base=None):
     """A design of ``mesh`` (model units; one is ``unit_mm`` mm) whose every hinge the printer folds.
 
     Steps 1-3 of the module docstring: ``mesh`` simplified to the coarse face count (kept when it has fewer
-    faces), designed exactly (with ``cut``, a design.kirigami.CutParameters, and ``constraints``: cuts), the hinge
-    selection, the predicted print. ``given`` is the mesh the designer gave (default ``mesh``), which the figures
-    are measured against as well. Returns a design.optimize.Design whose hinges are rigid (angle exactly 0) or
-    fold by alpha_min to alpha_max, with ``iterations["printable"]`` saying how it was made and
-    ``figures["predicted"]`` the predicted print's figures against ``mesh``.
+    faces), designed exactly, the hinge selection, the predicted print. With ``cut`` (a
+    design.kirigami.CutParameters, and ``constraints``) the cut design and the uncut one both go through the
+    hinge selection, and the cuts are kept only when their predicted print is nearer the mesh given (cuts picked
+    by hand in ``constraints`` are always kept). ``base``, an exact design of the coarse mesh
+    (design.optimize.Design), skips step 1 (design.printable_stages hands in each stage's pair). ``given`` is the
+    mesh the designer gave (default ``mesh``), which the figures are measured against as well. Each hinge
+    selection's time budget (``printable.time_budget_s``) covers both of its passes. Returns a
+    design.optimize.Design whose hinges are rigid (angle exactly 0) or fold by alpha_min to alpha_max, with
+    ``iterations["printable"]`` saying how it was made and ``figures["predicted"]`` the predicted print's figures
+    against the coarse mesh.
 
     Raises
     ------
@@ -184,38 +208,77 @@ def design_printable(mesh: Mesh, unit_mm: float, folds: PrinterFolds, params=Non
         When dead-band hinges are left, or the pattern does not fit the build area.
     """
     from design.optimize import DesignParameters, design_surface
-    from design.pair_metrics import pair_metrics
-    from design.simplify import simplify
 
     progress = progress or (lambda *a, **k: None)
     params = params or DesignParameters()
     t0 = time.perf_counter()
     given = given or mesh
-    n_faces = coarse_face_count(mesh, unit_mm, printable)
-    coarse = mesh
-    if len(mesh.F) > n_faces:
-        coarse, _ = simplify(mesh, n_faces, samples=params.hausdorff_samples, tree=given_tree)
-        progress("printable", None, f"simplified to {len(coarse.F)} faces of about {printable.panel_edge_mm:g} mm")
-    if cut is not None:
-        from design.constraints import CutConstraints
-        from design.kirigami import design_kirigami
-
-        cons = constraints if constraints is not None else CutConstraints.none(len(coarse.V))
-        base = design_kirigami(coarse, params, cut, cons, progress=progress)
-    else:
-        base = design_surface(coarse, params, progress=progress)
-    t_base = time.perf_counter() - t0
-    tree = ClosestPoint(coarse.V, coarse.F)
-    from design.hinge_selection import select_hinges
-
     target = ClosestPoint(given.V, given.F) if given_tree is None else given_tree
+    bases = [base]
+    if base is None:
+        coarse = coarse_mesh(mesh, unit_mm, printable, params.hausdorff_samples, given_tree, progress)
+        bases = [design_surface(coarse, params, progress=progress)]
+        if cut is not None:
+            from design.constraints import CutConstraints
+            from design.kirigami import design_kirigami
+
+            cons = constraints if constraints is not None else CutConstraints.none(len(coarse.V))
+            cutd = design_kirigami(coarse, params, cut, cons, progress=progress, base=bases[0])
+            bases = [cutd, bases[0]] if cutd.cuts and not cons.manual_cuts else [cutd]
+    t_base = time.perf_counter() - t0
+    made, failure = [], None
+    for b in bases:
+        if len(bases) > 1:
+            progress("printable", None, f"the hinge selection {'with' if b.cuts else 'without'} the cuts")
+        try:
+            made.append(_select(b, unit_mm, folds, params, printable, target, progress))
+        except DesignError as exc:
+            failure = failure or exc
+    if not made:
+        raise failure
+    if len(bases) > 1:
+        # the cuts are kept where the print with them is nearer the mesh given (and loses no more panels)
+        rows = []
+        for d in made:
+            Xp, Fp = d.shapes["predicted"]
+            h = hausdorff(Xp, Fp, given.V, given.F, samples=params.hausdorff_samples, tree_b=target)
+            rows.append({"cuts": len(d.cuts), "panels_vanished": d.iterations["printable"]["panels_vanished"],
+                         "predicted_mean_rel": h.mean_rel, "predicted_max_rel": h.max_rel})
+        k = min(range(len(made)), key=lambda i: (rows[i]["panels_vanished"] or 0, rows[i]["predicted_mean_rel"]))
+        failed = [] if len(made) == len(bases) else [{"cuts": len(bases[0].cuts), "outcome": str(failure)}]
+        design = made[k]
+        info = dict(design.iterations["printable"], cut_choice=rows + failed)
+        design = replace(design, iterations=dict(design.iterations, printable=info))
+    else:
+        design = made[0]
+    info = dict(design.iterations["printable"], base_s=t_base)
+    return replace(design, iterations=dict(design.iterations, printable=info),
+                   timings=dict(design.timings, printable_s=time.perf_counter() - t0))
+
+
+def _select(base, unit_mm: float, folds: PrinterFolds, params, printable: PrintableParameters,
+            target: ClosestPoint, progress):
+    """Steps 2 and 3 of the module docstring on ``base``, an exact design of the coarse mesh: the printable
+    design (design.optimize.Design), its predicted print among its shapes."""
+    from design.hinge_selection import select_hinges
+    from design.pair_metrics import pair_metrics
+
+    coarse = base.input
+    tree = ClosestPoint(coarse.V, coarse.F)
     sel, failure = None, None
     # the faces held to their areas in every solve first (no sliver for the gaps to consume); where that
     # selection fails or leaves panels vanished, once more with the faces free, and the better kept
     budget = printable.time_budget_s
+    t_sel = time.perf_counter()
     for keep in dict.fromkeys((printable.keep_area, None)):
-        # the first pass gets a third of the time budget: where the areas cannot be held, it fails early
-        share = None if budget is None else (budget / 3 if keep is not None else budget)
+        # the first pass gets a third of the time budget (where the areas cannot be held, it fails early), the
+        # second what is left of it
+        if budget is None:
+            share = None
+        elif keep is not None:
+            share = budget / 3
+        else:
+            share = max(budget / 3, budget - (time.perf_counter() - t_sel))
         try:
             trial = select_hinges(base.P, base.X, base.F, folds, target,
                                   replace(printable, keep_area=keep, time_budget_s=share),
@@ -242,76 +305,12 @@ def design_printable(mesh: Mesh, unit_mm: float, folds: PrinterFolds, params=Non
             "rigid_hinges": int((~free).sum()), "folding_hinges": int(free.sum()),
             "fold_min_rad": float(a[free].min()) if free.any() else 0.0, "fold_max_rad": float(a.max(initial=0.0)),
             "stop": sel.stop, "rounds": sel.rounds, "panels_vanished": sel.panels_vanished,
-            "selection_s": sel.elapsed_s, "base_s": t_base,
-            "predicted_closure_error_max": closure,
+            "selection_s": time.perf_counter() - t_sel, "predicted_closure_error_max": closure,
             "base_metrics": base.figures["final"].as_dict()}
     figures = dict(base.figures, final=final, predicted=predicted)
-    design = replace(base, input=coarse, P=sel.P, X=sel.X, F=sel.F, hinges=hinges, figures=figures,
-                     iterations=dict(base.iterations, printable=info),
-                     timings=dict(base.timings, printable_s=time.perf_counter() - t0),
-                     shapes=dict(base.shapes, predicted=(Xp, sel.F)))
-    return design
-
-
-# the panel sizes ``fab design --printer --panel-mm auto`` tries (mm): the hinges' gaps are absolute lengths
-# (0.25 mm at 31 deg to 6.5 mm at 150 deg with the paper's fit), and so are the panels that carry them; on the
-# five benchmark meshes at a 95 mm diagonal the best lies between 9 and 14 mm (benchmarks/results_printable.md)
-AUTO_PANEL_MM = (9.0, 10.0, 12.0, 14.0)
-
-
-def design_printable_search(mesh: Mesh, unit_mm: float, folds: PrinterFolds, sizes_mm, params=None,
-                            printable: PrintableParameters = PrintableParameters(), cut=None, constraints=None,
-                            given: Mesh | None = None, given_tree: ClosestPoint | None = None, progress=None,
-                            time_budget_s: float | None = 45.0):
-    """:func:`design_printable` at each panel size of ``sizes_mm``; the design kept is the one whose predicted
-    print is nearest the mesh given (mean Hausdorff distance), among those that lose the fewest panels. Each
-    size's hinge selection gets ``time_budget_s``. ``iterations["printable"]["panel_search"]`` lists every size
-    tried and what came of it.
-
-    Raises
-    ------
-    DesignError
-        When no size gives a printable design (the message gives each size's reason).
-    """
-    from design.hausdorff import hausdorff
-
-    progress = progress or (lambda *a, **k: None)
-    given = given or mesh
-    tree = given_tree or ClosestPoint(given.V, given.F)
-    samples = (params.hausdorff_samples if params is not None else 20000)
-    best, best_key, tried = None, None, []
-    coarse_of: dict[int, float] = {}
-    for size in sizes_mm:
-        # sizes that give the same coarse mesh (a mesh with fewer faces is kept as it is) give the same design
-        n = min(len(mesh.F), coarse_face_count(mesh, unit_mm, replace(printable, panel_edge_mm=float(size))))
-        if n in coarse_of:
-            tried.append({"panel_edge_mm": float(size), "outcome": f"the coarse mesh of {coarse_of[n]:g} mm"})
-            continue
-        coarse_of[n] = float(size)
-        progress("printable", None, f"panels of about {size:g} mm")
-        try:
-            d = design_printable(mesh, unit_mm, folds, params, replace(printable, panel_edge_mm=float(size),
-                                                                        time_budget_s=time_budget_s),
-                                 cut=cut, constraints=constraints, given=given, given_tree=tree,
-                                 progress=progress)
-        except DesignError as exc:
-            tried.append({"panel_edge_mm": float(size), "outcome": str(exc)})
-            continue
-        Xp, Fp = d.shapes["predicted"]
-        h = hausdorff(Xp, Fp, given.V, given.F, samples=samples, tree_b=tree)
-        vanished = int(d.iterations["printable"].get("panels_vanished") or 0)
-        tried.append({"panel_edge_mm": float(size), "outcome": "printable", "panels_vanished": vanished,
-                      "predicted_mean_rel": h.mean_rel, "predicted_max_rel": h.max_rel})
-        progress("printable", None, f"{size:g} mm panels: the print {100 * h.mean_rel:.2f} % from the mesh given"
-                                    + (f", {vanished} panels vanish" if vanished else ""))
-        key = (vanished, h.mean)
-        if best_key is None or key < best_key:
-            best, best_key = d, key
-    if best is None:
-        raise DesignError("no panel size gave a printable design: " + "; ".join(
-            f"{t['panel_edge_mm']:g} mm: {t['outcome']}" for t in tried))
-    info = dict(best.iterations["printable"], panel_search=tried)
-    return replace(best, iterations=dict(best.iterations, printable=info))
+    return replace(base, input=coarse, P=sel.P, X=sel.X, F=sel.F, hinges=hinges, figures=figures,
+                   iterations=dict(base.iterations, printable=info),
+                   shapes=dict(base.shapes, predicted=(Xp, sel.F)))
 
 
 def _check_fits(P: np.ndarray, unit_mm: float, folds: PrinterFolds) -> None:

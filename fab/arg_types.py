@@ -10,7 +10,7 @@ import math
 
 
 def panel_sizes(text: str):
-    """``--panel-mm``: ``auto`` (the sizes design.printable.AUTO_PANEL_MM), one length, or lengths separated by
+    """``--panel-mm``: ``auto`` (the sizes design.printable_search.AUTO_PANEL_MM), one length, or lengths separated by
     commas (``9,12``), each a positive finite number of mm.
 
     Raises

@@ -57,6 +57,10 @@ def add_parser(sub) -> None:
                    help="with --printer: the coarse triangles the panels are made of are about this long; several "
                         "(9,12) or auto (9, 10, 12 and 14 mm, the default) are each tried, and the design whose "
                         "predicted print is nearest the mesh is kept")
+    p.add_argument("--stages", action="store_true",
+                   help="with --printer: design the paper's four stages (before optimization, shape optimization, "
+                        "interior cuts, interior and boundary cuts) at the panel size kept, and report each one's "
+                        "predicted print against the mesh (takes about three more hinge selections)")
     p.add_argument("--constraints", metavar="FILE", help="YAML file of forbidden/preferred regions, edge weights "
                                                           "and hand-picked cuts (see design.constraints)")
     p.set_defaults(run=run)
@@ -105,7 +109,7 @@ def options_of(args) -> DesignOptions:
                          max_faces=args.max_faces, accept_flat=args.accept_flat, cuts=args.cuts,
                          tolerance=args.tolerance, max_cut_length=args.max_cut_length, xi_deg=args.xi_deg,
                          constraints=args.constraints, printer=args.printer, calibration=args.calibration,
-                         size_mm=args.size_mm, panel_mm=args.panel_mm)
+                         size_mm=args.size_mm, panel_mm=args.panel_mm, stages=args.stages)
 
 
 def run(args) -> int:
@@ -137,4 +141,17 @@ def stage_lines(report: dict) -> list[str]:
         out.append(f"stage {s['name']:34s} Hausdorff mean {s['hausdorff_mean']:.4g} "
                    f"({100 * s['hausdorff_mean_rel']:.3f} %)  max {s['hausdorff_max']:.4g} "
                    f"({100 * s['hausdorff_max_rel']:.3f} %)  cuts {s['cuts']}  length {s['cut_length']:.4g}")
+    for s in (report.get("printable") or {}).get("stages") or []:
+        out.append(printable_stage_line(s))
     return out
+
+
+def printable_stage_line(s: dict) -> str:
+    """One of design.printable_stages' rows: the stage's exact pair and its predicted print against the mesh given
+    (mean / max, % of its diagonal)."""
+    pct = lambda f: f"{100 * f['mean_rel']:.2f} / {100 * f['max_rel']:.1f} %"  # noqa: E731
+    head = f"printable stage {s['name']:27s} exact {pct(s['exact'])}"
+    if s.get("outcome") != "printable":
+        return f"{head}  not printable: {s['outcome']}"
+    line = (f"{head}  print {pct(s['predicted'])}  {s['folding_hinges']} folding hinges, {s['cuts']} cuts")
+    return line + (f" (as {s['same_as']})" if s.get("same_as") else "")

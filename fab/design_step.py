@@ -12,7 +12,7 @@ import math
 import os
 import pathlib
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -53,7 +53,9 @@ class DesignOptions:
     calibration : the fold law's file (default: the paper's fit for the printer's film and body layer).
     size_mm : the longest side of the input's bounding box in mm (sets unit_mm; with ``printer``).
     panel_mm : the printable design's coarse triangles are about this long (mm); a tuple of lengths, or "auto"
-        (design.printable.AUTO_PANEL_MM), are each tried and the best predicted print kept.
+        (design.printable_search.AUTO_PANEL_MM), are each tried and the best predicted print kept.
+    stages : with ``printer``: also design the paper's four stages at the panel size kept
+        (design.printable_stages) and report each one's predicted print.
 
     Raises
     ------
@@ -76,6 +78,7 @@ class DesignOptions:
     calibration: str | os.PathLike | None = None
     size_mm: float | None = None
     panel_mm: float | tuple | str = "auto"
+    stages: bool = False
 
     def __post_init__(self):
         if self.size_mm is not None and not self.size_mm > 0:
@@ -84,6 +87,8 @@ class DesignOptions:
             raise DesignError(f"--panel-mm must be auto or positive lengths in mm, got {self.panel_mm}")
         if self.calibration and not self.printer:
             raise DesignError("--calibration designs for a printer: give --printer too")
+        if self.stages and not self.printer:
+            raise DesignError("--stages designs the four stages for a printer: give --printer too")
         if self.unit_mm <= 0:
             raise DesignError(f"--unit-mm must be positive, got {self.unit_mm}")
         if self.max_faces < 0:
@@ -178,7 +183,8 @@ def _design_for_printer(mesh_path, out_dir, options: DesignOptions, cut, inputs,
     from design.closest_point import ClosestPoint
     from design.intake import load_mesh
     from design.optimize import DesignParameters
-    from design.printable import AUTO_PANEL_MM, PrintableParameters, design_printable, design_printable_search
+    from design.printable import PrintableParameters, design_printable
+    from design.printable_search import AUTO_PANEL_MM, design_printable_search
     from fab.design_report import check_folds, design_report, measure_against_given, printable_report
     from fab.hinge_widths import load_calibration
     from fab.printer_design import printer_folds, printer_identity
@@ -206,6 +212,7 @@ def _design_for_printer(mesh_path, out_dir, options: DesignOptions, cut, inputs,
         design = design_printable_search(mesh, unit_mm, folds, sizes, params, cut=cut, constraints=cons,
                                          given=mesh, given_tree=tree, progress=progress)
     check_folds(design, mesh_path, options.accept_flat)
+    stages = _stages(design, mesh, unit_mm, folds, params, options, tree, progress) if options.stages else None
     simplified = {"from_vertices": int(len(mesh.V)), "from_faces": int(len(mesh.F)),
                   "vertices": int(len(design.input.V)), "faces": int(len(design.input.F)),
                   "method": "design.printable: simplified to the printable panel size",
@@ -213,9 +220,27 @@ def _design_for_printer(mesh_path, out_dir, options: DesignOptions, cut, inputs,
     report = design_report(design, intake, unit_mm, time.perf_counter() - t0, simplified)
     report["printer"] = folds.identity
     report["printable"] = printable_report(design, folds)
+    if stages is not None:
+        report["printable"]["stages"] = stages
     progress("writing", None, str(out_dir))
     write_bundle(out_dir, design, report, unit_mm=unit_mm, force=force, keep=inputs)
     return DesignResult(design=design, report=report, out_dir=pathlib.Path(out_dir))
+
+
+def _stages(design, mesh, unit_mm, folds, params, options: DesignOptions, tree, progress) -> list[dict]:
+    """``--stages``: the paper's four stages at the panel size ``design`` was made with (design.printable_stages),
+    that design standing for its own stage. The stages are the method's, made without the designer's
+    constraints."""
+    from design.printable import PrintableParameters
+    from design.printable_stages import HYBRID, INTERIOR, OPTIMIZED, printable_stages
+
+    made = design.iterations["printable"]["parameters"]
+    printable = PrintableParameters(panel_edge_mm=made["panel_edge_mm"], time_budget_s=made["time_budget_s"])
+    own = {"none": OPTIMIZED, "interior": INTERIOR, "hybrid": HYBRID}.get(options.cuts)
+    kept = (own, design) if own and not options.constraints else None
+    cut = options.cut_parameters() or replace(options, cuts="hybrid").cut_parameters()
+    return printable_stages(mesh, unit_mm, folds, params, printable, cut, given=mesh,
+                            given_tree=tree, kept=kept, progress=progress)
 
 
 @dataclass(frozen=True)

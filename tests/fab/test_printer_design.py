@@ -75,6 +75,28 @@ def test_calibration_without_a_printer_is_a_usage_problem(tmp_path, capsys):
     assert not (tmp_path / "d").exists()
 
 
+def test_stages_without_a_printer_is_a_usage_problem(tmp_path, capsys):
+    assert main(["design", str(SADDLE), "-o", str(tmp_path / "d"), "--stages"]) == 1
+    assert "--stages designs the four stages for a printer: give --printer too" in capsys.readouterr().err
+    assert not (tmp_path / "d").exists()
+
+
+def test_stages_are_reported_and_printed(tmp_path, capsys):
+    # the saddle at a 60 mm diagonal with 9 mm panels: 40 faces, a few seconds a stage
+    out = tmp_path / "stages"
+    args = [a if a != "49.79" else "31.45" for a in ARGS]
+    assert main(["design", str(SADDLE), "-o", str(out), *args, "--stages"]) == 0
+    printed = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("printable stage ")]
+    stages = json.loads((out / "report.json").read_text())["printable"]["stages"]
+    assert [s["name"] for s in stages] == ["before optimization (M1)", "shape optimization", "interior cuts",
+                                           "interior and boundary cuts"]
+    assert len(printed) == 4
+    for line, s in zip(printed, stages):
+        assert s["name"] in line
+        if s["outcome"] == "printable":
+            assert f"print {100 * s['predicted']['mean_rel']:.2f} / {100 * s['predicted']['max_rel']:.1f} %" in line
+
+
 def test_several_panel_sizes_are_tried_and_the_nearest_print_kept(tmp_path):
     out = tmp_path / "search"
     args = [a if a != "9" else "12,9" for a in ARGS]
