@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from design.cholesky import SparseCholesky
+from design.cholesky import factor_again
 from design.closest_point import ClosestPoint
 from design.damping import StepDamping, Trial, damped_step, per_vertex_scaling
 from design.joint_isometry import JointResult
@@ -72,15 +72,25 @@ class HingeFrame:
         return dihedral(X[self.a], X[self.b], X[self.c], X[self.d])
 
 
+def cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (k, 3) arrays: np.cross's result without its axis handling, which cost more than
+    the products on the hinge selection's small arrays (a third of panel_fold's row building)."""
+    out = np.empty(np.broadcast_shapes(u.shape, v.shape))
+    out[..., 0] = u[..., 1] * v[..., 2] - u[..., 2] * v[..., 1]
+    out[..., 1] = u[..., 2] * v[..., 0] - u[..., 0] * v[..., 2]
+    out[..., 2] = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+    return out
+
+
 def dihedral(xa, xb, xc, xd) -> np.ndarray:
     """Signed angle between the normals of (a, b, c) and (b, a, d), about the edge a -> b (bundle convention)."""
     e = xb - xa
-    n1 = np.cross(e, xc - xa)
-    n2 = np.cross(xd - xa, e)
+    n1 = cross(e, xc - xa)
+    n2 = cross(xd - xa, e)
     n1 /= np.maximum(np.linalg.norm(n1, axis=-1, keepdims=True), 1e-300)
     n2 /= np.maximum(np.linalg.norm(n2, axis=-1, keepdims=True), 1e-300)
     e = e / np.maximum(np.linalg.norm(e, axis=-1, keepdims=True), 1e-300)
-    return np.arctan2((np.cross(n2, n1) * e).sum(-1), (n1 * n2).sum(-1))
+    return np.arctan2((cross(n2, n1) * e).sum(-1), (n1 * n2).sum(-1))
 
 
 def dihedral_gradient(xa, xb, xc, xd) -> np.ndarray:
@@ -89,8 +99,8 @@ def dihedral_gradient(xa, xb, xc, xd) -> np.ndarray:
     e = xb - xa
     le = np.linalg.norm(e, axis=-1)
     eu = e / le[:, None]
-    n1 = np.cross(e, xc - xa)
-    n2 = np.cross(xd - xa, e)
+    n1 = cross(e, xc - xa)
+    n2 = cross(xd - xa, e)
     A1 = np.linalg.norm(n1, axis=-1)   # twice the areas
     A2 = np.linalg.norm(n2, axis=-1)
     n1 = n1 / A1[:, None]
@@ -152,8 +162,8 @@ def panel_fold(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, rigid: np.ndarray,
     # the coplanarity rows' scale, from the start's pattern: |e| h_c h_d
     P3 = np.column_stack([P, np.zeros(n)])
     le = np.linalg.norm(P3[rb] - P3[ra], axis=1)
-    hc = np.abs(np.cross(P3[rb] - P3[ra], P3[rc] - P3[ra])[:, 2]) / np.maximum(le, 1e-300)
-    hd = np.abs(np.cross(P3[rb] - P3[ra], P3[rd] - P3[ra])[:, 2]) / np.maximum(le, 1e-300)
+    hc = np.abs(cross(P3[rb] - P3[ra], P3[rc] - P3[ra])[:, 2]) / np.maximum(le, 1e-300)
+    hd = np.abs(cross(P3[rb] - P3[ra], P3[rd] - P3[ra])[:, 2]) / np.maximum(le, 1e-300)
     vscale = np.maximum(le * hc * hd, 1e-300)
     free = ~rigid
     banded = free if push is None else free & np.asarray(push, dtype=bool)
@@ -181,10 +191,10 @@ def panel_fold(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, rigid: np.ndarray,
         # coplanarity of the rigid hinges
         if len(ra):
             u, v, w = X[rb] - X[ra], X[rc] - X[ra], X[rd] - X[ra]
-            vol = (np.cross(u, v) * w).sum(1)
-            gd = np.cross(u, v)
-            gc = np.cross(w, u)
-            gb = np.cross(v, w)
+            vol = (cross(u, v) * w).sum(1)
+            gd = cross(u, v)
+            gc = cross(w, u)
+            gb = cross(v, w)
             ga = -(gb + gc + gd)
             kk = len(ra)
             ri = np.repeat(np.arange(kk), 12)
@@ -263,19 +273,29 @@ def panel_fold(X0: np.ndarray, P0: np.ndarray, F: np.ndarray, rigid: np.ndarray,
         or when a step is refused at every damping."""
         damping = StepDamping(mu=1e-4, shrink=3.0, grow=4.0)
         it = 0
+        factor = [None]  # one factorization, refactored while the normal matrix keeps its pattern
         for it in range(1, steps + 1):
             pull = pull_of(it)
             r, J = rows(X, P, pull)
             f0 = float(r @ r)
             JT = J.T.tocsr()
-            A = (JT @ J).tocsc()
+            A = JT @ J
             g = JT @ r
             dg = A.diagonal()
             dv = per_vertex_scaling(dg, n, n)
             floor = 1e-12 * float(dv.mean() or 1.0)
+            # the upper triangle once per step, every diagonal entry stored (the floor): each damping's trial
+            # writes its diagonal in place and refactors
+            U = sp.triu(A + sp.diags(np.full(size, floor)), format="csc")
+            U.sum_duplicates()
+            U.sort_indices()
+            diag_at = U.indptr[1:] - 1  # a sorted upper-triangular column ends at its diagonal
+            base = U.data[diag_at].copy()
 
-            def attempt(mu, X=X, P=P, A=A, g=g, dv=dv, floor=floor, f0=f0, pull=pull):
-                s = -SparseCholesky((A + sp.diags(mu * dv + floor)).tocsc()).solve(g)
+            def attempt(mu, X=X, P=P, U=U, diag_at=diag_at, base=base, g=g, dv=dv, f0=f0, pull=pull):
+                U.data[diag_at] = base + mu * dv
+                factor[0] = factor_again(factor[0], U, upper_csc=True)
+                s = -factor[0].solve(g)
                 Xn = X + s[:3 * n].reshape(n, 3)
                 Pn = P + s[3 * n:].reshape(n, 2)
                 good = (np.isfinite(s).all() and not (ok0 & (signed_areas_2d(Pn, F) <= 0)).any()
