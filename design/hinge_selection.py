@@ -74,6 +74,7 @@ class HingeSelection:
         self.unpushable: set[int] = set()   # ... nor held at alpha_min
         self.uncappable: set[int] = set()   # hinges whose largest fold could not be lowered
         self._left: list[int] = []          # hinges left to fix at each proposal (the stall rule)
+        self._phase = "band"                # what _left counts: dead-band hinges, or (none left) vanished panels
 
     def band(self, state: SelectionState) -> np.ndarray:
         """(h,) the free hinges folding by less than alpha_min (the dead band)."""
@@ -139,6 +140,11 @@ class HingeSelection:
         band = self.band(state)
         check = None if band.any() else self.panels(state)
         vanished = 0 if check is None else len(check.vanished)
+        phase = "band" if band.any() else "panels"
+        if phase != self._phase:
+            # the count changes meaning (rigid hinges traded for panels their neighbours' gaps consume, or a
+            # join's folds back in the band): the stall rule counts the new kind afresh
+            self._phase, self._left = phase, []
         self._left.append(int(band.sum() + self.over(state).sum()) + vanished)
         n = self.params.stall_rounds
         if len(self._left) > n and self._left[-1] >= self._left[-1 - n]:
