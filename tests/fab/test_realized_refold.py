@@ -168,3 +168,30 @@ def test_realized_angles_refold_to_the_design_within_the_quantization_bound(plan
     assert Bv.max() <= 0.02 * diag
     assert np.abs(delta[changed[on_path.any(axis=1)]]).max(initial=0.0) >= 1e-3
     assert dev_v[used].max() >= 1e-4 * diag
+
+
+def test_every_hinge_is_rigid_and_coplanar_or_reachable_and_no_panel_vanishes(planned):
+    # the same three designs: what the issue asks of every printable design, on meshes of a few hundred faces
+    import json
+
+    from design.panel_fold import HingeFrame
+    from fab.bundle_io import hinge_edge_ids, pattern_topology
+
+    bundle, _ = planned
+    folds = bundle.report["printable"]["folds"]
+    a = np.abs(bundle.hinge_angle_rad)
+    free = a != 0
+    assert free.any() and (~free).any()
+    assert a[free].min() >= folds["alpha_min_rad"] * (1 - 1e-6)          # none in the dead band
+    assert a[free].max() <= folds["alpha_max_rad"] * (1 + 1e-6)
+    # a rigid hinge's two faces are coplanar in the folded shape (one flat panel), measured on the bundle's
+    # folded.obj, not taken from hinges.csv
+    topo = pattern_topology(bundle)
+    frame = HingeFrame.of(bundle.faces, topo)
+    by_edge = dict(zip(frame.edge.tolist(), np.abs(frame.angles(bundle.folded_mm)).tolist()))
+    dihedral = np.array([by_edge[e] for e in hinge_edge_ids(bundle, topo).tolist()])
+    assert dihedral[~free].max() < 1e-6
+    assert np.abs(dihedral[free] - a[free]).max() < 1e-6
+    rep = json.loads((bundle.path.parent / "job" / "report.json").read_text())
+    assert rep["hinges"]["unreachable"] == []
+    assert rep["panels_vanished"] == 0
