@@ -95,6 +95,15 @@ def test_stages_are_reported_and_printed(tmp_path, capsys):
         assert s["name"] in line
         if s["outcome"] == "printable":
             assert f"print {100 * s['predicted']['mean_rel']:.2f} / {100 * s['predicted']['max_rel']:.1f} %" in line
+    # and the report page shows them, a row each
+    page = tmp_path / "report.html"
+    assert main(["-q", "report", str(out), "-o", str(page)]) == 0
+    text = page.read_text()
+    at = text.index("The four stages as printed")
+    table = text[at:text.index("</table>", at)]
+    assert table.count("<tr>") == 1 + len(stages)
+    for s in stages:
+        assert s["name"] in table
 
 
 def test_several_panel_sizes_are_tried_and_the_nearest_print_kept(tmp_path):
