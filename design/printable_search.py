@@ -18,17 +18,20 @@ from design.printable import PrinterFolds, PrintableParameters, coarse_face_coun
 
 # the panel sizes ``fab design --printer --panel-mm auto`` tries (mm): the hinges' gaps are absolute lengths
 # (0.25 mm at 31 deg to 6.5 mm at 150 deg with the paper's fit), and so are the panels that carry them; on the
-# five benchmark meshes at a 95 mm diagonal the best lies between 9 and 14 mm (benchmarks/results_printable.md)
-AUTO_PANEL_MM = (9.0, 10.0, 12.0, 14.0)
+# five benchmark meshes at a 95 mm diagonal the best lies between 9 and 14 mm, and the print is not monotone in
+# the size (uncut face_mask_mediapipe, 2026-12-21: 11 mm 1.42 %, 12 mm 1.65 %, 13 mm 1.82 %, 14 mm 1.80 %;
+# 13 mm was nowhere the best: benchmarks/results_printable.md)
+AUTO_PANEL_MM = (9.0, 10.0, 11.0, 12.0, 14.0)
 
 
 def design_printable_search(mesh: Mesh, unit_mm: float, folds: PrinterFolds, sizes_mm, params=None,
                             printable: PrintableParameters = PrintableParameters(), cut=None, constraints=None,
                             given: Mesh | None = None, given_tree: ClosestPoint | None = None, progress=None,
-                            time_budget_s: float | None = 45.0, workers: int | None = None):
+                            time_budget_s: float | None = 30.0, workers: int | None = None):
     """:func:`design_printable` at each panel size of ``sizes_mm``; the design kept is the one whose predicted
     print is nearest the mesh given (mean Hausdorff distance), among those that lose the fewest panels. Each
-    size's hinge selection gets ``time_budget_s``. ``iterations["printable"]["panel_search"]`` lists every size
+    size's hinge selection gets ``time_budget_s`` (the sizes that succeed took 2-25 s on the benchmark meshes,
+    2026-12-21; the ones that stop with dead-band hinges spend it all). ``iterations["printable"]["panel_search"]`` lists every size
     tried and what came of it.
 
     The sizes are designed side by side in ``workers`` forked processes (default: one per core, two here; each

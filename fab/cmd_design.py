@@ -55,7 +55,7 @@ def add_parser(sub) -> None:
                    help="the longest side of the input's bounding box in mm (sets --unit-mm)")
     p.add_argument("--panel-mm", type=panel_sizes, default="auto", metavar="MM|auto",
                    help="with --printer: the coarse triangles the panels are made of are about this long; several "
-                        "(9,12) or auto (9, 10, 12 and 14 mm, the default) are each tried, and the design whose "
+                        "(9,12) or auto (9, 10, 11, 12 and 14 mm, the default) are each tried, and the design whose "
                         "predicted print is nearest the mesh is kept")
     p.add_argument("--stages", action="store_true",
                    help="with --printer: design the paper's four stages (before optimization, shape optimization, "
