@@ -23,11 +23,11 @@ The printer's side comes in as :class:`PrinterFolds` (fab builds it from the pri
 calibration's reachable set; design imports neither). Lengths there are in millimetres; the mesh's model unit is
 ``unit_mm`` millimetres.
 
-Where it stands (benchmarks/results_printable.md, 2026-12-21): on the five benchmark meshes at a 95 mm diagonal
-every design plans with the default policy, with no hinge unreachable and no panel vanished, and prints as
-designed; with hybrid cuts the print is 1.07-1.26 % of the diagonal from the mesh. Uncut, the cap and the
-hemisphere print worse than the geometric design does. The cut clearance beside a cut is not in the panel check
-(fab plan checks it).
+Where it stands (benchmarks/results_printable.md, 2026-12-21, commit 155c0f2): on the five benchmark meshes at a
+95 mm diagonal every design plans with the default policy, with no hinge unreachable and no panel vanished, and
+prints as designed; with hybrid cuts the print is 0.94-1.27 % of the diagonal from the mesh. Uncut, the cap
+prints about as the geometric design does (1.71 against 1.78 %) and the hemisphere worse (2.20 against
+1.76 %). The cut clearance beside a cut is not in the panel check (fab plan checks it).
 """
 
 from __future__ import annotations
