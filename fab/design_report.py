@@ -108,3 +108,23 @@ def printable_report(design, folds) -> dict:
     info = dict(design.iterations.get("printable", {}))
     info["predicted"] = design.figures["predicted"].as_dict()
     return info
+
+
+def printable_stage_table(report: dict) -> tuple[list[str], list[tuple], str] | None:
+    """report.json's ``printable.stages`` (``fab design --stages``, design.printable_stages) as a table: header,
+    one row per stage (mean / max in % of the diagonal of the mesh given) and where it comes from; None without
+    stages."""
+    stages = (report.get("printable") or {}).get("stages") or []
+    if not stages:
+        return None
+
+    def pct(f):
+        return None if not f else f"{100 * f['mean_rel']:.2f} / {100 * f['max_rel']:.1f} %"
+
+    header = ["stage", "cuts", "exact pair (mean / max, % of diagonal)", "printable design", "predicted print",
+              "folding hinges", "note"]
+    return header, [(s["name"], s["cuts"], pct(s["exact"]), pct(s.get("printable")), pct(s.get("predicted")),
+                     s.get("folding_hinges"),
+                     f"as {s['same_as']}" if s.get("same_as") else "" if s["outcome"] == "printable" else s["outcome"])
+                    for s in stages], ("from report.json printable.stages (fab design --stages): each stage's exact "
+                                       "pair of the coarse mesh through the hinge selection, against the mesh given")

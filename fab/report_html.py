@@ -19,6 +19,7 @@ import numpy as np
 from PIL import ImageDraw
 
 from design.preview import view_basis
+from fab.design_report import printable_stage_table
 from fab.errors import FabError
 from fab.report_figures import (distance_to_mesh, face_centre_distance, file_data_uri, heat_image, mesh_image,
                                 png_data_uri)
@@ -302,26 +303,13 @@ def _mask_section(ctx: _Inputs, summary: dict) -> str:
 def _stage_section(ctx: _Inputs, summary: dict) -> str:
     source, rows = _stage_rows(ctx.bundle.report, ctx.unit)
     summary["stages"] = [r[0] for r in rows]
-    out = (_table(["stage", "Hausdorff mean (model units)", "Hausdorff max (model units)", "Hausdorff max (mm)",
-                   "max / diagonal", "isometry error max"], rows, left=(0,))
-           + f'<p class="note">from {html.escape(source)}</p>')
-    printed = (ctx.bundle.report.get("printable") or {}).get("stages") or []
-    if printed:
-        # fab design --stages: each stage's pair through the hinge selection, against the mesh given
-        def pct(f):
-            return None if not f else f"{100 * f['mean_rel']:.2f} / {100 * f['max_rel']:.1f} %"
-
-        summary["printable_stages"] = [s["name"] for s in printed]
-        out += "<h3>The four stages as printed</h3>" + _table(
-            ["stage", "cuts", "exact pair (mean / max, % of diagonal)", "printable design", "predicted print",
-             "folding hinges", "note"],
-            [(s["name"], s["cuts"], pct(s["exact"]), pct(s.get("printable")), pct(s.get("predicted")),
-              s.get("folding_hinges"), (f"as {s['same_as']}" if s.get("same_as") else
-                                        "" if s["outcome"] == "printable" else s["outcome"]))
-             for s in printed], left=(0, 6))
-        out += ('<p class="note">from report.json printable.stages (fab design --stages): each stage\'s exact pair '
-                'of the coarse mesh through the hinge selection, measured against the mesh given</p>')
-    return out
+    printed = printable_stage_table(ctx.bundle.report)  # fab design --stages
+    summary["printable_stages"] = [r[0] for r in printed[1]] if printed else []
+    return (_table(["stage", "Hausdorff mean (model units)", "Hausdorff max (model units)", "Hausdorff max (mm)",
+                    "max / diagonal", "isometry error max"], rows, left=(0,))
+            + f'<p class="note">from {html.escape(source)}</p>'
+            + ("" if not printed else "<h3>The four stages as printed</h3>" + _table(*printed[:2], left=(0, 6))
+               + f'<p class="note">{html.escape(printed[2])}</p>'))
 
 
 def _run_section(ctx: _Inputs, summary: dict) -> str:
