@@ -18,6 +18,12 @@ import traceback
 from design.throttle import REPORT_EVERY_S
 
 
+def can_fork() -> bool:
+    """Whether work may go to forked processes here: fork exists (not Windows) and ``FAB_SERIAL`` is not set."""
+    return not os.environ.get("FAB_SERIAL") and sys.platform != "win32" \
+        and "fork" in multiprocessing.get_all_start_methods()
+
+
 def _child(conn, fn, args, kwargs):  # pragma: no cover - runs in the forked child (coverage does not follow)
     try:
         conn.send(("ok", fn(*args, **kwargs)))
@@ -45,8 +51,7 @@ class Background:
         self._done = False
         self._value = None
         self.forked = False
-        if os.environ.get("FAB_SERIAL") or "fork" not in multiprocessing.get_all_start_methods() \
-                or sys.platform == "win32":
+        if not can_fork():
             return
         ctx = multiprocessing.get_context("fork")
         self._conn, child_conn = ctx.Pipe(duplex=False)

@@ -226,32 +226,33 @@ def design_printable(mesh: Mesh, unit_mm: float, folds: PrinterFolds, params=Non
             cutd = design_kirigami(coarse, params, cut, cons, progress=progress, base=bases[0])
             bases = [cutd, bases[0]] if cutd.cuts and not cons.manual_cuts else [cutd]
     t_base = time.perf_counter() - t0
-    made, failure = [], None
+    made, failed = [], []
     for b in bases:
         if len(bases) > 1:
             progress("printable", None, f"the hinge selection {'with' if b.cuts else 'without'} the cuts")
         try:
-            made.append(_select(b, unit_mm, folds, params, printable, target, progress))
+            d = _select(b, unit_mm, folds, params, printable, target, progress)
         except DesignError as exc:
-            failure = failure or exc
+            failed.append((b, exc))
+            continue
+        # the predicted print against the mesh given: the cut choice's figure, and the panel search's
+        Xp, Fp = d.shapes["predicted"]
+        h = hausdorff(Xp, Fp, given.V, given.F, samples=params.hausdorff_samples, tree_b=target)
+        info = dict(d.iterations["printable"], predicted_vs_given={"mean": h.mean, "mean_rel": h.mean_rel,
+                                                                   "max_rel": h.max_rel})
+        made.append(replace(d, iterations=dict(d.iterations, printable=info)))
     if not made:
-        raise failure
-    if len(bases) > 1:
-        # the cuts are kept where the print with them is nearer the mesh given (and loses no more panels)
-        rows = []
-        for d in made:
-            Xp, Fp = d.shapes["predicted"]
-            h = hausdorff(Xp, Fp, given.V, given.F, samples=params.hausdorff_samples, tree_b=target)
-            rows.append({"cuts": len(d.cuts), "panels_vanished": d.iterations["printable"]["panels_vanished"],
-                         "predicted_mean_rel": h.mean_rel, "predicted_max_rel": h.max_rel})
-        k = min(range(len(made)), key=lambda i: (rows[i]["panels_vanished"] or 0, rows[i]["predicted_mean_rel"]))
-        failed = [] if len(made) == len(bases) else [{"cuts": len(bases[0].cuts), "outcome": str(failure)}]
-        design = made[k]
-        info = dict(design.iterations["printable"], cut_choice=rows + failed)
-        design = replace(design, iterations=dict(design.iterations, printable=info))
-    else:
-        design = made[0]
+        raise failed[0][1]
+    # the cuts are kept where the print with them is nearer the mesh given (and loses no more panels)
+    design = min(made, key=lambda d: (d.iterations["printable"]["panels_vanished"] or 0,
+                                      d.iterations["printable"]["predicted_vs_given"]["mean"]))
     info = dict(design.iterations["printable"], base_s=t_base)
+    if len(bases) > 1:
+        info["cut_choice"] = [
+            {"cuts": len(d.cuts), "panels_vanished": d.iterations["printable"]["panels_vanished"],
+             "predicted_mean_rel": d.iterations["printable"]["predicted_vs_given"]["mean_rel"],
+             "predicted_max_rel": d.iterations["printable"]["predicted_vs_given"]["max_rel"]} for d in made] + [
+            {"cuts": len(b.cuts), "outcome": str(exc)} for b, exc in failed]
     return replace(design, iterations=dict(design.iterations, printable=info),
                    timings=dict(design.timings, printable_s=time.perf_counter() - t0))
 

@@ -10,9 +10,9 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, replace
 
+from design.background import can_fork
 from design.closest_point import ClosestPoint
 from design.errors import DesignError
-from design.hausdorff import hausdorff
 from design.mesh import Mesh
 from design.printable import PrinterFolds, PrintableParameters, coarse_face_count, design_printable
 
@@ -47,17 +47,18 @@ def design_printable_search(mesh: Mesh, unit_mm: float, folds: PrinterFolds, siz
     given = given or mesh
     tree = given_tree or ClosestPoint(given.V, given.F)
     job = _SizeJob(mesh, unit_mm, folds, params, printable, cut, constraints, given, tree, time_budget_s)
+    sizes = list(dict.fromkeys(float(s) for s in sizes_mm))
     tried: dict[float, dict] = {}
     coarse_of: dict[int, float] = {}
     todo = []
-    for size in sizes_mm:
+    for size in sizes:
         # sizes that give the same coarse mesh (a mesh with fewer faces is kept as it is) give the same design
-        n = min(len(mesh.F), coarse_face_count(mesh, unit_mm, replace(printable, panel_edge_mm=float(size))))
+        n = min(len(mesh.F), coarse_face_count(mesh, unit_mm, replace(printable, panel_edge_mm=size)))
         if n in coarse_of:
-            tried[float(size)] = {"panel_edge_mm": float(size), "outcome": f"the coarse mesh of {coarse_of[n]:g} mm"}
+            tried[size] = {"panel_edge_mm": size, "outcome": f"the coarse mesh of {coarse_of[n]:g} mm"}
             continue
-        coarse_of[n] = float(size)
-        todo.append(float(size))
+        coarse_of[n] = size
+        todo.append(size)
     designs: dict[float, object] = {}
 
     def take(size, outcome):
@@ -73,7 +74,7 @@ def design_printable_search(mesh: Mesh, unit_mm: float, folds: PrinterFolds, siz
 
     n_workers = min(len(todo), workers or _cores())
     order = sorted(todo)  # the smallest panels take longest: started first, the others fill in beside them
-    if n_workers > 1 and _can_fork():
+    if n_workers > 1 and can_fork():
         import multiprocessing
 
         progress("printable", None, f"panel sizes {', '.join(f'{s:g}' for s in order)} mm, {n_workers} at a time")
@@ -89,13 +90,12 @@ def design_printable_search(mesh: Mesh, unit_mm: float, folds: PrinterFolds, siz
         for size in order:
             progress("printable", None, f"panels of about {size:g} mm")
             take(size, job.run(size, progress))
-    tried_rows = [tried[float(s)] for s in dict.fromkeys(float(s) for s in sizes_mm)]
+    tried_rows = [tried[s] for s in sizes]
     if not designs:
         raise DesignError("no panel size gave a printable design: " + "; ".join(
             f"{t['panel_edge_mm']:g} mm: {t['outcome']}" for t in tried_rows))
     # the fewest panels lost, then the nearest print; a tie goes to the size given first
-    first = {s: k for k, s in enumerate(dict.fromkeys(float(s) for s in sizes_mm))}
-    size = min(designs, key=lambda s: (tried[s]["panels_vanished"], tried[s]["predicted_mean"], first[s]))
+    size = min(designs, key=lambda s: (tried[s]["panels_vanished"], tried[s]["predicted_mean"], sizes.index(s)))
     best = designs[size]
     info = dict(best.iterations["printable"], panel_search=[{k: v for k, v in t.items() if k != "predicted_mean"}
                                                             for t in tried_rows])
@@ -120,7 +120,6 @@ class _SizeJob:
 
     def run(self, size: float, progress=None) -> tuple[object, dict]:
         """(design, its row of the search) or (None, the row saying why it failed)."""
-        samples = self.params.hausdorff_samples if self.params is not None else 20000
         try:
             d = design_printable(self.mesh, self.unit_mm, self.folds, self.params,
                                  replace(self.printable, panel_edge_mm=size, time_budget_s=self.time_budget_s),
@@ -128,11 +127,10 @@ class _SizeJob:
                                  given_tree=self.tree, progress=progress)
         except DesignError as exc:
             return None, {"panel_edge_mm": size, "outcome": str(exc)}
-        Xp, Fp = d.shapes["predicted"]
-        h = hausdorff(Xp, Fp, self.given.V, self.given.F, samples=samples, tree_b=self.tree)
-        return d, {"panel_edge_mm": size, "outcome": "printable",
-                   "panels_vanished": int(d.iterations["printable"].get("panels_vanished") or 0),
-                   "predicted_mean_rel": h.mean_rel, "predicted_max_rel": h.max_rel, "predicted_mean": h.mean,
+        info = d.iterations["printable"]
+        h = info["predicted_vs_given"]
+        return d, {"panel_edge_mm": size, "outcome": "printable", "panels_vanished": int(info["panels_vanished"] or 0),
+                   "predicted_mean_rel": h["mean_rel"], "predicted_max_rel": h["max_rel"], "predicted_mean": h["mean"],
                    "seconds": d.timings.get("printable_s")}
 
 
@@ -154,11 +152,3 @@ def _cores() -> int:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not Linux
         return os.cpu_count() or 1
-
-
-def _can_fork() -> bool:
-    import multiprocessing
-    import sys
-
-    return not os.environ.get("FAB_SERIAL") and sys.platform != "win32" \
-        and "fork" in multiprocessing.get_all_start_methods()

@@ -103,9 +103,10 @@ def printable_stages(mesh: Mesh, unit_mm: float, folds: PrinterFolds, params, pr
                 rows[name] = dict(row, outcome=str(exc))
                 continue
         info = d.iterations["printable"]
-        Xp, Fp = d.shapes["predicted"]
+        pred = info["predicted_vs_given"]
         rows[name] = dict(row, outcome="printable", printable=against_given(d.X, d.F),
-                          predicted=against_given(Xp, Fp), folding_hinges=info["folding_hinges"],
+                          predicted={"mean_rel": pred["mean_rel"], "max_rel": pred["max_rel"]},
+                          folding_hinges=info["folding_hinges"],
                           rigid_hinges=info["rigid_hinges"], panels_vanished=info.get("panels_vanished"),
                           seconds=d.timings.get("printable_s", time.perf_counter() - t))
     return [rows[name] for name in STAGES]
