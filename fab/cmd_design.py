@@ -149,7 +149,8 @@ def stage_lines(report: dict) -> list[str]:
 def printable_stage_line(s: dict) -> str:
     """One of design.printable_stages' rows: the stage's exact pair and its predicted print against the mesh given
     (mean / max, % of its diagonal)."""
-    pct = lambda f: f"{100 * f['mean_rel']:.2f} / {100 * f['max_rel']:.1f} %"  # noqa: E731
+    from fab.design_report import stage_figure as pct
+
     head = f"printable stage {s['name']:27s} exact {pct(s['exact'])}"
     if s.get("outcome") != "printable":
         return f"{head}  not printable: {s['outcome']}"

@@ -110,6 +110,11 @@ def printable_report(design, folds) -> dict:
     return info
 
 
+def stage_figure(f: dict | None) -> str | None:
+    """A printable stage's figure (design.printable_stages: ``mean_rel``, ``max_rel``) as "mean / max %"."""
+    return None if not f else f"{100 * f['mean_rel']:.2f} / {100 * f['max_rel']:.1f} %"
+
+
 def printable_stage_table(report: dict) -> tuple[list[str], list[tuple], str] | None:
     """report.json's ``printable.stages`` (``fab design --stages``, design.printable_stages) as a table: header,
     one row per stage (mean / max in % of the diagonal of the mesh given) and where it comes from; None without
@@ -117,10 +122,7 @@ def printable_stage_table(report: dict) -> tuple[list[str], list[tuple], str] | 
     stages = (report.get("printable") or {}).get("stages") or []
     if not stages:
         return None
-
-    def pct(f):
-        return None if not f else f"{100 * f['mean_rel']:.2f} / {100 * f['max_rel']:.1f} %"
-
+    pct = stage_figure
     header = ["stage", "cuts", "exact pair (mean / max, % of diagonal)", "printable design", "predicted print",
               "folding hinges", "note"]
     return header, [(s["name"], s["cuts"], pct(s["exact"]), pct(s.get("printable")), pct(s.get("predicted")),
